@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Idempotent set-up on Debian 12: install the missing system packages, create .venv
+# from Debian's python3 with the system site-packages, install fxcb into it (editable).
+# A second run installs nothing and takes about a second.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh
+  python3-meshio python3-scipy python3-h5py python3-matplotlib openmpi-bin
+  libopenblas0-pthread python3-venv python3-pytest python3-hypothesis
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+VENV=.venv
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "setup: creating $VENV"
+  /usr/bin/python3 -m venv --system-site-packages "$VENV"
+fi
+STAMP="$VENV/.fxcb-installed"
+if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
+  echo "setup: installing fxcb (editable) into $VENV"
+  "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e .
+  touch "$STAMP"
+fi

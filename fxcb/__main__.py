@@ -1,0 +1,5 @@
+import sys
+
+from fxcb.cli import main
+
+sys.exit(main())

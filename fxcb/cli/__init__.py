@@ -1,0 +1,54 @@
+"""The ``fxcb`` command line: a thin layer of typed arguments over the library.
+
+Errors in the input end with one line on stderr naming the key or file and exit
+status 2 (``--debug`` shows the traceback instead).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from fxcb import __version__
+from fxcb.cli import paper
+
+
+class InputError(ValueError):
+    """Bad user input; the message names the key or file."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fxcb",
+        description=(
+            "Craig-Bampton reduced flexible-body models with reference conditions "
+            "(Wang, Niu & Feng 2023), generated with gmsh, DOLFINx and PETSc/SLEPc."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"fxcb {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    paper.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("fxcb: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"fxcb: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""Reduce: the normal-mode approach and the Craig–Bampton family, with verified eigen
+solves behind a swappable linear-algebra backend."""
+from fxcb.reduce.eigen import SCIPY, Backend, EigenPairs, ScipyBackend
+from fxcb.reduce.methods import (
+    CBParts,
+    cb_orthogonal,
+    cb_parts,
+    craig_bampton,
+    improved_cb_1,
+    improved_cb_2,
+    normal_modes,
+    reduce,
+)
+from fxcb.reduce.model import Method, ReducedModel
+from fxcb.reduce.statics import (
+    constrained_static_response,
+    floating_frame_static_response,
+    static_response,
+)
+from fxcb.reduce.verify import EigenCheckError, ModeCheck, check_modes
+
+__all__ = [
+    "SCIPY", "Backend", "CBParts", "EigenCheckError", "EigenPairs", "Method", "ModeCheck",
+    "ReducedModel", "ScipyBackend", "cb_orthogonal", "cb_parts", "check_modes",
+    "constrained_static_response", "craig_bampton", "floating_frame_static_response",
+    "improved_cb_1", "improved_cb_2", "normal_modes", "reduce", "static_response",
+]

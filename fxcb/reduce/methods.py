@@ -1,0 +1,289 @@
+"""The normal-mode approach, Craig–Bampton and its orthogonal and improved variants.
+
+All functions act on any symmetric sparse pair (K, M) of n physical coordinates and
+return a frozen :class:`~fxcb.reduce.model.ReducedModel`.  Equation numbers refer to
+Wang, Niu & Feng, Actuators 2023, 12, 65.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from fxcb.constrain import ConstraintBasis, Partition, ReferenceConditions
+from fxcb.reduce.eigen import SCIPY, Backend
+from fxcb.reduce.model import Method, ReducedModel
+from fxcb.reduce.verify import ModeCheck, check_modes
+
+
+@dataclass(frozen=True)
+class CBParts:
+    """The pieces of Φ_CB for one partition (Eqs. 20, 23).
+
+    Attributes:
+        partition: the boundary/interior split.
+        static: Φ_c = −K_ii⁻¹ K_ib, n_i × n_b.
+        fixed: Φ_f, n_i × k, M_ii-orthonormal.
+        fixed_omega2: ω² of Φ_f (k,).
+        check: verification of the fixed-interface solve.
+    """
+
+    partition: Partition
+    static: np.ndarray
+    fixed: np.ndarray
+    fixed_omega2: np.ndarray
+    check: ModeCheck
+
+    def matrix(self) -> np.ndarray:
+        """Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24) in the original DOF order, n × (n_b + k)."""
+        p = self.partition
+        nb, k = p.n_boundary, self.fixed.shape[1]
+        phi = np.zeros((p.n, nb + k))
+        phi[p.boundary, np.arange(nb)] = 1.0
+        phi[np.ix_(p.interior, np.arange(nb))] = self.static
+        phi[np.ix_(p.interior, np.arange(nb, nb + k))] = self.fixed
+        return phi
+
+    def labels(self) -> tuple[str, ...]:
+        k = self.fixed.shape[1]
+        return self.partition.boundary_labels + tuple(f"fixed-interface {j + 1}" for j in range(k))
+
+
+def _csr(a: sp.spmatrix) -> sp.csr_matrix:
+    return sp.csr_matrix(a)
+
+
+def _galerkin(a: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
+    """Φᵀ A Φ, symmetrised (round-off only)."""
+    r = phi.T @ np.asarray(a @ phi)
+    return 0.5 * (r + r.T)
+
+
+def _check_sizes(k: sp.spmatrix, m: sp.spmatrix) -> None:
+    if k.shape != m.shape or k.shape[0] != k.shape[1]:
+        raise ValueError(f"K {k.shape} and M {m.shape} must be square and of one size")
+
+
+def cb_parts(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+             backend: Backend = SCIPY) -> CBParts:
+    """Static constraint modes Φ_c = −K_ii⁻¹ K_ib (Eq. 20) and the ``n_fixed`` lowest
+    fixed-interface modes (K_ii − ω² M_ii) φ = 0 (Eq. 22), with one factorisation of
+    K_ii serving both (shift-invert about σ = 0)."""
+    _check_sizes(k, m)
+    if partition.n != k.shape[0]:
+        raise ValueError(f"partition of {partition.n} DOFs for K of {k.shape[0]}")
+    if not 0 <= n_fixed <= partition.n_interior:
+        raise ValueError(
+            f"reduction.fixed_interface_modes: {n_fixed} requested, but there are "
+            f"{partition.n_interior} interior DOFs"
+        )
+    kc, mc = _csr(k), _csr(m)
+    i, b = partition.interior, partition.boundary
+    k_ii = kc[i][:, i]
+    m_ii = mc[i][:, i]
+    factor = backend.factorize(k_ii)
+    k_ib = kc[i][:, b].toarray()
+    static = -factor.solve(k_ib) if b.size else np.zeros((i.size, 0))
+    static = static.reshape(i.size, b.size)
+    pairs = backend.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
+    check = check_modes(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
+    return CBParts(partition, static, pairs.vectors, pairs.omega2, check)
+
+
+def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
+                  backend: Backend) -> tuple[np.ndarray, np.ndarray, ModeCheck]:
+    """[K̂ − ω² M̂] A = 0 (Eq. 27) → N (Eq. 28), M̂-orthonormal; free-free safe shift."""
+    n = k_hat.shape[0]
+    count = n if count is None else count
+    if not 0 < count <= n:
+        raise ValueError(f"reduction.modes: {count} requested, the reduced basis has {n}")
+    pairs = backend.dense_modes(k_hat, m_hat, count)
+    check = check_modes(k_hat, m_hat, pairs.vectors, pairs.omega2, "second-stage")
+    return pairs.omega2, pairs.vectors, check
+
+
+def normal_modes(k: sp.spmatrix, m: sp.spmatrix, n_modes: int,
+                 reference: ReferenceConditions | None = None,
+                 backend: Backend = SCIPY) -> ReducedModel:
+    """The normal-mode approach (Eqs. 10–15): the ``n_modes`` lowest mass-normalised
+    modes of (B_rᵀ K B_r, B_rᵀ M B_r) (Eqs. 6, 11), expressed in full coordinates
+    Φ = B_r A (n × n_modes).  Without ``reference`` the modes are free-free and
+    include the rigid-body modes (ω = 0)."""
+    _check_sizes(k, m)
+    basis = _basis(reference, k.shape[0])
+    k_r, m_r = basis.project(k), basis.project(m)
+    if not 0 < n_modes <= k_r.shape[0]:
+        raise ValueError(
+            f"reduction.modes: {n_modes} requested, but the constrained problem has "
+            f"{k_r.shape[0]} DOFs"
+        )
+    pairs = backend.lowest_modes(k_r, m_r, n_modes, shift=None)
+    check = check_modes(k_r, m_r, pairs.vectors, pairs.omega2, "normal-modes")
+    phi = basis.expand(pairs.vectors)
+    return ReducedModel(
+        method=Method.NORMAL_MODES, transform=phi, stiffness=np.diag(pairs.omega2),
+        mass=np.eye(n_modes), modes=phi, omega2=pairs.omega2,
+        coordinate_labels=tuple(f"mode {j + 1}" for j in range(n_modes)),
+        partition=None, reference=reference, fixed_interface_omega2=np.zeros(0),
+        checks=(check,),
+    )
+
+
+def craig_bampton(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+                  backend: Backend = SCIPY) -> ReducedModel:
+    """Original (non-orthogonal) CB: Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24), with
+    K̂ = Φ_CBᵀ K Φ_CB and M̂ = Φ_CBᵀ M Φ_CB (Eq. 26).  ``modes``/``omega2`` hold the
+    solution of the reduced problem (Eq. 27), free-free (rigid modes included)."""
+    parts = cb_parts(k, m, partition, n_fixed, backend)
+    phi = parts.matrix()
+    k_hat, m_hat = _galerkin(k, phi), _galerkin(m, phi)
+    omega2, n_mat, check = _second_stage(k_hat, m_hat, None, backend)
+    return ReducedModel(
+        method=Method.CB, transform=phi, stiffness=k_hat, mass=m_hat, modes=phi @ n_mat,
+        omega2=omega2, coordinate_labels=parts.labels(), partition=partition,
+        reference=None, fixed_interface_omega2=parts.fixed_omega2,
+        checks=(parts.check, check),
+    )
+
+
+def cb_orthogonal(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+                  n_modes: int | None = None, backend: Backend = SCIPY) -> ReducedModel:
+    """Orthogonal CB: Φ̄_CB = Φ_CB N (Eq. 31), N the ``n_modes`` lowest solutions of
+    [K̂ − ω² M̂] A = 0 (Eqs. 27–28); all n_b + k of them by default."""
+    parts = cb_parts(k, m, partition, n_fixed, backend)
+    phi = parts.matrix()
+    omega2, n_mat, check = _second_stage(_galerkin(k, phi), _galerkin(m, phi), n_modes, backend)
+    return _orthogonal_model(Method.CB_ORTHOGONAL, phi @ n_mat, omega2, partition, None,
+                             parts, (parts.check, check))
+
+
+def improved_cb_1(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+                  reference: ReferenceConditions, n_modes: int | None = None,
+                  backend: Backend = SCIPY) -> ReducedModel:
+    """Improved CB, method 1 (Eqs. 32–37): the reference conditions act on the identity
+    block of Φ_CB, I_CB^r = B_CB^r I (Eq. 33).
+
+    Eq. (35) is applied as Φ_CB^rc = Φ_CB diag(B_b, I_k), where B_b (n_b × (n_b − c))
+    spans the boundary motions allowed by the conditions: for nodal conditions (the
+    paper's B_CB^r = diag(0, 0, 1, 1, 0, 1), Eq. 34) the constrained unit displacements
+    and their static modes are zeroed together, and those zero columns are removed,
+    since they would make M̃ (Eq. 36) singular.  The frequencies then follow from
+    [K̃ − ω² M̃] A = 0 (Eq. 37).  The conditions must involve boundary DOFs only.
+    """
+    outside = np.setdiff1d(reference.involved(), partition.boundary)
+    if outside.size:
+        raise ValueError(
+            f"reference '{reference.name}': improved-cb-1 imposes conditions on the "
+            f"boundary identity block only, but DOFs {outside.tolist()} are interior"
+        )
+    parts = cb_parts(k, m, partition, n_fixed, backend)
+    phi_cb = parts.matrix()
+    b_local = _boundary_basis(reference, partition)
+    nb, kf = partition.n_boundary, parts.fixed.shape[1]
+    select = sp.block_diag([b_local.matrix, sp.identity(kf)], format="csr")
+    phi = np.asarray((select.T @ phi_cb.T).T)  # Φ_CB diag(B_b, I)
+    k_t, m_t = _galerkin(k, phi), _galerkin(m, phi)
+    omega2, a_mat, check = _second_stage(k_t, m_t, n_modes, backend)
+    labels = parts.labels()
+    if b_local.is_selection:
+        kept_labels = tuple(labels[j] for j in b_local.kept) + labels[nb:]
+    else:
+        kept_labels = tuple(f"boundary {j + 1}" for j in range(b_local.kept.size)) + labels[nb:]
+    return ReducedModel(
+        method=Method.IMPROVED_CB_1, transform=phi, stiffness=k_t, mass=m_t,
+        modes=phi @ a_mat, omega2=omega2, coordinate_labels=kept_labels,
+        partition=partition, reference=reference, fixed_interface_omega2=parts.fixed_omega2,
+        checks=(parts.check, check),
+    )
+
+
+def improved_cb_2(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+                  reference: ReferenceConditions, n_modes: int | None = None,
+                  backend: Backend = SCIPY) -> ReducedModel:
+    """Improved CB, method 2 (Eqs. 38–43): the conditions act on K and M first,
+    K^N = B_rᵀ K B_r, M^N = B_rᵀ M B_r (Eq. 38); then CB on the constrained pair
+    (Eqs. 39–42) and orthogonalisation, Φ̄_CB^N = Φ_CB^N N^N (Eq. 43), returned in full
+    coordinates B_r Φ̄_CB^N.  Constrained boundary DOFs leave the boundary set."""
+    basis = reference.basis(protect=partition.boundary)
+    k_n, m_n = basis.project(k), basis.project(m)
+    b_red = basis.reduced_index(partition.boundary)
+    lab = dict(zip(partition.boundary.tolist(), partition.boundary_labels))
+    labels = [lab[int(basis.kept[j])] for j in b_red]
+    part_n = Partition.from_boundary(k_n.shape[0], b_red, labels)
+    parts = cb_parts(k_n, m_n, part_n, n_fixed, backend)
+    phi_n = parts.matrix()
+    omega2, n_mat, check = _second_stage(_galerkin(k_n, phi_n), _galerkin(m_n, phi_n),
+                                         n_modes, backend)
+    modes = basis.expand(phi_n @ n_mat)
+    return _orthogonal_model(Method.IMPROVED_CB_2, modes, omega2, partition, reference,
+                             parts, (parts.check, check))
+
+
+def _orthogonal_model(method: Method, modes: np.ndarray, omega2: np.ndarray,
+                      partition: Partition, reference: ReferenceConditions | None,
+                      parts: CBParts, checks: tuple[ModeCheck, ...]) -> ReducedModel:
+    r = omega2.size
+    return ReducedModel(
+        method=method, transform=modes, stiffness=np.diag(omega2), mass=np.eye(r),
+        modes=modes, omega2=omega2,
+        coordinate_labels=tuple(f"mode {j + 1}" for j in range(r)),
+        partition=partition, reference=reference,
+        fixed_interface_omega2=parts.fixed_omega2, checks=checks,
+    )
+
+
+def _basis(reference: ReferenceConditions | None, n: int) -> ConstraintBasis:
+    if reference is None:
+        eye = sp.identity(n, format="csr")
+        idx = np.arange(n)
+        return ConstraintBasis(matrix=eye, kept=idx, removed=np.zeros(0, dtype=np.int64))
+    if reference.n != n:
+        raise ValueError(f"reference '{reference.name}' is for {reference.n} DOFs, K has {n}")
+    return reference.basis()
+
+
+def _boundary_basis(reference: ReferenceConditions, partition: Partition) -> ConstraintBasis:
+    """B_b: the reference conditions restricted to the boundary coordinates."""
+    local = {int(d): j for j, d in enumerate(partition.boundary)}
+    fixed = [local[d] for d in reference.fixed]
+    rows = None
+    if reference.rows is not None:
+        rows = sp.csr_matrix(reference.rows.tocsc()[:, partition.boundary])
+    restricted = ReferenceConditions(
+        name=reference.name, n=partition.n_boundary, fixed=tuple(fixed), rows=rows,
+        labels=reference.labels,
+    )
+    return restricted.basis()
+
+
+def reduce(k: sp.spmatrix, m: sp.spmatrix, method: Method | str, *,
+           partition: Partition | None = None, reference: ReferenceConditions | None = None,
+           n_fixed: int = 0, n_modes: int | None = None,
+           backend: Backend = SCIPY) -> ReducedModel:
+    """Dispatch to one method by name; see the individual functions for the equations.
+
+    Args:
+        k, m: symmetric sparse stiffness and mass, n × n.
+        method: one of :class:`Method`.
+        partition: boundary/interior split (all CB methods).
+        reference: reference conditions (normal-modes, improved-cb-1/2).
+        n_fixed: number k of fixed-interface modes (CB methods).
+        n_modes: modes kept (normal modes: required; CB: second-stage truncation).
+    """
+    meth = Method.parse(method)
+    if meth is Method.NORMAL_MODES:
+        if n_modes is None:
+            raise ValueError("reduction.modes is required for normal-modes")
+        return normal_modes(k, m, n_modes, reference, backend)
+    if partition is None:
+        raise ValueError(f"{meth.value} needs interfaces (a boundary partition)")
+    if meth is Method.CB:
+        return craig_bampton(k, m, partition, n_fixed, backend)
+    if meth is Method.CB_ORTHOGONAL:
+        return cb_orthogonal(k, m, partition, n_fixed, n_modes, backend)
+    if reference is None:
+        raise ValueError(f"{meth.value} needs reference conditions")
+    if meth is Method.IMPROVED_CB_1:
+        return improved_cb_1(k, m, partition, n_fixed, reference, n_modes, backend)
+    return improved_cb_2(k, m, partition, n_fixed, reference, n_modes, backend)

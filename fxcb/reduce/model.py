@@ -1,0 +1,77 @@
+"""The frozen result of every reduction method."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from fxcb.constrain import Partition, ReferenceConditions
+from fxcb.reduce.verify import ModeCheck
+
+
+class Method(str, Enum):
+    """The reduction methods (paper Sections 3 and 5)."""
+
+    NORMAL_MODES = "normal-modes"      # Eqs. 10–15
+    CB = "cb"                          # Eqs. 16–25, non-orthogonal Φ_CB
+    CB_ORTHOGONAL = "cb-orthogonal"    # Eqs. 26–31
+    IMPROVED_CB_1 = "improved-cb-1"    # Eqs. 32–37
+    IMPROVED_CB_2 = "improved-cb-2"    # Eqs. 38–43
+
+    @classmethod
+    def parse(cls, value: "str | Method") -> "Method":
+        try:
+            return cls(value)
+        except ValueError:
+            names = ", ".join(m.value for m in cls)
+            raise ValueError(f"reduction.method: {value!r} is not one of {names}") from None
+
+
+@dataclass(frozen=True)
+class ReducedModel:
+    """A reduced flexible-body model q = Φ p of n physical coordinates.
+
+    Attributes:
+        method: how Φ was built.
+        transform: Φ (n × r), the transformation used downstream.  The M-orthonormal
+            modes for normal-modes, cb-orthogonal and improved-cb-2; Φ_CB (Eq. 24) for
+            cb; Φ_CB^rc with its zeroed columns removed (Eq. 35) for improved-cb-1.
+        stiffness: Φᵀ K Φ (r × r) [N/m for unit modal coordinates].
+        mass: Φᵀ M Φ (r × r) [kg].
+        modes: the M-orthonormal eigenvectors of the reduced pair in full coordinates
+            (n × r); equal to ``transform`` for the orthogonal methods.
+        omega2: the eigenvalues ω² [rad²/s²] of ``modes``, ascending.
+        coordinate_labels: a name for each column of ``transform``.
+        partition: the boundary/interior split (None for normal modes).
+        reference: the reference conditions imposed (None: free-free).
+        fixed_interface_omega2: ω² of the k fixed-interface modes (Eq. 22).
+        checks: the verification figures of each eigen solve.
+    """
+
+    method: Method
+    transform: np.ndarray
+    stiffness: np.ndarray
+    mass: np.ndarray
+    modes: np.ndarray
+    omega2: np.ndarray
+    coordinate_labels: tuple[str, ...]
+    partition: Partition | None
+    reference: ReferenceConditions | None
+    fixed_interface_omega2: np.ndarray
+    checks: tuple[ModeCheck, ...]
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """f = √max(ω², 0) / 2π [Hz]; the verification has already rejected any ω²
+        below −round-off, so the clip only removes round-off of rigid modes."""
+        return np.sqrt(np.clip(self.omega2, 0.0, None)) / (2.0 * np.pi)
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.transform.shape[0])
+
+    @property
+    def size(self) -> int:
+        """r, the number of generalized coordinates."""
+        return int(self.transform.shape[1])

@@ -1,0 +1,132 @@
+"""Checks applied to every eigen solve.
+
+For each retained pair (λ_j, φ_j) of K φ = λ M φ:
+
+* residual      ‖K φ_j − λ_j M φ_j‖₂ / (‖K‖₁ ‖φ_j‖₂)  < RESIDUAL_RTOL
+* orthonormality ‖Φᵀ M Φ − I‖_max                      < ORTHONORMALITY_ATOL
+* mode-relative residual max(0, ‖r_j‖ − ρ_j) / (λ_j ‖M φ_j‖₂) < MODE_RESIDUAL_RTOL for
+  the elastic modes (λ_j > RIGID_RTOL ‖K‖₁/‖M‖₁), where ρ_j = γ ‖ |K||φ_j| + λ_j |M||φ_j| ‖₂,
+  γ = (nonzeros per row) · ε, bounds the rounding error of forming r_j at all.  The
+  backward error above is lenient for low modes (a 1e-6 error in λ₁ moves it by only
+  1e-6 λ₁/λ_max); this one catches that, down to what floating point can resolve;
+* no eigenvalue below −RESIDUAL_RTOL · ‖K‖₁/‖M‖₁ (a negative λ beyond round-off means
+  an indefinite K or a wrong shift).
+
+Both measures are invariant to a change of units (K and M scaled by constants), so the
+thresholds are relative.  A failed check raises :class:`EigenCheckError`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+# 1e-8: a converged Krylov–Schur / LAPACK pair reaches 1e-12 … 1e-15 here; 1e-8 leaves
+# room for ill-conditioned shifts while still rejecting an unconverged vector.
+RESIDUAL_RTOL = 1e-8
+# 1e-6 on the mode-relative residual: an eigenvalue error is quadratic in the vector
+# error, so this bounds the relative error of λ_j to ~1e-12.
+MODE_RESIDUAL_RTOL = 1e-6
+# λ below RIGID_RTOL ‖K‖₁/‖M‖₁ is a rigid-body mode (round-off: ~1e-16 … 1e-14 here).
+RIGID_RTOL = 1e-12
+# 1e-10: M-orthonormality after the final normalisation is at round-off (~1e-14).
+ORTHONORMALITY_ATOL = 1e-10
+
+
+class EigenCheckError(RuntimeError):
+    """An eigen solve failed its residual, orthonormality or sign check."""
+
+
+@dataclass(frozen=True)
+class ModeCheck:
+    """Figures of one verified eigen solve.
+
+    Attributes:
+        stage: which solve ('fixed-interface', 'second-stage', 'normal-modes', ...).
+        count: number of pairs checked.
+        max_residual: max_j ‖K φ_j − λ_j M φ_j‖ / (‖K‖ ‖φ_j‖).
+        max_mode_residual: max over elastic modes of ‖K φ − λ M φ‖ / (λ ‖M φ‖).
+        max_orthonormality_error: ‖Φᵀ M Φ − I‖_max.
+        min_omega2_relative: min_j λ_j / (‖K‖₁/‖M‖₁).
+    """
+
+    stage: str
+    count: int
+    max_residual: float
+    max_mode_residual: float
+    max_orthonormality_error: float
+    min_omega2_relative: float
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return {
+            "stage": self.stage,
+            "count": self.count,
+            "max_residual": self.max_residual,
+            "max_mode_residual": self.max_mode_residual,
+            "max_orthonormality_error": self.max_orthonormality_error,
+            "min_omega2_relative": self.min_omega2_relative,
+        }
+
+
+def norm1(a: sp.spmatrix | np.ndarray) -> float:
+    """‖A‖₁, the maximum absolute column sum."""
+    if sp.issparse(a):
+        return float(abs(a).sum(axis=0).max()) if a.shape[0] else 0.0
+    return float(np.abs(a).sum(axis=0).max()) if a.size else 0.0
+
+
+def _row_nnz(a: sp.spmatrix | np.ndarray) -> int:
+    if sp.issparse(a):
+        return int(np.diff(sp.csr_matrix(a).indptr).max()) if a.shape[0] else 1
+    return int(a.shape[1])
+
+
+def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,
+                vectors: np.ndarray, omega2: np.ndarray, stage: str) -> ModeCheck:
+    """Verify eigenpairs; raise :class:`EigenCheckError` naming the stage on failure."""
+    phi = np.asarray(vectors)
+    lam = np.asarray(omega2)
+    if phi.ndim != 2 or phi.shape[1] != lam.size:
+        raise EigenCheckError(f"{stage}: {lam.size} eigenvalues for vectors of shape {phi.shape}")
+    if lam.size == 0:
+        return ModeCheck(stage, 0, 0.0, 0.0, 0.0, np.inf)
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(phi))):
+        raise EigenCheckError(f"{stage}: non-finite eigenvalues or vectors")
+    kn, mn = norm1(k), norm1(m)
+    kphi = np.asarray(k @ phi)
+    mphi = np.asarray(m @ phi)
+    rnorm = np.linalg.norm(kphi - mphi * lam, axis=0)
+    res = rnorm / (kn * np.linalg.norm(phi, axis=0))
+    scale = kn / mn
+    elastic = lam > RIGID_RTOL * scale
+    pe, le = np.abs(phi[:, elastic]), lam[elastic]
+    gamma = _row_nnz(k) * np.finfo(float).eps
+    rounding = gamma * np.linalg.norm(np.asarray(abs(k) @ pe) + np.asarray(abs(m) @ pe) * le, axis=0)
+    mode_res = np.maximum(rnorm[elastic] - rounding, 0.0) / (
+        le * np.linalg.norm(mphi[:, elastic], axis=0))
+    gram = phi.T @ mphi
+    orth = float(np.max(np.abs(gram - np.eye(lam.size))))
+    check = ModeCheck(stage, int(lam.size), float(res.max()),
+                      float(mode_res.max()) if mode_res.size else 0.0, orth,
+                      float(lam.min() / scale))
+    if check.max_residual > RESIDUAL_RTOL:
+        worst = int(np.argmax(res))
+        raise EigenCheckError(
+            f"{stage}: mode {worst + 1} residual {check.max_residual:.2e} exceeds {RESIDUAL_RTOL:.0e}"
+        )
+    if check.max_mode_residual > MODE_RESIDUAL_RTOL:
+        worst = int(np.flatnonzero(elastic)[np.argmax(mode_res)])
+        raise EigenCheckError(
+            f"{stage}: mode {worst + 1} mode-relative residual {check.max_mode_residual:.2e} "
+            f"exceeds {MODE_RESIDUAL_RTOL:.0e}"
+        )
+    if orth > ORTHONORMALITY_ATOL:
+        raise EigenCheckError(
+            f"{stage}: ‖ΦᵀMΦ − I‖_max = {orth:.2e} exceeds {ORTHONORMALITY_ATOL:.0e}"
+        )
+    if check.min_omega2_relative < -RESIDUAL_RTOL:
+        raise EigenCheckError(
+            f"{stage}: negative eigenvalue {lam.min():.3e} beyond round-off (indefinite K?)"
+        )
+    return check
