@@ -13,14 +13,23 @@ bindings module.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from fxcb.reduce.verify import norm1
+from fxcb.reduce.verify import ModeCheck, check_modes, norm1
+
+if TYPE_CHECKING:
+    from fxcb.constrain import ConstraintBasis, Partition
+    from fxcb.reduce.methods import CBParts
+
+#: A sparse symmetric matrix of some backend (scipy.sparse, or a PETSc Mat).
+Matrix = Any
+#: gep(A, B, lo, hi) → eigenpairs lo..hi (ascending, 0-based) of A x = λ B x, B SPD.
+DenseGEP = Callable[[np.ndarray, np.ndarray, int, int], tuple[np.ndarray, np.ndarray]]
 
 # Spectrum thresholds, relative to the eigenvalue scale ‖K‖₁/‖M‖₁ (≈ λ_max), so that
 # they do not depend on units.  Below RIGID_RTOL a standard-form eigenvalue is
@@ -49,23 +58,62 @@ class EigenPairs:
     vectors: np.ndarray
 
 
+@dataclass(frozen=True)
+class StaticAndFixed:
+    """Φ_c (local interior rows × n_b), the fixed-interface pairs (local rows), their
+    verification, and the global row range [lo, hi) this process owns of K."""
+
+    static: np.ndarray
+    pairs: EigenPairs
+    check: ModeCheck
+    row_range: tuple[int, int]
+
+
 class Backend(Protocol):
-    """What the reduction methods need from a linear-algebra backend."""
+    """What the reduction methods need from a linear-algebra backend.
+
+    Dense blocks (bases, mode vectors) are numpy arrays of the rows this process
+    owns, in the backend's global order (all rows in serial); small reduced matrices
+    (r × r) are replicated on every process.
+    """
 
     name: str
 
-    def factorize(self, a: sp.spmatrix) -> Factor:
-        """Factorise the sparse symmetric matrix ``a``."""
+    def size(self, a: Matrix) -> int:
+        """Global number of rows of ``a``."""
 
-    def lowest_modes(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
-                     shift: float | None = 0.0, factor: Factor | None = None) -> EigenPairs:
-        """The ``count`` lowest eigenpairs by shift-invert about ``shift``; ``factor``
-        factorises K − shift·M when given.  ``shift=None`` means K may be singular
-        (free-free): the backend picks a small negative shift itself."""
+    def project(self, a: Matrix, basis: "ConstraintBasis") -> Matrix:
+        """B_rᵀ A B_r (Eq. 6)."""
+
+    def expand(self, basis: "ConstraintBasis", x: np.ndarray, full: Matrix) -> np.ndarray:
+        """B_r x for local rows x (n_r_local × m) → local rows of the space of ``full``
+        (the matrix B_r was applied to)."""
+
+    def static_and_fixed_modes(self, k: Matrix, m: Matrix, partition: "Partition",
+                               n_fixed: int) -> "StaticAndFixed":
+        """Φ_c = −K_ii⁻¹ K_ib (local interior rows × n_b) and the ``n_fixed`` lowest
+        fixed-interface pairs of (K_ii, M_ii), from one factorisation of K_ii;
+        verified."""
+
+    def ritz(self, parts: "CBParts") -> np.ndarray:
+        """Local rows of Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24) in the global order."""
+
+    def galerkin(self, a: Matrix, phi: np.ndarray) -> np.ndarray:
+        """Φᵀ A Φ (replicated, symmetrised)."""
+
+    def lowest_modes(self, k: Matrix, m: Matrix, count: int,
+                     shift: float | None = 0.0) -> EigenPairs:
+        """The ``count`` lowest eigenpairs by shift-invert about ``shift``;
+        ``shift=None`` means K may be singular (free-free): the backend picks a small
+        negative shift itself."""
 
     def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int) -> EigenPairs:
-        """The same for small dense matrices (second-stage problem); K may be
+        """The same for small replicated dense matrices (second stage); K may be
         singular."""
+
+    def check(self, k: Matrix, m: Matrix, vectors: np.ndarray, omega2: np.ndarray,
+              stage: str) -> ModeCheck:
+        """Verify eigenpairs (see :mod:`fxcb.reduce.verify`)."""
 
 
 def eigen_scale(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray) -> float:
@@ -91,6 +139,56 @@ def _m_orthonormalize(vectors: np.ndarray, m: sp.spmatrix | np.ndarray) -> np.nd
     return sla.solve_triangular(chol, vectors.T, lower=True).T
 
 
+def hybrid_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP) -> EigenPairs:
+    """The ``count`` lowest pairs of a small dense pencil, K possibly singular, by a
+    dense generalized symmetric solver ``gep`` used in two forms joined at
+    λ_split = √(λ_e ‖K‖₁/‖M‖₁):
+
+    * the standard form K φ = λ M φ resolves every λ to ~ε λ_max: right for the
+      upper part;
+    * the inverse form M φ = μ (K − σM) φ, σ = −λ_e/100, resolves the low part (rigid
+      and first elastic modes) to ~ε |λ − σ| instead.
+
+    The union is M-orthonormalised in eigenvalue order.
+    """
+    n = k.shape[0]
+    _check_count(count, n)
+    if count == 0:
+        return EigenPairs(np.zeros(0), np.zeros((n, 0)))
+    lam, vec = gep(k, m, 0, count - 1)
+    scale = eigen_scale(k, m)
+    sigma = free_free_shift(lam, scale)
+    split = np.sqrt(-sigma / SHIFT_FRACTION * scale)
+    n_low = int(np.count_nonzero(lam < split))
+    if n_low:
+        mu, low = gep(m, k - sigma * m, n - n_low, n - 1)
+        order = np.argsort(-mu)
+        lam, vec = lam.copy(), vec.copy()
+        lam[:n_low] = sigma + 1.0 / mu[order]
+        vec[:, :n_low] = low[:, order]
+    return EigenPairs(lam, _m_orthonormalize(vec, m))
+
+
+def ritz_rows(parts: "CBParts") -> np.ndarray:
+    """Rows [lo, hi) of Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24) in the global order, from
+    the locally owned interior rows of Φ_c and Φ_f."""
+    p = parts.partition
+    lo, hi = parts.row_range
+    nb, k = p.n_boundary, parts.fixed.shape[1]
+    phi = np.zeros((hi - lo, nb + k))
+    bmask = (p.boundary >= lo) & (p.boundary < hi)
+    phi[p.boundary[bmask] - lo, np.flatnonzero(bmask)] = 1.0
+    imask = (p.interior >= lo) & (p.interior < hi)
+    rows = p.interior[imask] - lo
+    phi[rows, :nb] = parts.static
+    phi[rows, nb:] = parts.fixed
+    return phi
+
+
+def _lapack_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+    return sla.eigh(a, b, subset_by_index=[lo, hi])
+
+
 class _SuperLU:
     def __init__(self, a: sp.spmatrix) -> None:
         self._lu = spla.splu(sp.csc_matrix(a))
@@ -111,31 +209,43 @@ class ScipyBackend:
     def factorize(self, a: sp.spmatrix) -> Factor:
         return _SuperLU(a)
 
-    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int) -> EigenPairs:
-        """LAPACK, in two forms joined at λ_split = √(λ_e ‖K‖₁/‖M‖₁).
+    def size(self, a: sp.spmatrix) -> int:
+        if a.shape[0] != a.shape[1]:
+            raise ValueError(f"matrix of shape {a.shape} is not square")
+        return int(a.shape[0])
 
-        The standard form K φ = λ M φ resolves every λ to ~ε λ_max: right for the
-        upper part.  The inverse form M φ = μ (K − σM) φ, σ = −λ_e/100, resolves the
-        low part (rigid and first elastic modes) to ~ε |λ − σ| instead.  The union is
-        M-orthonormalised in eigenvalue order.
-        """
-        n = k.shape[0]
-        _check_count(count, n)
-        if count == 0:
-            return EigenPairs(np.zeros(0), np.zeros((n, 0)))
-        k, m = np.asarray(k), np.asarray(m)
-        lam, vec = sla.eigh(k, m, subset_by_index=[0, count - 1])
-        scale = eigen_scale(k, m)
-        sigma = free_free_shift(lam, scale)
-        split = np.sqrt(-sigma / SHIFT_FRACTION * scale)
-        n_low = int(np.count_nonzero(lam < split))
-        if n_low:
-            mu, low = sla.eigh(m, k - sigma * m, subset_by_index=[n - n_low, n - 1])
-            order = np.argsort(-mu)
-            lam, vec = lam.copy(), vec.copy()
-            lam[:n_low] = sigma + 1.0 / mu[order]
-            vec[:, :n_low] = low[:, order]
-        return EigenPairs(lam, _m_orthonormalize(vec, m))
+    def project(self, a: sp.spmatrix, basis: "ConstraintBasis") -> sp.csr_matrix:
+        return basis.project(a)
+
+    def expand(self, basis: "ConstraintBasis", x: np.ndarray, full: sp.spmatrix) -> np.ndarray:
+        return basis.expand(x)
+
+    def static_and_fixed_modes(self, k: sp.spmatrix, m: sp.spmatrix, partition: "Partition",
+                               n_fixed: int) -> "StaticAndFixed":
+        kc, mc = sp.csr_matrix(k), sp.csr_matrix(m)
+        if mc.shape != kc.shape:
+            raise ValueError(f"K {kc.shape} and M {mc.shape} differ in size")
+        i, b = partition.interior, partition.boundary
+        k_ii, m_ii = kc[i][:, i], mc[i][:, i]
+        factor = self.factorize(k_ii)
+        static = -factor.solve(kc[i][:, b].toarray()) if b.size else np.zeros((i.size, 0))
+        pairs = self.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
+        check = check_modes(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
+        return StaticAndFixed(static.reshape(i.size, b.size), pairs, check, (0, partition.n))
+
+    def ritz(self, parts: "CBParts") -> np.ndarray:
+        return ritz_rows(parts)
+
+    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int) -> EigenPairs:
+        return hybrid_dense_modes(np.asarray(k), np.asarray(m), count, _lapack_gep)
+
+    def galerkin(self, a: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
+        r = phi.T @ np.asarray(a @ phi)
+        return 0.5 * (r + r.T)
+
+    def check(self, k: sp.spmatrix, m: sp.spmatrix, vectors: np.ndarray, omega2: np.ndarray,
+              stage: str) -> ModeCheck:
+        return check_modes(k, m, vectors, omega2, stage)
 
     def lowest_modes(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
                      shift: float | None = 0.0, factor: Factor | None = None) -> EigenPairs:

@@ -12,14 +12,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from fxcb.constrain import ConstraintBasis, Partition, ReferenceConditions
-from fxcb.reduce.eigen import SCIPY, Backend
+from fxcb.reduce.eigen import SCIPY, Backend, Matrix
 from fxcb.reduce.model import Method, ReducedModel
 from fxcb.reduce.verify import ModeCheck, check_modes
 
 
 @dataclass(frozen=True)
 class CBParts:
-    """The pieces of Φ_CB for one partition (Eqs. 20, 23).
+    """The pieces of Φ_CB for one partition (Eqs. 20, 23).  Under MPI the blocks hold
+    the interior rows this rank owns; ``Backend.ritz`` assembles Φ_CB from them.
 
     Attributes:
         partition: the boundary/interior split.
@@ -27,6 +28,7 @@ class CBParts:
         fixed: Φ_f, n_i × k, M_ii-orthonormal.
         fixed_omega2: ω² of Φ_f (k,).
         check: verification of the fixed-interface solve.
+        row_range: the global rows [lo, hi) of K this process owns.
     """
 
     partition: Partition
@@ -34,61 +36,27 @@ class CBParts:
     fixed: np.ndarray
     fixed_omega2: np.ndarray
     check: ModeCheck
-
-    def matrix(self) -> np.ndarray:
-        """Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24) in the original DOF order, n × (n_b + k)."""
-        p = self.partition
-        nb, k = p.n_boundary, self.fixed.shape[1]
-        phi = np.zeros((p.n, nb + k))
-        phi[p.boundary, np.arange(nb)] = 1.0
-        phi[np.ix_(p.interior, np.arange(nb))] = self.static
-        phi[np.ix_(p.interior, np.arange(nb, nb + k))] = self.fixed
-        return phi
+    row_range: tuple[int, int]
 
     def labels(self) -> tuple[str, ...]:
         k = self.fixed.shape[1]
         return self.partition.boundary_labels + tuple(f"fixed-interface {j + 1}" for j in range(k))
 
 
-def _csr(a: sp.spmatrix) -> sp.csr_matrix:
-    return sp.csr_matrix(a)
-
-
-def _galerkin(a: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
-    """Φᵀ A Φ, symmetrised (round-off only)."""
-    r = phi.T @ np.asarray(a @ phi)
-    return 0.5 * (r + r.T)
-
-
-def _check_sizes(k: sp.spmatrix, m: sp.spmatrix) -> None:
-    if k.shape != m.shape or k.shape[0] != k.shape[1]:
-        raise ValueError(f"K {k.shape} and M {m.shape} must be square and of one size")
-
-
-def cb_parts(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
              backend: Backend = SCIPY) -> CBParts:
     """Static constraint modes Φ_c = −K_ii⁻¹ K_ib (Eq. 20) and the ``n_fixed`` lowest
     fixed-interface modes (K_ii − ω² M_ii) φ = 0 (Eq. 22), with one factorisation of
     K_ii serving both (shift-invert about σ = 0)."""
-    _check_sizes(k, m)
-    if partition.n != k.shape[0]:
-        raise ValueError(f"partition of {partition.n} DOFs for K of {k.shape[0]}")
+    if partition.n != backend.size(k):
+        raise ValueError(f"partition of {partition.n} DOFs for K of {backend.size(k)}")
     if not 0 <= n_fixed <= partition.n_interior:
         raise ValueError(
             f"reduction.fixed_interface_modes: {n_fixed} requested, but there are "
             f"{partition.n_interior} interior DOFs"
         )
-    kc, mc = _csr(k), _csr(m)
-    i, b = partition.interior, partition.boundary
-    k_ii = kc[i][:, i]
-    m_ii = mc[i][:, i]
-    factor = backend.factorize(k_ii)
-    k_ib = kc[i][:, b].toarray()
-    static = -factor.solve(k_ib) if b.size else np.zeros((i.size, 0))
-    static = static.reshape(i.size, b.size)
-    pairs = backend.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
-    check = check_modes(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
-    return CBParts(partition, static, pairs.vectors, pairs.omega2, check)
+    sf = backend.static_and_fixed_modes(k, m, partition, n_fixed)
+    return CBParts(partition, sf.static, sf.pairs.vectors, sf.pairs.omega2, sf.check, sf.row_range)
 
 
 def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
@@ -103,24 +71,24 @@ def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
     return pairs.omega2, pairs.vectors, check
 
 
-def normal_modes(k: sp.spmatrix, m: sp.spmatrix, n_modes: int,
+def normal_modes(k: Matrix, m: Matrix, n_modes: int,
                  reference: ReferenceConditions | None = None,
                  backend: Backend = SCIPY) -> ReducedModel:
     """The normal-mode approach (Eqs. 10–15): the ``n_modes`` lowest mass-normalised
     modes of (B_rᵀ K B_r, B_rᵀ M B_r) (Eqs. 6, 11), expressed in full coordinates
     Φ = B_r A (n × n_modes).  Without ``reference`` the modes are free-free and
     include the rigid-body modes (ω = 0)."""
-    _check_sizes(k, m)
-    basis = _basis(reference, k.shape[0])
-    k_r, m_r = basis.project(k), basis.project(m)
-    if not 0 < n_modes <= k_r.shape[0]:
+    basis = _basis(reference, backend.size(k))
+    k_r, m_r = backend.project(k, basis), backend.project(m, basis)
+    n_r = backend.size(k_r)
+    if not 0 < n_modes <= n_r:
         raise ValueError(
             f"reduction.modes: {n_modes} requested, but the constrained problem has "
-            f"{k_r.shape[0]} DOFs"
+            f"{n_r} DOFs"
         )
     pairs = backend.lowest_modes(k_r, m_r, n_modes, shift=None)
-    check = check_modes(k_r, m_r, pairs.vectors, pairs.omega2, "normal-modes")
-    phi = basis.expand(pairs.vectors)
+    check = backend.check(k_r, m_r, pairs.vectors, pairs.omega2, "normal-modes")
+    phi = backend.expand(basis, pairs.vectors, k)
     return ReducedModel(
         method=Method.NORMAL_MODES, transform=phi, stiffness=np.diag(pairs.omega2),
         mass=np.eye(n_modes), modes=phi, omega2=pairs.omega2,
@@ -130,14 +98,14 @@ def normal_modes(k: sp.spmatrix, m: sp.spmatrix, n_modes: int,
     )
 
 
-def craig_bampton(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+def craig_bampton(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   backend: Backend = SCIPY) -> ReducedModel:
     """Original (non-orthogonal) CB: Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24), with
     K̂ = Φ_CBᵀ K Φ_CB and M̂ = Φ_CBᵀ M Φ_CB (Eq. 26).  ``modes``/``omega2`` hold the
     solution of the reduced problem (Eq. 27), free-free (rigid modes included)."""
     parts = cb_parts(k, m, partition, n_fixed, backend)
-    phi = parts.matrix()
-    k_hat, m_hat = _galerkin(k, phi), _galerkin(m, phi)
+    phi = backend.ritz(parts)
+    k_hat, m_hat = backend.galerkin(k, phi), backend.galerkin(m, phi)
     omega2, n_mat, check = _second_stage(k_hat, m_hat, None, backend)
     return ReducedModel(
         method=Method.CB, transform=phi, stiffness=k_hat, mass=m_hat, modes=phi @ n_mat,
@@ -147,18 +115,19 @@ def craig_bampton(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed:
     )
 
 
-def cb_orthogonal(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+def cb_orthogonal(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   n_modes: int | None = None, backend: Backend = SCIPY) -> ReducedModel:
     """Orthogonal CB: Φ̄_CB = Φ_CB N (Eq. 31), N the ``n_modes`` lowest solutions of
     [K̂ − ω² M̂] A = 0 (Eqs. 27–28); all n_b + k of them by default."""
     parts = cb_parts(k, m, partition, n_fixed, backend)
-    phi = parts.matrix()
-    omega2, n_mat, check = _second_stage(_galerkin(k, phi), _galerkin(m, phi), n_modes, backend)
+    phi = backend.ritz(parts)
+    omega2, n_mat, check = _second_stage(backend.galerkin(k, phi), backend.galerkin(m, phi),
+                                         n_modes, backend)
     return _orthogonal_model(Method.CB_ORTHOGONAL, phi @ n_mat, omega2, partition, None,
                              parts, (parts.check, check))
 
 
-def improved_cb_1(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
                   backend: Backend = SCIPY) -> ReducedModel:
     """Improved CB, method 1 (Eqs. 32–37): the reference conditions act on the identity
@@ -178,12 +147,12 @@ def improved_cb_1(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed:
             f"boundary identity block only, but DOFs {outside.tolist()} are interior"
         )
     parts = cb_parts(k, m, partition, n_fixed, backend)
-    phi_cb = parts.matrix()
+    phi_cb = backend.ritz(parts)
     b_local = _boundary_basis(reference, partition)
     nb, kf = partition.n_boundary, parts.fixed.shape[1]
     select = sp.block_diag([b_local.matrix, sp.identity(kf)], format="csr")
     phi = np.asarray((select.T @ phi_cb.T).T)  # Φ_CB diag(B_b, I)
-    k_t, m_t = _galerkin(k, phi), _galerkin(m, phi)
+    k_t, m_t = backend.galerkin(k, phi), backend.galerkin(m, phi)
     omega2, a_mat, check = _second_stage(k_t, m_t, n_modes, backend)
     labels = parts.labels()
     if b_local.is_selection:
@@ -198,7 +167,7 @@ def improved_cb_1(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed:
     )
 
 
-def improved_cb_2(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed: int,
+def improved_cb_2(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
                   backend: Backend = SCIPY) -> ReducedModel:
     """Improved CB, method 2 (Eqs. 38–43): the conditions act on K and M first,
@@ -206,16 +175,16 @@ def improved_cb_2(k: sp.spmatrix, m: sp.spmatrix, partition: Partition, n_fixed:
     (Eqs. 39–42) and orthogonalisation, Φ̄_CB^N = Φ_CB^N N^N (Eq. 43), returned in full
     coordinates B_r Φ̄_CB^N.  Constrained boundary DOFs leave the boundary set."""
     basis = reference.basis(protect=partition.boundary)
-    k_n, m_n = basis.project(k), basis.project(m)
+    k_n, m_n = backend.project(k, basis), backend.project(m, basis)
     b_red = basis.reduced_index(partition.boundary)
     lab = dict(zip(partition.boundary.tolist(), partition.boundary_labels))
     labels = [lab[int(basis.kept[j])] for j in b_red]
-    part_n = Partition.from_boundary(k_n.shape[0], b_red, labels)
+    part_n = Partition.from_boundary(backend.size(k_n), b_red, labels)
     parts = cb_parts(k_n, m_n, part_n, n_fixed, backend)
-    phi_n = parts.matrix()
-    omega2, n_mat, check = _second_stage(_galerkin(k_n, phi_n), _galerkin(m_n, phi_n),
-                                         n_modes, backend)
-    modes = basis.expand(phi_n @ n_mat)
+    phi_n = backend.ritz(parts)
+    omega2, n_mat, check = _second_stage(backend.galerkin(k_n, phi_n),
+                                         backend.galerkin(m_n, phi_n), n_modes, backend)
+    modes = backend.expand(basis, phi_n @ n_mat, k)
     return _orthogonal_model(Method.IMPROVED_CB_2, modes, omega2, partition, reference,
                              parts, (parts.check, check))
 
@@ -257,7 +226,7 @@ def _boundary_basis(reference: ReferenceConditions, partition: Partition) -> Con
     return restricted.basis()
 
 
-def reduce(k: sp.spmatrix, m: sp.spmatrix, method: Method | str, *,
+def reduce(k: Matrix, m: Matrix, method: Method | str, *,
            partition: Partition | None = None, reference: ReferenceConditions | None = None,
            n_fixed: int = 0, n_modes: int | None = None,
            backend: Backend = SCIPY) -> ReducedModel:

@@ -82,31 +82,43 @@ def _row_nnz(a: sp.spmatrix | np.ndarray) -> int:
     return int(a.shape[1])
 
 
-def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,
-                vectors: np.ndarray, omega2: np.ndarray, stage: str) -> ModeCheck:
-    """Verify eigenpairs; raise :class:`EigenCheckError` naming the stage on failure."""
-    phi = np.asarray(vectors)
-    lam = np.asarray(omega2)
-    if phi.ndim != 2 or phi.shape[1] != lam.size:
-        raise EigenCheckError(f"{stage}: {lam.size} eigenvalues for vectors of shape {phi.shape}")
+@dataclass(frozen=True)
+class PairMeasures:
+    """Per-pair quantities from which a check is judged, computed by a backend.
+
+    Attributes:
+        omega2: λ_j (m,).
+        residual: ‖K φ_j − λ_j M φ_j‖₂ (m,).
+        phi_norm: ‖φ_j‖₂ (m,).
+        m_phi_norm: ‖M φ_j‖₂ (m,).
+        rounding: γ ‖ |K||φ_j| + λ_j |M||φ_j| ‖₂ (m,), the rounding floor of the residual.
+        gram: Φᵀ M Φ (m × m).
+        k_norm, m_norm: ‖K‖₁, ‖M‖₁.
+    """
+
+    omega2: np.ndarray
+    residual: np.ndarray
+    phi_norm: np.ndarray
+    m_phi_norm: np.ndarray
+    rounding: np.ndarray
+    gram: np.ndarray
+    k_norm: float
+    m_norm: float
+
+
+def judge(stage: str, q: PairMeasures) -> ModeCheck:
+    """Apply the thresholds to backend-computed measures; raise on failure."""
+    lam = q.omega2
     if lam.size == 0:
         return ModeCheck(stage, 0, 0.0, 0.0, 0.0, np.inf)
-    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(phi))):
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(q.residual))):
         raise EigenCheckError(f"{stage}: non-finite eigenvalues or vectors")
-    kn, mn = norm1(k), norm1(m)
-    kphi = np.asarray(k @ phi)
-    mphi = np.asarray(m @ phi)
-    rnorm = np.linalg.norm(kphi - mphi * lam, axis=0)
-    res = rnorm / (kn * np.linalg.norm(phi, axis=0))
-    scale = kn / mn
+    res = q.residual / (q.k_norm * q.phi_norm)
+    scale = q.k_norm / q.m_norm
     elastic = lam > RIGID_RTOL * scale
-    pe, le = np.abs(phi[:, elastic]), lam[elastic]
-    gamma = _row_nnz(k) * np.finfo(float).eps
-    rounding = gamma * np.linalg.norm(np.asarray(abs(k) @ pe) + np.asarray(abs(m) @ pe) * le, axis=0)
-    mode_res = np.maximum(rnorm[elastic] - rounding, 0.0) / (
-        le * np.linalg.norm(mphi[:, elastic], axis=0))
-    gram = phi.T @ mphi
-    orth = float(np.max(np.abs(gram - np.eye(lam.size))))
+    mode_res = np.maximum(q.residual[elastic] - q.rounding[elastic], 0.0) / (
+        lam[elastic] * q.m_phi_norm[elastic])
+    orth = float(np.max(np.abs(q.gram - np.eye(lam.size))))
     check = ModeCheck(stage, int(lam.size), float(res.max()),
                       float(mode_res.max()) if mode_res.size else 0.0, orth,
                       float(lam.min() / scale))
@@ -130,3 +142,25 @@ def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,
             f"{stage}: negative eigenvalue {lam.min():.3e} beyond round-off (indefinite K?)"
         )
     return check
+
+
+def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,
+                vectors: np.ndarray, omega2: np.ndarray, stage: str) -> ModeCheck:
+    """Verify eigenpairs of scipy/numpy matrices; raise :class:`EigenCheckError` naming
+    the stage on failure."""
+    phi = np.asarray(vectors)
+    lam = np.asarray(omega2)
+    if phi.ndim != 2 or phi.shape[1] != lam.size:
+        raise EigenCheckError(f"{stage}: {lam.size} eigenvalues for vectors of shape {phi.shape}")
+    if lam.size == 0:
+        return judge(stage, PairMeasures(lam, lam, lam, lam, lam, np.zeros((0, 0)), 1.0, 1.0))
+    kphi = np.asarray(k @ phi)
+    mphi = np.asarray(m @ phi)
+    gamma = _row_nnz(k) * np.finfo(float).eps
+    aphi = np.abs(phi)
+    rounding = gamma * np.linalg.norm(np.asarray(abs(k) @ aphi) + np.asarray(abs(m) @ aphi) * lam,
+                                      axis=0)
+    return judge(stage, PairMeasures(
+        omega2=lam, residual=np.linalg.norm(kphi - mphi * lam, axis=0),
+        phi_norm=np.linalg.norm(phi, axis=0), m_phi_norm=np.linalg.norm(mphi, axis=0),
+        rounding=rounding, gram=phi.T @ mphi, k_norm=norm1(k), m_norm=norm1(m)))

@@ -1,0 +1,1 @@
+"""Assemble: DOLFINx meshes and linear-elastic mass and stiffness operators."""

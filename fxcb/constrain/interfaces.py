@@ -1,0 +1,290 @@
+"""Interface nodes: joint surfaces tied to one node each, as a sparse projection.
+
+Each joint surface S (mesh nodes x_s) is represented by an interface node at x_n
+carrying the rigid-body DOFs q_n: (u_x, u_y, θ_z) in 2D, (u_x, u_y, u_z, θ_x, θ_y, θ_z)
+in 3D.  A rigid motion of the node moves a point x by
+
+    u(x) = R(x − x_n) q_n,   R(d) = [I, −[d]×]   (3D),   R(d) = [[1, 0, −d_y], [0, 1, d_x]] (2D)
+
+Two couplings, both written as u = T q̂ with q̂ = [kept DOFs; interface-node DOFs]:
+
+* ``rigid`` (RBE2-like): every surface DOF follows the node, u_s = R(x_s − x_n) q_n;
+  all surface DOFs become dependent.
+* ``averaging`` (RBE3-like): the node moves as the least-squares rigid fit of the
+  surface motion, q_n = G⁻¹ Σ_s R_sᵀ u_s with G = Σ_s R_sᵀ R_s (equal weights).  The
+  surface keeps its flexibility; nd pivot surface DOFs are eliminated to make q_n
+  independent coordinates: u_p = A_p⁻¹ (q_n − A_o u_o).
+
+Then K̂ = Tᵀ K T and M̂ = Tᵀ M T.  This module is numpy only: it describes T by its
+dependent rows; a backend assembles it (PETSc: in parallel, then PtAP).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+NODE_DOFS = {2: ("ux", "uy", "rz"), 3: ("ux", "uy", "uz", "rx", "ry", "rz")}
+COUPLINGS = ("rigid", "averaging")
+# Rank test of G = Σ RᵀR, relative to its largest eigenvalue (scale-free): below this
+# the surface cannot carry a rigid coupling.
+SINGULAR_RTOL = 1e-10
+
+
+def rigid_map(d: np.ndarray) -> np.ndarray:
+    """R(d) for offsets d (n, gdim) → (n, gdim, nd): the displacement of points at
+    x_n + d under a unit motion of each node DOF."""
+    n, gdim = d.shape
+    if gdim == 2:
+        r = np.zeros((n, 2, 3))
+        r[:, 0, 0] = r[:, 1, 1] = 1.0
+        r[:, 0, 2] = -d[:, 1]
+        r[:, 1, 2] = d[:, 0]
+        return r
+    r = np.zeros((n, 3, 6))
+    r[:, [0, 1, 2], [0, 1, 2]] = 1.0
+    # u = θ × d: u_x = θ_y d_z − θ_z d_y, u_y = θ_z d_x − θ_x d_z, u_z = θ_x d_y − θ_y d_x
+    r[:, 0, 4], r[:, 0, 5] = d[:, 2], -d[:, 1]
+    r[:, 1, 3], r[:, 1, 5] = -d[:, 2], d[:, 0]
+    r[:, 2, 3], r[:, 2, 4] = d[:, 1], -d[:, 0]
+    return r
+
+
+_MOTION_NAMES = {2: ("translation along x", "translation along y", "rotation about z"),
+                 3: ("translation along x", "translation along y", "translation along z",
+                     "rotation about x", "rotation about y", "rotation about z")}
+
+
+@dataclass(frozen=True)
+class InterfaceSurface:
+    """One joint surface.
+
+    Attributes:
+        name: the interface name (spec name or physical group).
+        coupling: 'rigid' or 'averaging'.
+        nodes: (n_s,) sorted global mesh-node indices on the surface.
+        coords: (n_s, gdim) their coordinates [m].
+        position: (gdim,) the interface node position x_n [m].
+    """
+
+    name: str
+    coupling: str
+    nodes: np.ndarray
+    coords: np.ndarray
+    position: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.coupling not in COUPLINGS:
+            raise ValueError(f"interfaces.{self.name}.coupling: {self.coupling!r} is not one of "
+                             f"{', '.join(COUPLINGS)}")
+        gdim = self.coords.shape[1]
+        g = self.gram()
+        lam, vec = np.linalg.eigh(g)
+        weak = lam <= SINGULAR_RTOL * lam.max()
+        if self.nodes.size == 0 or np.any(weak):
+            motion = _MOTION_NAMES[gdim][int(np.argmax(np.abs(vec[:, int(np.argmax(weak))])))] \
+                if self.nodes.size else "every motion"
+            raise ValueError(
+                f"interfaces.{self.name}: {self.nodes.size} mesh nodes are too few to carry a "
+                f"{self.coupling} coupling ({motion} is undetermined)"
+            )
+
+    @property
+    def gdim(self) -> int:
+        return int(self.coords.shape[1])
+
+    def gram(self) -> np.ndarray:
+        """G = Σ_s R_sᵀ R_s (nd × nd)."""
+        r = rigid_map(self.coords - self.position)
+        return np.einsum("sij,sik->jk", r, r)
+
+    def averaging_operator(self) -> np.ndarray:
+        """A (nd × n_s·gdim) with q_n = A u_s, u_s node-major (s, component)."""
+        r = rigid_map(self.coords - self.position)
+        a = np.linalg.solve(self.gram(), r.reshape(-1, r.shape[2]).T)
+        return a
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """u = T q̂: the projection from the coupled coordinates q̂ to the full DOFs.
+
+    q̂ holds the kept full DOFs (in increasing order) followed by the interface-node
+    DOFs (interface by interface, in NODE_DOFS order).
+
+    Attributes:
+        n_full: number of full DOFs (gdim per mesh node, dof = node · gdim + comp).
+        gdim: 2 or 3.
+        kept: (n_kept,) sorted full DOFs that remain coordinates (identity rows of T).
+        dependent: (n_dep,) sorted full DOFs expressed through others.
+        dep_rows, dep_cols, dep_vals: COO triplets of the dependent rows of T
+            (row = full DOF, col = index in q̂).
+        interfaces: the surfaces, in q̂ order.
+    """
+
+    n_full: int
+    gdim: int
+    kept: np.ndarray
+    dependent: np.ndarray
+    dep_rows: np.ndarray
+    dep_cols: np.ndarray
+    dep_vals: np.ndarray
+    interfaces: tuple[InterfaceSurface, ...]
+
+    @property
+    def node_dofs_per_interface(self) -> int:
+        return len(NODE_DOFS[self.gdim])
+
+    @property
+    def n_reduced(self) -> int:
+        return int(self.kept.size + self.node_dofs_per_interface * len(self.interfaces))
+
+    @property
+    def interface_offset(self) -> int:
+        """Index in q̂ of the first interface-node DOF."""
+        return int(self.kept.size)
+
+    def interface_dofs(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """q̂ indices of all interface-node DOFs and their labels ('O.ux', …)."""
+        nd = self.node_dofs_per_interface
+        idx = self.interface_offset + np.arange(nd * len(self.interfaces))
+        labels = tuple(f"{s.name}.{c}" for s in self.interfaces for c in NODE_DOFS[self.gdim])
+        return idx, labels
+
+    def label_index(self, label: str) -> int:
+        """q̂ index of an interface-node DOF named like 'A.uy'."""
+        idx, labels = self.interface_dofs()
+        try:
+            return int(idx[labels.index(label)])
+        except ValueError:
+            raise ValueError(f"reference.conditions: no interface DOF {label!r} "
+                             f"(have {', '.join(labels)})") from None
+
+    def matrix(self) -> sp.csr_matrix:
+        """T as a scipy sparse matrix, n_full × n_reduced (serial use and tests)."""
+        rows = np.concatenate([self.kept, self.dep_rows])
+        cols = np.concatenate([np.arange(self.kept.size), self.dep_cols])
+        vals = np.concatenate([np.ones(self.kept.size), self.dep_vals])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_full, self.n_reduced))
+
+
+def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface]) -> Coupling:
+    """Build T for the given surfaces (see the module docstring).
+
+    Raises:
+        ValueError: overlapping surfaces, or a surface that cannot carry its coupling.
+    """
+    surfaces = tuple(surfaces)
+    names = [s.name for s in surfaces]
+    if len(set(names)) != len(names):
+        raise ValueError(f"interfaces: a name is used twice in {names}")
+    for a in range(len(surfaces)):
+        for b in range(a + 1, len(surfaces)):
+            shared = np.intersect1d(surfaces[a].nodes, surfaces[b].nodes)
+            if shared.size:
+                raise ValueError(
+                    f"interfaces.{surfaces[b].name}: overlaps interface '{surfaces[a].name}' "
+                    f"({shared.size} shared mesh nodes); interfaces must be disjoint")
+    nd = len(NODE_DOFS[gdim])
+    comps = np.arange(gdim)
+    dependent_parts, pivot_info = [], []
+    for s in surfaces:
+        if s.gdim != gdim:
+            raise ValueError(f"interfaces.{s.name}: coordinates are {s.gdim}D, the mesh is {gdim}D")
+        dofs = (s.nodes[:, None] * gdim + comps[None, :]).ravel()
+        if s.coupling == "rigid":
+            dependent_parts.append(dofs)
+            pivot_info.append(None)
+        else:
+            a = s.averaging_operator()
+            _, _, perm = sla.qr(a, mode="economic", pivoting=True)
+            piv = np.sort(perm[:nd])
+            dependent_parts.append(dofs[piv])
+            pivot_info.append((a, piv, dofs))
+    dependent = np.sort(np.concatenate(dependent_parts)) if dependent_parts else np.zeros(0, np.int64)
+    kept = np.setdiff1d(np.arange(n_full, dtype=np.int64), dependent)
+
+    def col_of(full: np.ndarray) -> np.ndarray:
+        pos = np.searchsorted(kept, full)
+        if np.any(kept[np.minimum(pos, kept.size - 1)] != full):
+            raise ValueError("internal: a coupling refers to an eliminated DOF")
+        return pos
+
+    rows, cols, vals = [], [], []
+    for j, (s, info) in enumerate(zip(surfaces, pivot_info)):
+        node_cols = kept.size + j * nd + np.arange(nd)
+        if info is None:
+            r = rigid_map(s.coords - s.position)              # (n_s, gdim, nd)
+            dofs = (s.nodes[:, None] * gdim + comps[None, :]).ravel()
+            rows.append(np.repeat(dofs, nd))
+            cols.append(np.tile(node_cols, dofs.size))
+            vals.append(r.reshape(-1))
+        else:
+            a, piv, dofs = info
+            other = np.setdiff1d(np.arange(dofs.size), piv)
+            a_p_inv = np.linalg.inv(a[:, piv])                # nd × nd
+            coef_node = a_p_inv                                # u_p = A_p⁻¹ q_n − A_p⁻¹ A_o u_o
+            coef_other = -a_p_inv @ a[:, other]
+            for i_p, d in enumerate(dofs[piv]):
+                rows.append(np.full(nd + other.size, d))
+                cols.append(np.concatenate([node_cols, col_of(dofs[other])]))
+                vals.append(np.concatenate([coef_node[i_p], coef_other[i_p]]))
+    cat = (lambda x, dt: np.concatenate(x).astype(dt) if x else np.zeros(0, dt))
+    dep_rows, dep_cols, dep_vals = cat(rows, np.int64), cat(cols, np.int64), cat(vals, float)
+    order = np.lexsort((dep_cols, dep_rows))
+    return Coupling(n_full=n_full, gdim=gdim, kept=kept, dependent=dependent,
+                    dep_rows=dep_rows[order], dep_cols=dep_cols[order], dep_vals=dep_vals[order],
+                    interfaces=surfaces)
+
+
+def unconstrained_rigid_motions(positions: dict[str, np.ndarray], conditions: Sequence[str],
+                                gdim: int) -> list[str]:
+    """The rigid-body motions that the interface-node conditions leave free.
+
+    A rigid motion with translation t and rotation θ (about the origin) moves node n by
+    R(x_n) [t; θ]; the conditions fix some of those DOFs.  Returns a description of
+    each independent motion in the null space (empty: all rigid motion removed).
+    """
+    names = NODE_DOFS[gdim]
+    rows = []
+    for cond in conditions:
+        iface, _, comp = cond.partition(".")
+        if iface not in positions or comp not in names:
+            raise ValueError(f"reference.conditions: {cond!r} is not an interface DOF "
+                             f"({'/'.join(names)} of {', '.join(positions)})")
+        r = rigid_map(np.asarray(positions[iface], float)[None, :gdim])[0]  # motion of x_n
+        full = np.vstack([r, np.hstack([np.zeros((len(names) - gdim, gdim)),
+                                        np.eye(len(names) - gdim)])])
+        rows.append(full[names.index(comp)])
+    nd = len(names)
+    c = np.array(rows).reshape(-1, nd)
+    if c.shape[0]:
+        _, s, vt = np.linalg.svd(c)
+        rank = int(np.sum(s > 1e-10 * s.max())) if s.size else 0
+        null = vt[rank:]
+    else:
+        null = np.eye(nd)
+    return [_describe(v, gdim) for v in null]
+
+
+def _describe(v: np.ndarray, gdim: int) -> str:
+    ntr = gdim
+    t, th = v[:ntr], v[ntr:]
+    axes = "xyz"
+    if np.linalg.norm(th) < 1e-9 * np.linalg.norm(v):
+        k = int(np.argmax(np.abs(t)))
+        if abs(abs(t[k]) - np.linalg.norm(t)) < 1e-9:
+            return f"translation along {axes[k]}"
+        return f"translation along ({', '.join(f'{x:.3g}' for x in t / np.linalg.norm(t))})"
+    if gdim == 2:
+        # u = t + θ e_z × x vanishes at the pivot p: p = (t_y, −t_x)/θ ... (−θ p_y = −t_x)
+        p = np.array([t[1], -t[0]]) / th[0] * -1.0
+        return f"rotation about z through ({p[0]:.4g}, {p[1]:.4g})"
+    axis = th / np.linalg.norm(th)
+    k = int(np.argmax(np.abs(axis)))
+    p = np.cross(th, t) / float(th @ th)       # point on the axis (t = −θ × p)
+    name = axes[k] if abs(abs(axis[k]) - 1.0) < 1e-9 else "(" + ", ".join(f"{x:.3g}" for x in axis) + ")"
+    return f"rotation about {name} through ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})"
