@@ -11,7 +11,9 @@ Settings the paper does not state, chosen here and reported in the output:
   orthogonal modes, so that methods 1 and 2 span the same space;
 * k = 12 fixed-interface modes for every CB basis (twice the retained count; the
   convergence study shows the first six CB frequencies within 0.02 % of the
-  all-modes limit at this k);
+  all-modes limit at this k).  On the extended beam modes 12 and 13 of the
+  fixed-interface problem coincide, so 13 are kept (a truncation never splits a
+  repeated frequency);
 * a 600 N transverse load (−y) at node 7 (simply supported) or node 5 (extended),
   which reproduces the three converged displacements the paper gives.
 """
@@ -210,6 +212,7 @@ def run(n_fixed: int = N_FIXED) -> PaperRun:
         "dofs": n,
         "retained_modes": N_MODES,
         "fixed_interface_modes": n_fixed,
+        "fixed_interface_modes_kept": int(ext.improved_2.fixed_interface_omega2.size),
         "cb_boundary": {"simply_supported": "nodes 1, 13 (u, v, theta)",
                         "extended": "nodes 1, 9 (u, v, theta)"},
         "reference_conditions": {"simply_supported": "u1 = v1 = v13 = 0",

@@ -178,3 +178,15 @@ def test_models_are_frozen(beam):
     with pytest.raises(AttributeError):
         model.omega2 = None  # type: ignore[misc]
     assert sp.issparse(ref.matrix())
+
+
+def test_truncation_never_splits_a_repeated_frequency(beam):
+    """The extended beam's fixed-interface problem has a double eigenvalue (spans O–A
+    and A–end of equal stiffness ratio: modes 12 and 13 coincide to 1e-15).  k = 12
+    would pick an arbitrary vector of that pair; the cluster is kept whole instead."""
+    k, m, part, _ = _setup(beam)
+    model = reduce(k, m, "cb", partition=part, n_fixed=12)
+    lam = model.fixed_interface_omega2
+    assert lam.size == 13
+    assert abs(lam[12] - lam[11]) <= 1e-9 * lam[11]
+    assert reduce(k, m, "cb", partition=part, n_fixed=11).fixed_interface_omega2.size == 11

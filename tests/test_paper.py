@@ -115,7 +115,7 @@ def test_methods_1_and_2_agree(beam):
     for kk in (2, 6, 12):
         one = improved_cb_1(k, m, part, kk, ref)
         two = improved_cb_2(k, m, part, kk, ref)
-        assert one.omega2.size == two.omega2.size == 3 + kk
+        assert one.omega2.size == two.omega2.size == 3 + one.fixed_interface_omega2.size
         np.testing.assert_allclose(one.omega2, two.omega2, rtol=1e-8)
 
 

@@ -74,9 +74,12 @@ def render(tables: dict[str, Any], ref: dict[str, Any]) -> str:
             out.append(f"| {qty} | {basis} | {ps} | {value:.4e} | {rel} | {closed:.4e} |")
     out.append("")
     s = tables["settings"]
+    kept = s["fixed_interface_modes_kept"]
+    note = "" if kept == s["fixed_interface_modes"] else (
+        f" ({kept} kept on the extended beam, to keep a repeated frequency whole)")
     out.append(f"Settings: {s['elements']} elements ({s['dofs']} DOFs), "
                f"{s['retained_modes']} retained modes, k = {s['fixed_interface_modes']} "
-               "fixed-interface modes.")
+               f"fixed-interface modes{note}.")
     return "\n".join(out) + "\n"
 
 

@@ -40,6 +40,30 @@ RIGID_RTOL = 1e-8
 # σ₀ = −COARSE_SHIFT_RTOL ‖K‖₁/‖M‖₁.
 SHIFT_FRACTION = 1e-2
 COARSE_SHIFT_RTOL = 1e-4
+# Eigenvalues closer than this (relative) form one repeated eigenvalue: a truncation
+# never splits such a cluster, since any basis of it is an equally valid answer and a
+# split one would differ between solvers, runs and process counts.
+CLUSTER_RTOL = 1e-6
+# Extra pairs computed beyond a requested count, to see whether a cluster is split.
+CLUSTER_LOOKAHEAD = 4
+
+
+def complete_cluster(omega2: np.ndarray, count: int, scale: float) -> int:
+    """The smallest n ≥ ``count`` such that pairs n−1 and n are not one repeated
+    eigenvalue (|Δλ| > CLUSTER_RTOL · max(|λ|, RIGID_RTOL · scale)).
+
+    Raises:
+        ValueError: the cluster runs to the end of the computed pairs although more
+            exist (the caller computed too few).
+    """
+    lam = np.asarray(omega2)
+    n = count
+    while 0 < n < lam.size:
+        ref = max(abs(lam[n - 1]), abs(lam[n]), RIGID_RTOL * scale)
+        if lam[n] - lam[n - 1] > CLUSTER_RTOL * ref:
+            return n
+        n += 1
+    return n
 
 
 class Factor(Protocol):

@@ -12,7 +12,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from fxcb.constrain import ConstraintBasis, Partition, ReferenceConditions
-from fxcb.reduce.eigen import SCIPY, Backend, Matrix
+from fxcb.reduce.eigen import (
+    CLUSTER_LOOKAHEAD,
+    SCIPY,
+    Backend,
+    EigenPairs,
+    Matrix,
+    complete_cluster,
+)
 from fxcb.reduce.model import Method, ReducedModel
 from fxcb.reduce.verify import ModeCheck, check_modes
 
@@ -55,8 +62,16 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
             f"reduction.fixed_interface_modes: {n_fixed} requested, but there are "
             f"{partition.n_interior} interior DOFs"
         )
-    sf = backend.static_and_fixed_modes(k, m, partition, n_fixed)
-    return CBParts(partition, sf.static, sf.pairs.vectors, sf.pairs.omega2, sf.check, sf.row_range)
+    ask = min(n_fixed + CLUSTER_LOOKAHEAD, partition.n_interior) if n_fixed else 0
+    sf = backend.static_and_fixed_modes(k, m, partition, ask)
+    lam = sf.pairs.omega2
+    keep = complete_cluster(lam, n_fixed, float(np.abs(lam).max()) if lam.size else 1.0)
+    if keep == ask and ask < partition.n_interior and n_fixed:
+        raise ValueError(
+            f"reduction.fixed_interface_modes: mode {n_fixed} lies in a cluster of repeated "
+            f"frequencies wider than {CLUSTER_LOOKAHEAD} modes; request {ask} or more")
+    return CBParts(partition, sf.static, sf.pairs.vectors[:, :keep], lam[:keep], sf.check,
+                   sf.row_range)
 
 
 def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
@@ -66,9 +81,10 @@ def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
     count = n if count is None else count
     if not 0 < count <= n:
         raise ValueError(f"reduction.modes: {count} requested, the reduced basis has {n}")
-    pairs = backend.dense_modes(k_hat, m_hat, count)
+    pairs = backend.dense_modes(k_hat, m_hat, n)
     check = check_modes(k_hat, m_hat, pairs.vectors, pairs.omega2, "second-stage")
-    return pairs.omega2, pairs.vectors, check
+    keep = complete_cluster(pairs.omega2, count, float(np.abs(pairs.omega2).max()))
+    return pairs.omega2[:keep], pairs.vectors[:, :keep], check
 
 
 def normal_modes(k: Matrix, m: Matrix, n_modes: int,
@@ -86,7 +102,14 @@ def normal_modes(k: Matrix, m: Matrix, n_modes: int,
             f"reduction.modes: {n_modes} requested, but the constrained problem has "
             f"{n_r} DOFs"
         )
-    pairs = backend.lowest_modes(k_r, m_r, n_modes, shift=None)
+    ask = min(n_modes + CLUSTER_LOOKAHEAD, n_r)
+    pairs = backend.lowest_modes(k_r, m_r, ask, shift=None)
+    keep = complete_cluster(pairs.omega2, n_modes, float(np.abs(pairs.omega2).max()))
+    if keep == ask and ask < n_r:
+        raise ValueError(f"reduction.modes: mode {n_modes} lies in a cluster of repeated "
+                         f"frequencies wider than {CLUSTER_LOOKAHEAD} modes; request {ask} or more")
+    pairs = EigenPairs(pairs.omega2[:keep], pairs.vectors[:, :keep])
+    n_modes = keep
     check = backend.check(k_r, m_r, pairs.vectors, pairs.omega2, "normal-modes")
     phi = backend.expand(basis, pairs.vectors, k)
     return ReducedModel(

@@ -1,0 +1,330 @@
+"""PETSc/SLEPc backend: the only module of fxcb that imports petsc4py and slepc4py.
+
+* factorisations: MUMPS Cholesky (default) or LU through a KSP of type ``preonly``;
+  the K_ii factorisation serves the static constraint modes and, through
+  ``ST.setKSP``, the shift-invert fixed-interface eigen solve (factorise once);
+* eigen solves: SLEPc Krylov–Schur, shift-and-invert; free-free problems about a
+  small negative shift (never MUMPS null-pivot detection);
+* second stage: SLEPc's LAPACK solver on the replicated reduced pencil;
+* index sets hold owned indices only (ghost indices would enlarge submatrices);
+* dense blocks are numpy arrays of the locally owned rows.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+from mpi4py import MPI
+from petsc4py import PETSc
+from slepc4py import SLEPc
+
+from fxcb.reduce.eigen import (
+    COARSE_SHIFT_RTOL,
+    EigenPairs,
+    StaticAndFixed,
+    _check_count,
+    free_free_shift,
+    hybrid_dense_modes,
+    ritz_rows,
+)
+from fxcb.reduce.verify import EigenCheckError, ModeCheck, PairMeasures, judge
+
+if TYPE_CHECKING:
+    from fxcb.constrain import ConstraintBasis, Partition
+    from fxcb.constrain.interfaces import Coupling
+    from fxcb.reduce.methods import CBParts
+
+SOLVERS = {"mumps-cholesky": "cholesky", "mumps-lu": "lu"}
+# Krylov–Schur convergence tolerance (relative to |θ|, SLEPc's default measure); the
+# residual checks of verify.py judge the result independently.
+EPS_TOL = 1e-12
+
+
+def _comm(a: Any) -> MPI.Comm:
+    return a.getComm().tompi4py()
+
+
+def _allsum(comm: MPI.Comm, x: np.ndarray) -> np.ndarray:
+    out = np.empty_like(x)
+    comm.Allreduce(np.ascontiguousarray(x), out, op=MPI.SUM)
+    return out
+
+
+def owned_is(a: Any, indices: np.ndarray, columns: bool = False) -> Any:
+    """IS of the global ``indices`` that lie in this process's row (or column) range."""
+    lo, hi = a.getOwnershipRangeColumn() if columns else a.getOwnershipRange()
+    idx = np.asarray(indices, dtype=PETSc.IntType)
+    local = idx[(idx >= lo) & (idx < hi)]
+    return PETSc.IS().createGeneral(local, comm=a.getComm())
+
+
+def from_scipy(a: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> Any:
+    """A PETSc AIJ matrix from a scipy sparse matrix held on every process (tests and
+    small problems): each process inserts its block of rows."""
+    import scipy.sparse as sp
+
+    csr = sp.csr_matrix(a)
+    n = csr.shape[0]
+    mat = PETSc.Mat().createAIJ(size=((PETSc.DECIDE, n), (PETSc.DECIDE, n)), comm=comm)
+    mat.setPreallocationNNZ(int(np.diff(csr.indptr).max()) if n else 1)
+    lo, hi = mat.getOwnershipRange()
+    block = csr[lo:hi]
+    mat.setValuesCSR(block.indptr.astype(PETSc.IntType), block.indices.astype(PETSc.IntType),
+                     block.data)
+    mat.assemble()
+    return mat
+
+
+def coupling_matrix(coupling: "Coupling", like: Any) -> Any:
+    """T (n_full × n_reduced) of an interface coupling, with the row layout of the
+    operator ``like`` and columns [kept DOFs of each process | interface-node DOFs on
+    the last process]."""
+    comm = _comm(like)
+    lo, hi = like.getOwnershipRange()
+    kept = coupling.kept
+    mine = (kept >= lo) & (kept < hi)
+    n_cols_local = int(mine.sum())
+    if comm.rank == comm.size - 1:
+        n_cols_local += coupling.n_reduced - kept.size
+    t = PETSc.Mat().createAIJ(size=((hi - lo, coupling.n_full), (n_cols_local, coupling.n_reduced)),
+                              comm=like.getComm())
+    rows_dep = (coupling.dep_rows >= lo) & (coupling.dep_rows < hi)
+    dr, dc, dv = coupling.dep_rows[rows_dep], coupling.dep_cols[rows_dep], coupling.dep_vals[rows_dep]
+    kept_rows = kept[mine]
+    nnz = np.ones(hi - lo, dtype=PETSc.IntType)
+    if dr.size:
+        counts = np.bincount(dr - lo, minlength=hi - lo)
+        nnz = np.where(counts > 0, counts, 1).astype(PETSc.IntType)
+    t.setPreallocationNNZ((nnz, nnz))
+    t.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
+    for r, c in zip(kept_rows, np.flatnonzero(mine)):
+        t.setValue(int(r), int(c), 1.0)
+    if dr.size:
+        starts = np.flatnonzero(np.r_[True, dr[1:] != dr[:-1]])
+        ends = np.r_[starts[1:], dr.size]
+        for s0, e0 in zip(starts, ends):
+            t.setValues([int(dr[s0])], dc[s0:e0].astype(PETSc.IntType), dv[s0:e0])
+    t.assemble()
+    return t
+
+
+def couple_operators(k: Any, m: Any, coupling: "Coupling") -> tuple[Any, Any, Any]:
+    """K̂ = Tᵀ K T and M̂ = Tᵀ M T by PtAP; returns (K̂, M̂, T)."""
+    t = coupling_matrix(coupling, k)
+    return k.PtAP(t), m.PtAP(t), t
+
+
+def _abs_copy(a: Any) -> Any:
+    ai, aj, av = a.getValuesCSR()
+    b = PETSc.Mat().createAIJ(size=a.getSizes(), csr=(ai, aj, np.abs(av)), comm=a.getComm())
+    b.assemble()
+    return b
+
+
+def _vec(a: Any, local: np.ndarray) -> Any:
+    v = a.createVecRight()
+    v.setArray(np.ascontiguousarray(local))
+    return v
+
+
+def _matmul(a: Any, x: np.ndarray) -> np.ndarray:
+    """A X for local rows X (n_local × m) → local rows of A X."""
+    xv, yv = a.createVecRight(), a.createVecLeft()
+    out = np.empty((yv.getLocalSize(), x.shape[1]))
+    for j in range(x.shape[1]):
+        xv.setArray(np.ascontiguousarray(x[:, j]))
+        a.mult(xv, yv)
+        out[:, j] = yv.getArray()
+    return out
+
+
+class PetscBackend:
+    """Distributed PETSc/SLEPc implementation of :class:`fxcb.reduce.eigen.Backend`."""
+
+    name = "petsc"
+
+    def __init__(self, solver: str = "mumps-cholesky", comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+        if solver not in SOLVERS:
+            raise ValueError(f"reduction.solver: {solver!r} is not one of {', '.join(SOLVERS)}")
+        self.solver = solver
+        self.comm = comm
+
+    # -- sizes and layouts -------------------------------------------------------
+    def size(self, a: Any) -> int:
+        rows, cols = a.getSize()
+        if rows != cols:
+            raise ValueError(f"matrix of size {rows} × {cols} is not square")
+        return int(rows)
+
+    def project(self, a: Any, basis: "ConstraintBasis") -> Any:
+        if not basis.is_selection:
+            raise ValueError("reference: general linear conditions are not supported by the "
+                             "PETSc backend; use named interface DOFs or mean-axis")
+        iset = owned_is(a, basis.kept)
+        return a.createSubMatrix(iset, iset)
+
+    def expand(self, basis: "ConstraintBasis", x: np.ndarray, full: Any) -> np.ndarray:
+        lo, hi = full.getOwnershipRange()
+        kept = basis.kept
+        local = kept[(kept >= lo) & (kept < hi)] - lo
+        out = np.zeros((hi - lo, x.shape[1]))
+        out[local] = x
+        return out
+
+    # -- factorisation and eigen solves -------------------------------------------
+    def factorize(self, a: Any, prefix: str = "fxcb_") -> Any:
+        """A KSP (preonly + MUMPS) holding the factorisation of ``a``."""
+        ksp = PETSc.KSP().create(comm=a.getComm())
+        ksp.setOptionsPrefix(prefix)
+        ksp.setOperators(a)
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        pc = ksp.getPC()
+        pc.setType(SOLVERS[self.solver])
+        pc.setFactorSolverType("mumps")
+        ksp.setFromOptions()
+        ksp.setUp()
+        return ksp
+
+    def _eps(self, k: Any, m: Any, count: int, shift: float, ksp: Any | None,
+             tol: float = EPS_TOL) -> EigenPairs:
+        n_local = k.getLocalSize()[0]
+        if count == 0:
+            return EigenPairs(np.zeros(0), np.zeros((n_local, 0)))
+        eps = SLEPc.EPS().create(comm=k.getComm())
+        eps.setOperators(k, m)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+        eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+        eps.setDimensions(count, PETSc.DECIDE)
+        eps.setTarget(shift)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
+        eps.setTolerances(tol, 2000)
+        st = eps.getST()
+        st.setType(SLEPc.ST.Type.SINVERT)
+        st.setShift(shift)
+        st.setKSP(ksp if ksp is not None else self.factorize(
+            _shifted(k, m, shift), prefix="fxcb_shift_"))
+        eps.solve()
+        nconv = eps.getConverged()
+        if nconv < count:
+            raise EigenCheckError(f"SLEPc converged {nconv} of {count} requested eigenpairs")
+        vr = k.createVecRight()
+        lam = np.empty(nconv)
+        vecs = np.empty((n_local, nconv))
+        for j in range(nconv):
+            lam[j] = eps.getEigenpair(j, vr).real
+            vecs[:, j] = vr.getArray()
+        order = np.argsort(lam)[:count]
+        return EigenPairs(lam[order], self._m_orthonormalize(vecs[:, order], m))
+
+    def _m_orthonormalize(self, v: np.ndarray, m: Any) -> np.ndarray:
+        import scipy.linalg as sla
+
+        gram = _allsum(_comm(m), v.T @ _matmul(m, v))
+        chol = np.linalg.cholesky(0.5 * (gram + gram.T))
+        return sla.solve_triangular(chol, v.T, lower=True).T
+
+    def lowest_modes(self, k: Any, m: Any, count: int, shift: float | None = 0.0,
+                     factor: Any | None = None) -> EigenPairs:
+        n = self.size(k)
+        _check_count(count, n)
+        if shift is None:
+            scale = k.norm(PETSc.NormType.NORM_1) / m.norm(PETSc.NormType.NORM_1)
+            coarse = self._eps(k, m, count, -COARSE_SHIFT_RTOL * scale, None, tol=1e-6)
+            shift, factor = free_free_shift(coarse.omega2, scale), None
+        return self._eps(k, m, count, shift, factor)
+
+    def static_and_fixed_modes(self, k: Any, m: Any, partition: "Partition",
+                               n_fixed: int) -> StaticAndFixed:
+        is_i = owned_is(k, partition.interior)
+        is_b = owned_is(k, partition.boundary, columns=True)
+        k_ii = k.createSubMatrix(is_i, is_i)
+        m_ii = m.createSubMatrix(is_i, is_i)
+        ksp = self.factorize(k_ii, prefix="fxcb_kii_")
+        n_i_local = k_ii.getLocalSize()[0]
+        nb = partition.n_boundary
+        static = np.zeros((n_i_local, nb))
+        if nb:
+            k_ib = k.createSubMatrix(is_i, is_b)
+            x, rhs = k_ii.createVecRight(), k_ii.createVecLeft()
+            col = k_ib.createVecLeft()
+            for j in range(nb):
+                k_ib.getColumnVector(j, col)
+                rhs.setArray(-col.getArray())
+                ksp.solve(rhs, x)
+                static[:, j] = x.getArray()
+        pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
+        check = self.check(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
+        return StaticAndFixed(static, pairs, check, k.getOwnershipRange())
+
+    def ritz(self, parts: "CBParts") -> np.ndarray:
+        return ritz_rows(parts)
+
+    def galerkin(self, a: Any, phi: np.ndarray) -> np.ndarray:
+        r = _allsum(_comm(a), phi.T @ _matmul(a, phi))
+        return 0.5 * (r + r.T)
+
+    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int) -> EigenPairs:
+        """SLEPc's LAPACK solver on the replicated pencil, solved on rank 0 and
+        broadcast so that every process holds the same N."""
+        pairs = None
+        if self.comm.rank == 0:
+            pairs = hybrid_dense_modes(np.asarray(k), np.asarray(m), count, _slepc_gep)
+        return self.comm.bcast(pairs, root=0)
+
+    def check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
+              stage: str) -> ModeCheck:
+        comm = _comm(k)
+        lam = np.asarray(omega2)
+        kphi, mphi = _matmul(k, vectors), _matmul(m, vectors)
+        ak, am = _abs_copy(k), _abs_copy(m)
+        aphi = np.abs(vectors)
+        ai = k.getValuesCSR()[0]
+        row_nnz = comm.allreduce(int(np.diff(ai).max()) if ai.size > 1 else 1, op=MPI.MAX)
+        gamma = row_nnz * np.finfo(float).eps
+        sq = np.vstack([
+            ((kphi - mphi * lam) ** 2).sum(axis=0),
+            (vectors**2).sum(axis=0),
+            (mphi**2).sum(axis=0),
+            ((_matmul(ak, aphi) + _matmul(am, aphi) * lam) ** 2).sum(axis=0),
+        ])
+        sq = np.sqrt(_allsum(comm, sq))
+        gram = _allsum(comm, vectors.T @ mphi)
+        return judge(stage, PairMeasures(
+            omega2=lam, residual=sq[0], phi_norm=sq[1], m_phi_norm=sq[2],
+            rounding=gamma * sq[3], gram=gram,
+            k_norm=k.norm(PETSc.NormType.NORM_1), m_norm=m.norm(PETSc.NormType.NORM_1)))
+
+
+
+def _shifted(k: Any, m: Any, shift: float) -> Any:
+    a = k.duplicate(copy=True)
+    if shift != 0.0:
+        a.axpy(-shift, m, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+    return a
+
+
+def _slepc_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenpairs lo..hi of the dense pencil A x = λ B x (B SPD) with SLEPc's LAPACK
+    solver on one process."""
+    n = a.shape[0]
+    am = PETSc.Mat().createDense((n, n), array=np.array(a, dtype=float, order="F"), comm=PETSc.COMM_SELF)
+    bm = PETSc.Mat().createDense((n, n), array=np.array(b, dtype=float, order="F"), comm=PETSc.COMM_SELF)
+    am.assemble()
+    bm.assemble()
+    eps = SLEPc.EPS().create(comm=PETSc.COMM_SELF)
+    eps.setOperators(am, bm)
+    eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+    eps.setType(SLEPc.EPS.Type.LAPACK)
+    eps.setDimensions(n, PETSc.DECIDE)
+    eps.solve()
+    nconv = eps.getConverged()
+    if nconv < n:
+        raise EigenCheckError(f"second stage: SLEPc LAPACK converged {nconv} of {n} pairs")
+    vr = am.createVecRight()
+    lam = np.empty(n)
+    vec = np.empty((n, n))
+    for j in range(n):
+        lam[j] = eps.getEigenpair(j, vr).real
+        vec[:, j] = vr.getArray()
+    order = np.argsort(lam)[lo:hi + 1]
+    return lam[order], vec[:, order]

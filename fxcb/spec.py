@@ -1,0 +1,949 @@
+"""The component spec: a TOML file parsed and validated into frozen dataclasses.
+
+A spec describes one flexible component: its geometry, mesh, material, the interfaces
+(joints) where it connects to the multibody model, the reference conditions that
+remove rigid-body motion from the deformation (paper Eq. 6), the reduction method
+and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]``,
+``[reference]`` and, usually, ``[interfaces.*]`` is optional)::
+
+    name = "extended_rod3d"            # default: the file stem
+
+    [units]
+    system = "SI"                      # "SI" (default) or "mm-t-s"
+
+    [geometry]
+    kind = "rod3d"                     # rod2d | rod3d | conrod2d | conrod3d | file
+    length = 0.4572                    # every other key is a parameter of the kind
+    radius = "3.175 mm"
+
+    [mesh]
+    size = 3.175e-3                    # target element size (length, > 0)
+    order = 2                          # 1 or 2 (default 2)
+
+    [material]
+    youngs_modulus = "206.8 GPa"
+    poissons_ratio = 0.3               # strictly inside (-1, 0.5)
+    density = "7840 kg/m^3"
+
+    [interfaces.O]                     # one sub-table per interface
+    at = [0.0, 0.0, 0.0]               # a point ... or group = "physical_group"
+    coupling = "rigid"                 # rigid (default) | averaging
+    # node = [0, 0, 0]                 # interface node; default: surface centroid
+
+    [reference]
+    conditions = ["O.ux", "O.uy"]      # <INTERFACE>.<DOF>, or the string "mean-axis"
+
+    [reduction]
+    method = "improved-cb-2"           # normal-modes | cb | cb-orthogonal |
+                                       # improved-cb-1 | improved-cb-2 (default)
+    fixed_interface_modes = 20         # >= 0 (default 20)
+    modes = 12                         # retained modes, > 0 (default: see below)
+    solver = "mumps-cholesky"          # or "mumps-lu"
+
+    [output]
+    file = "results/extended_rod3d.h5" # default results/<name>.h5
+    points = [[0.1524, 0, 0]]          # output points (default none)
+    xdmf = true                        # also write XDMF for ParaView (default true)
+
+Geometry parameters per kind (all lengths; omitted ones take the geometry builder's
+defaults, except ``path``, which ``file`` requires)::
+
+    rod2d     length, height, thickness
+    rod3d     length, radius
+    conrod2d  centre_distance, small_hole_radius, small_boss_radius,
+    conrod3d  big_hole_radius, big_boss_radius, shank_width, thickness
+    file      path   (a mesh/CAD file; relative paths are resolved against the spec
+                      file's directory and stored absolute)
+
+Units and their conversion
+--------------------------
+A dimensional quantity (geometry lengths, ``mesh.size``, coordinates of ``at``,
+``node`` and ``output.points``, ``youngs_modulus``, ``density``) is either a plain
+number, taken to be in the spec's unit system, or a string ``"<number> <unit>"``
+converted into that system. The unit table is small and explicit (case-sensitive)::
+
+    length    m = 1, cm = 1e-2, mm = 1e-3, um = 1e-6                   [m]
+    pressure  Pa = 1, kPa = 1e3, MPa = 1e6, GPa = 1e9, N/mm^2 = 1e6   [Pa]
+    density   kg/m^3 = 1, g/cm^3 = 1e3, t/mm^3 = 1e12                 [kg/m^3]
+
+and the unit systems are
+
+    SI        m,  Pa,  kg/m^3   (and N, kg, s)
+    mm-t-s    mm, MPa, t/mm^3   (and N, tonne, s: 1 mm = 1e-3 m, 1 MPa = 1e6 Pa,
+                                 1 t/mm^3 = 1e12 kg/m^3)
+
+so a string value is ``number × 10^(e_unit − e_system)``, e.g. ``"457.2 mm"`` is
+0.4572 in SI and 457.2 in mm-t-s, ``"206.8 GPa"`` is 2.068e11 in SI and 206800 in
+mm-t-s, ``"7840 kg/m^3"`` is 7840 in SI and 7.84e-9 in mm-t-s. All factors are powers
+of ten and the scaling is done in decimal arithmetic, so ``"457.2 mm"`` gives exactly
+the float ``0.4572``. A unit of the wrong dimension, an unknown unit or a number
+without a unit in a string is an error ("wrong units"). Poisson's ratio, integers and
+flags are plain values only. Parsed values are stored in the spec's unit system.
+
+Reference conditions
+--------------------
+``"<INTERFACE>.<DOF>"`` with DOF in ux, uy, uz, rx, ry, rz (2D kinds: ux, uy, rz; the
+dimension of a ``file`` geometry is not known here, so all six are accepted), naming
+an existing interface, without duplicates; or ``conditions = "mean-axis"`` (free-free,
+mean-axis frame). At least one interface is required, except for ``normal-modes`` with
+``"mean-axis"``.
+
+``reduction.modes`` is optional: ``None`` means ``normal-modes`` computes
+:data:`NORMAL_MODES_DEFAULT_MODES` (10) modes and the CB methods keep all of theirs;
+:attr:`ReductionSpec.retained_modes` applies that rule.
+
+Errors
+------
+Every problem raises :class:`SpecError`, a ``ValueError`` whose one-line message starts
+with the dotted key (``material.poissons_ratio: must lie strictly between -1 and 0.5,
+got 0.5``; array elements as ``output.points[1][0]``, conditions as
+``reference.conditions[2]``) or, for unreadable files, with the file name. Unknown keys
+and names get a suggestion from :func:`difflib.get_close_matches`. When the spec came
+from a file, the message ends with ``[<file>]``.
+"""
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import difflib
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass
+from decimal import Decimal
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+__all__ = [
+    "SpecError",
+    "ComponentSpec",
+    "GeometrySpec",
+    "MeshSpec",
+    "MaterialSpec",
+    "InterfaceSpec",
+    "ReferenceSpec",
+    "ReductionSpec",
+    "OutputSpec",
+    "UnitsSpec",
+    "load",
+    "parse",
+    "default_spec_path",
+    "with_overrides",
+    "to_dict",
+    "GEOMETRY_KINDS",
+    "GEOMETRY_PARAMS",
+    "METHODS",
+    "COUPLINGS",
+    "SOLVERS",
+    "UNIT_SYSTEMS",
+    "DOFS_2D",
+    "DOFS_3D",
+    "MEAN_AXIS",
+    "NORMAL_MODES_DEFAULT_MODES",
+]
+
+# --------------------------------------------------------------------------- schema
+
+_CONROD_PARAMS = (
+    "centre_distance",
+    "small_hole_radius",
+    "small_boss_radius",
+    "big_hole_radius",
+    "big_boss_radius",
+    "shank_width",
+    "thickness",
+)
+GEOMETRY_PARAMS: dict[str, tuple[str, ...]] = {
+    "rod2d": ("length", "height", "thickness"),
+    "rod3d": ("length", "radius"),
+    "conrod2d": _CONROD_PARAMS,
+    "conrod3d": _CONROD_PARAMS,
+    "file": ("path",),
+}
+GEOMETRY_KINDS: tuple[str, ...] = tuple(GEOMETRY_PARAMS)
+_GEOMETRY_DIM: dict[str, int | None] = {
+    "rod2d": 2, "rod3d": 3, "conrod2d": 2, "conrod3d": 3, "file": None,
+}
+_REQUIRED_PARAMS: dict[str, tuple[str, ...]] = {"file": ("path",)}
+
+METHODS = ("normal-modes", "cb", "cb-orthogonal", "improved-cb-1", "improved-cb-2")
+COUPLINGS = ("rigid", "averaging")
+SOLVERS = ("mumps-cholesky", "mumps-lu")
+UNIT_SYSTEMS = ("SI", "mm-t-s")
+DOFS_3D = ("ux", "uy", "uz", "rx", "ry", "rz")
+DOFS_2D = ("ux", "uy", "rz")
+MEAN_AXIS = "mean-axis"
+NORMAL_MODES_DEFAULT_MODES = 10
+INTERFACE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+_TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
+             "reference", "reduction", "output")
+_TABLE_KEYS: dict[str, tuple[str, ...]] = {
+    "units": ("system",),
+    "mesh": ("size", "order"),
+    "material": ("youngs_modulus", "poissons_ratio", "density"),
+    "reference": ("conditions",),
+    "reduction": ("method", "fixed_interface_modes", "modes", "solver"),
+    "output": ("file", "points", "xdmf"),
+}
+_INTERFACE_KEYS = ("group", "at", "coupling", "node")
+
+# unit -> (dimension, power of ten of the unit in SI)
+_UNITS: dict[str, tuple[str, int]] = {
+    "m": ("length", 0),
+    "cm": ("length", -2),
+    "mm": ("length", -3),
+    "um": ("length", -6),
+    "Pa": ("pressure", 0),
+    "kPa": ("pressure", 3),
+    "MPa": ("pressure", 6),
+    "GPa": ("pressure", 9),
+    "N/mm^2": ("pressure", 6),
+    "kg/m^3": ("density", 0),
+    "g/cm^3": ("density", 3),
+    "t/mm^3": ("density", 12),
+}
+# unit system -> dimension -> power of ten of the system's unit in SI
+_SYSTEM_EXP: dict[str, dict[str, int]] = {
+    "SI": {"length": 0, "pressure": 0, "density": 0},
+    "mm-t-s": {"length": -3, "pressure": 6, "density": 12},
+}
+_EXAMPLE = {"length": "3 mm", "pressure": "206.8 GPa", "density": "7840 kg/m^3"}
+_QUANTITY = re.compile(
+    r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*")
+
+
+# --------------------------------------------------------------------------- errors
+
+class SpecError(ValueError):
+    """Invalid spec. The one-line message starts with the dotted key (``key``) or,
+    when the file itself is the problem, with the file name (``key`` is None).
+    ``source`` is the spec file (or ``"<spec>"``)."""
+
+    def __init__(self, message: str, key: str | None = None,
+                 source: str | None = None) -> None:
+        super().__init__(message)
+        self.key = key
+        self.source = source
+
+
+def _suggest(word: str, choices: Sequence[str], list_all: bool = True) -> str:
+    """' (did you mean 'x'?)' for the nearest choice (case-insensitive), else the list
+    of valid choices."""
+    choices = list(choices)
+    lower: dict[str, str] = {}
+    for c in choices:
+        lower.setdefault(c.lower(), c)
+    match = difflib.get_close_matches(str(word).lower(), list(lower), n=1, cutoff=0.6)
+    if match:
+        return f" (did you mean {lower[match[0]]!r}?)"
+    if list_all and choices:
+        return f" (valid: {', '.join(choices)})"
+    return ""
+
+
+def _tname(v: Any) -> str:
+    if isinstance(v, bool):
+        return "boolean"
+    if isinstance(v, int):
+        return "integer"
+    if isinstance(v, float):
+        return "float"
+    if isinstance(v, str):
+        return "string"
+    if isinstance(v, Mapping):
+        return "table"
+    if isinstance(v, (list, tuple)):
+        return "array"
+    if isinstance(v, (_dt.date, _dt.time)):
+        return "datetime"
+    return type(v).__name__
+
+
+def _show(v: Any) -> str:
+    """Short description of a bad value for messages."""
+    if isinstance(v, (Mapping, list, tuple)):
+        return _tname(v)
+    text = repr(v)
+    if len(text) > 40:
+        text = text[:37] + "..."
+    return f"{_tname(v)} {text}"
+
+
+def _is_array(v: Any) -> bool:
+    return isinstance(v, (list, tuple))
+
+
+# --------------------------------------------------------------------------- dataclasses
+
+@dataclass(frozen=True)
+class GeometrySpec:
+    """Geometry kind and its parameters (lengths in the spec's unit system; ``path``
+    of a ``file`` geometry absolute)."""
+
+    kind: str
+    params: tuple[tuple[str, float | str], ...] = ()
+
+    _MISSING = object()
+
+    def param(self, name: str, default: Any = _MISSING) -> float | str:
+        """Value of parameter ``name``; ``default`` (or KeyError) when not given."""
+        for key, value in self.params:
+            if key == name:
+                return value
+        if default is not GeometrySpec._MISSING:
+            return default
+        raise KeyError(f"geometry.{name}: not given for kind {self.kind!r} "
+                       f"(given: {', '.join(k for k, _ in self.params) or 'none'})")
+
+    def as_dict(self) -> dict[str, float | str]:
+        return dict(self.params)
+
+    @property
+    def dim(self) -> int | None:
+        """2 or 3; None for ``file`` (not known before the mesh is read)."""
+        return _GEOMETRY_DIM[self.kind]
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    size: float
+    order: int = 2
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    youngs_modulus: float
+    poissons_ratio: float
+    density: float
+
+
+@dataclass(frozen=True)
+class InterfaceSpec:
+    """A joint: the surface of physical group ``group``, or the cut/surface at point
+    ``at``; coupled to one interface node (``node``, default the surface centroid)."""
+
+    name: str
+    group: str | None = None
+    at: tuple[float, ...] | None = None
+    coupling: str = "rigid"
+    node: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """Reference conditions: a tuple of ``"<INTERFACE>.<DOF>"`` strings, or the string
+    ``"mean-axis"`` (free-free, mean-axis frame)."""
+
+    conditions: tuple[str, ...] | str
+
+    @property
+    def mean_axis(self) -> bool:
+        return self.conditions == MEAN_AXIS
+
+    def nodal(self) -> tuple[tuple[str, str], ...]:
+        """((interface, dof), ...) for nodal conditions; () for mean-axis."""
+        if self.mean_axis:
+            return ()
+        return tuple(tuple(c.split(".", 1)) for c in self.conditions)  # type: ignore[misc]
+
+
+@dataclass(frozen=True)
+class ReductionSpec:
+    method: str = "improved-cb-2"
+    fixed_interface_modes: int = 20
+    modes: int | None = None
+    solver: str = "mumps-cholesky"
+
+    @property
+    def retained_modes(self) -> int | None:
+        """``modes``, or 10 for normal-modes when not given (None: CB keeps all)."""
+        if self.modes is None and self.method == "normal-modes":
+            return NORMAL_MODES_DEFAULT_MODES
+        return self.modes
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    file: str
+    points: tuple[tuple[float, ...], ...] = ()
+    xdmf: bool = True
+
+
+@dataclass(frozen=True)
+class UnitsSpec:
+    system: str = "SI"
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    name: str
+    geometry: GeometrySpec
+    mesh: MeshSpec
+    material: MaterialSpec
+    interfaces: tuple[InterfaceSpec, ...]
+    reference: ReferenceSpec
+    reduction: ReductionSpec
+    output: OutputSpec
+    units: UnitsSpec
+    source: str = "<spec>"
+
+    def interface(self, name: str) -> InterfaceSpec:
+        for i in self.interfaces:
+            if i.name == name:
+                return i
+        raise KeyError(f"interfaces.{name}: no such interface"
+                       + _suggest(name, [i.name for i in self.interfaces]))
+
+    @property
+    def dim(self) -> int | None:
+        """Spatial dimension: from the geometry kind, or for ``file`` from the points
+        given in the spec (None when there are none)."""
+        if self.geometry.dim is not None:
+            return self.geometry.dim
+        for p in self._points():
+            return len(p)
+        return None
+
+    def _points(self):
+        for i in self.interfaces:
+            if i.at is not None:
+                yield i.at
+            if i.node is not None:
+                yield i.node
+        yield from self.output.points
+
+
+# --------------------------------------------------------------------------- parser
+
+class _Parser:
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.from_file = not (source.startswith("<") and source.endswith(">"))
+        self.system = "SI"
+        self.dim: int | None = None
+        self.dim_key: str | None = None  # where the dimension of a file geometry came from
+
+    # -- errors and helpers
+    def error(self, key: str, detail: str) -> SpecError:
+        suffix = f" [{self.source}]" if self.from_file else ""
+        return SpecError(f"{key}: {detail}{suffix}", key=key, source=self.source)
+
+    def table(self, value: Any, key: str) -> Mapping:
+        if not isinstance(value, Mapping):
+            raise self.error(key, f"expected a table, got {_show(value)}")
+        for k in value:
+            if not isinstance(k, str):
+                raise self.error(key, f"keys must be strings, got {_show(k)}")
+        return value
+
+    def check_keys(self, tbl: Mapping, allowed: Sequence[str], prefix: str,
+                   what: str = "") -> None:
+        for k in tbl:
+            if k not in allowed:
+                raise self.error(_join(prefix, k),
+                                 f"unknown key{what}" + _suggest(k, allowed))
+
+    def required(self, tbl: Mapping, key: str, prefix: str) -> Any:
+        if key not in tbl:
+            raise self.error(_join(prefix, key), "required key is missing")
+        return tbl[key]
+
+    def choice(self, value: Any, key: str, choices: Sequence[str], what: str) -> str:
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string ({what}), got {_show(value)}")
+        if value not in choices:
+            raise self.error(key, f"unknown {what} {value!r}" + _suggest(value, choices))
+        return value
+
+    def integer(self, value: Any, key: str, minimum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {_show(value)}")
+        if minimum is not None and value < minimum:
+            bound = "positive" if minimum == 1 else f">= {minimum}"
+            raise self.error(key, f"must be {bound}, got {value}")
+        return int(value)
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected a boolean (true/false), got {_show(value)}")
+        return value
+
+    def string(self, value: Any, key: str, what: str = "a non-empty string") -> str:
+        if not isinstance(value, str) or not value.strip():
+            raise self.error(key, f"expected {what}, got {_show(value)}")
+        return value
+
+    def quantity(self, value: Any, key: str, dimension: str | None,
+                 positive: bool = False) -> float:
+        """A finite number; with a dimension also a unit string, converted."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            try:
+                x = float(value)
+            except OverflowError:
+                x = math.inf
+        elif isinstance(value, str) and dimension is not None:
+            x = self.unit_string(value, key, dimension)
+        else:
+            expected = "a number"
+            if dimension is not None:
+                expected += f" or a {dimension} string such as {_EXAMPLE[dimension]!r}"
+            raise self.error(key, f"expected {expected}, got {_show(value)}")
+        if not math.isfinite(x):
+            raise self.error(key, f"must be a finite number, got {value!r}")
+        if positive and x <= 0:
+            raise self.error(key, f"must be positive, got {value!r}")
+        return x
+
+    def unit_string(self, text: str, key: str, dimension: str) -> float:
+        m = _QUANTITY.fullmatch(text)
+        if m is None:
+            raise self.error(key, f"expected a number or a {dimension} string such as "
+                                  f"{_EXAMPLE[dimension]!r}, got string {text!r}")
+        number, unit = m.group(1), re.sub(r"\s+", "", m.group(2))
+        valid = [u for u, (d, _) in _UNITS.items() if d == dimension]
+        if not unit:
+            raise self.error(key, f"wrong units: no unit in {text!r} (write a plain "
+                                  f"number in the spec's unit system, or a unit: "
+                                  f"{', '.join(valid)})")
+        if unit not in _UNITS:
+            raise self.error(key, f"wrong units: unknown unit {unit!r} in {text!r}"
+                                  + _suggest(unit, valid))
+        unit_dim, unit_exp = _UNITS[unit]
+        if unit_dim != dimension:
+            raise self.error(key, f"wrong units: {unit!r} is a {unit_dim} unit, expected "
+                                  f"a {dimension} unit ({', '.join(valid)})")
+        exp = unit_exp - _SYSTEM_EXP[self.system][dimension]
+        try:
+            return float(Decimal(number).scaleb(exp))
+        except OverflowError:  # pragma: no cover - Decimal → float gives inf instead
+            return math.inf
+
+    def point(self, value: Any, key: str) -> tuple[float, ...]:
+        if not _is_array(value):
+            raise self.error(key, f"expected an array of 2 or 3 coordinates, "
+                                  f"got {_show(value)}")
+        n = len(value)
+        if self.dim is not None:
+            if n != self.dim:
+                origin = (f"like {self.dim_key}" if self.dim_key
+                          else f"the geometry is {self.dim}D")
+                raise self.error(key, f"expected {self.dim} coordinates ({origin}), "
+                                      f"got {n}")
+        elif n not in (2, 3):
+            raise self.error(key, f"expected 2 or 3 coordinates, got {n}")
+        else:
+            self.dim, self.dim_key = n, key
+        return tuple(self.quantity(c, f"{key}[{j}]", "length")
+                     for j, c in enumerate(value))
+
+    # -- sections
+    def component(self, data: Any) -> ComponentSpec:
+        if not isinstance(data, Mapping):
+            raise SpecError(f"{self.source}: a spec must be a table, got {_show(data)}",
+                            key=None, source=self.source)
+        self.table(data, self.source)
+        self.check_keys(data, _TOP_KEYS, "")
+        units = self.units(data.get("units", {}))
+        self.system = units.system
+        name = self.name(data)
+        geometry = self.geometry(self.required(data, "geometry", ""))
+        self.dim = geometry.dim
+        mesh = self.mesh(self.required(data, "mesh", ""))
+        material = self.material(self.required(data, "material", ""))
+        interfaces = self.interfaces(data.get("interfaces", {}))
+        reduction = self.reduction(data.get("reduction", {}))
+        ref_table = self.table(self.required(data, "reference", ""), "reference")
+        if not interfaces:
+            free = (reduction.method == "normal-modes"
+                    and ref_table.get("conditions") == MEAN_AXIS)
+            if not free:
+                raise self.error("interfaces", "at least one interface is required "
+                                 "(only normal-modes with reference.conditions = "
+                                 "\"mean-axis\" needs none)")
+        reference = self.reference(ref_table, interfaces, geometry)
+        output = self.output(data.get("output", {}), name)
+        return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
+                             interfaces=interfaces, reference=reference,
+                             reduction=reduction, output=output, units=units,
+                             source=self.source)
+
+    def units(self, value: Any) -> UnitsSpec:
+        tbl = self.table(value, "units")
+        self.check_keys(tbl, _TABLE_KEYS["units"], "units")
+        system = self.choice(tbl.get("system", "SI"), "units.system", UNIT_SYSTEMS,
+                             "unit system")
+        return UnitsSpec(system=system)
+
+    def name(self, data: Mapping) -> str:
+        if "name" in data:
+            name = self.string(data["name"], "name")
+        elif self.from_file:
+            name = Path(self.source).stem
+        else:
+            name = "component"
+        if "/" in name or "\\" in name or name != name.strip() or not name:
+            raise self.error("name", f"must be a plain name (no path separators or "
+                                     f"surrounding blanks), got {name!r}")
+        return name
+
+    def geometry(self, value: Any) -> GeometrySpec:
+        tbl = self.table(value, "geometry")
+        kind = self.choice(self.required(tbl, "kind", "geometry"), "geometry.kind",
+                           GEOMETRY_KINDS, "geometry kind")
+        allowed = GEOMETRY_PARAMS[kind]
+        params: dict[str, float | str] = {}
+        for k, v in tbl.items():
+            if k == "kind":
+                continue
+            key = f"geometry.{k}"
+            if k not in allowed:
+                if k == "cuts":
+                    raise self.error(key, "not a spec key: cuts are made from the "
+                                          "interfaces' 'at' points")
+                raise self.error(key, f"unknown key for kind {kind!r}"
+                                 + _suggest(k, ("kind",) + allowed))
+            if k == "path":
+                params[k] = self.path(v, key)
+            else:
+                params[k] = self.quantity(v, key, "length", positive=True)
+        for k in _REQUIRED_PARAMS.get(kind, ()):
+            if k not in params:
+                raise self.error(f"geometry.{k}", f"required for kind {kind!r}")
+        if kind.startswith("conrod"):
+            for end in ("small", "big"):
+                hole, boss = f"{end}_hole_radius", f"{end}_boss_radius"
+                if hole in params and boss in params and params[hole] >= params[boss]:
+                    raise self.error(f"geometry.{hole}",
+                                     f"must be smaller than geometry.{boss} "
+                                     f"({params[hole]} >= {params[boss]})")
+        return GeometrySpec(kind=kind, params=tuple(sorted(params.items())))
+
+    def path(self, value: Any, key: str) -> str:
+        text = self.string(value, key, "a file path string")
+        p = Path(text).expanduser()
+        if not p.is_absolute():
+            base = Path(self.source).parent if self.from_file else Path.cwd()
+            p = base / p
+        p = Path(os.path.abspath(p))
+        if not p.is_file():
+            raise self.error(key, f"file not found: {p}")
+        return str(p)
+
+    def mesh(self, value: Any) -> MeshSpec:
+        tbl = self.table(value, "mesh")
+        self.check_keys(tbl, _TABLE_KEYS["mesh"], "mesh")
+        size = self.quantity(self.required(tbl, "size", "mesh"), "mesh.size", "length",
+                             positive=True)
+        order = self.integer(tbl.get("order", 2), "mesh.order")
+        if order not in (1, 2):
+            raise self.error("mesh.order", f"must be 1 or 2, got {order}")
+        return MeshSpec(size=size, order=order)
+
+    def material(self, value: Any) -> MaterialSpec:
+        tbl = self.table(value, "material")
+        self.check_keys(tbl, _TABLE_KEYS["material"], "material")
+        e = self.quantity(self.required(tbl, "youngs_modulus", "material"),
+                          "material.youngs_modulus", "pressure", positive=True)
+        nu = self.quantity(self.required(tbl, "poissons_ratio", "material"),
+                           "material.poissons_ratio", None)
+        if not -1.0 < nu < 0.5:
+            raise self.error("material.poissons_ratio",
+                             f"must lie strictly between -1 and 0.5, got {nu}")
+        rho = self.quantity(self.required(tbl, "density", "material"),
+                            "material.density", "density", positive=True)
+        return MaterialSpec(youngs_modulus=e, poissons_ratio=nu, density=rho)
+
+    def interfaces(self, value: Any) -> tuple[InterfaceSpec, ...]:
+        tbl = self.table(value, "interfaces")
+        out: list[InterfaceSpec] = []
+        groups: dict[str, str] = {}
+        points: dict[tuple[float, ...], str] = {}
+        for name, body in tbl.items():
+            prefix = f"interfaces.{name}"
+            if not INTERFACE_NAME.match(name):
+                raise self.error(prefix, f"invalid interface name {name!r} (must match "
+                                         f"{INTERFACE_NAME.pattern})")
+            body = self.table(body, prefix)
+            self.check_keys(body, _INTERFACE_KEYS, prefix)
+            has_group, has_at = "group" in body, "at" in body
+            if has_group == has_at:
+                which = "both" if has_group else "neither"
+                raise self.error(prefix, f"give exactly one of 'group' (a physical "
+                                         f"group) and 'at' (a point), got {which}")
+            group = at = node = None
+            if has_group:
+                group = self.string(body["group"], f"{prefix}.group",
+                                    "a physical group name (non-empty string)")
+                if group in groups:
+                    raise self.error(f"{prefix}.group", f"physical group {group!r} is "
+                                     f"already used by interface {groups[group]!r}")
+                groups[group] = name
+            else:
+                at = self.point(body["at"], f"{prefix}.at")
+                if at in points:
+                    raise self.error(f"{prefix}.at", f"same point as interface "
+                                                     f"{points[at]!r}")
+                points[at] = name
+            coupling = self.choice(body.get("coupling", "rigid"), f"{prefix}.coupling",
+                                   COUPLINGS, "coupling")
+            if "node" in body:
+                node = self.point(body["node"], f"{prefix}.node")
+            out.append(InterfaceSpec(name=name, group=group, at=at, coupling=coupling,
+                                     node=node))
+        return tuple(out)
+
+    def reference(self, tbl: Mapping, interfaces: Sequence[InterfaceSpec],
+                  geometry: GeometrySpec) -> ReferenceSpec:
+        self.check_keys(tbl, _TABLE_KEYS["reference"], "reference")
+        conds = self.required(tbl, "conditions", "reference")
+        key = "reference.conditions"
+        if isinstance(conds, str):
+            if conds == MEAN_AXIS:
+                return ReferenceSpec(conditions=MEAN_AXIS)
+            raise self.error(key, f"expected an array of '<INTERFACE>.<DOF>' strings or "
+                                  f"\"{MEAN_AXIS}\", got string {conds!r}"
+                                  + _suggest(conds, [MEAN_AXIS], list_all=False))
+        if not _is_array(conds):
+            raise self.error(key, f"expected an array of '<INTERFACE>.<DOF>' strings or "
+                                  f"\"{MEAN_AXIS}\", got {_show(conds)}")
+        if not conds:
+            raise self.error(key, f"must not be empty (use \"{MEAN_AXIS}\" for a "
+                                  f"free-free body)")
+        names = [i.name for i in interfaces]
+        dofs = DOFS_2D if geometry.dim == 2 else DOFS_3D
+        seen: set[str] = set()
+        out: list[str] = []
+        for j, c in enumerate(conds):
+            k = f"{key}[{j}]"
+            if not isinstance(c, str):
+                raise self.error(k, f"expected a string '<INTERFACE>.<DOF>', "
+                                    f"got {_show(c)}")
+            if c == MEAN_AXIS:
+                raise self.error(k, f"\"{MEAN_AXIS}\" must be given alone: "
+                                    f"conditions = \"{MEAN_AXIS}\"")
+            m = re.fullmatch(r"([^.\s]+)\.([^.\s]+)", c)
+            if m is None:
+                raise self.error(k, f"expected '<INTERFACE>.<DOF>' such as 'O.ux', "
+                                    f"got {c!r}")
+            iface, dof = m.groups()
+            if iface not in names:
+                raise self.error(k, f"unknown interface {iface!r} in {c!r}"
+                                 + _suggest(iface, names))
+            if dof not in dofs:
+                if dof in DOFS_3D:
+                    raise self.error(k, f"DOF {dof!r} in {c!r} does not exist for 2D "
+                                        f"kind {geometry.kind!r} (valid: "
+                                        f"{', '.join(DOFS_2D)})")
+                raise self.error(k, f"unknown DOF {dof!r} in {c!r}" + _suggest(dof, dofs))
+            if c in seen:
+                raise self.error(k, f"duplicate condition {c!r}")
+            seen.add(c)
+            out.append(c)
+        return ReferenceSpec(conditions=tuple(out))
+
+    def reduction(self, value: Any) -> ReductionSpec:
+        tbl = self.table(value, "reduction")
+        self.check_keys(tbl, _TABLE_KEYS["reduction"], "reduction")
+        method = self.choice(tbl.get("method", "improved-cb-2"), "reduction.method",
+                             METHODS, "method")
+        n_fixed = self.integer(tbl.get("fixed_interface_modes", 20),
+                               "reduction.fixed_interface_modes", minimum=0)
+        modes = None
+        if "modes" in tbl:
+            modes = self.integer(tbl["modes"], "reduction.modes", minimum=1)
+        solver = self.choice(tbl.get("solver", "mumps-cholesky"), "reduction.solver",
+                             SOLVERS, "solver")
+        return ReductionSpec(method=method, fixed_interface_modes=n_fixed, modes=modes,
+                             solver=solver)
+
+    def output(self, value: Any, name: str) -> OutputSpec:
+        tbl = self.table(value, "output")
+        self.check_keys(tbl, _TABLE_KEYS["output"], "output")
+        file = self.string(tbl.get("file", f"results/{name}.h5"), "output.file",
+                           "a file path string")
+        raw = tbl.get("points", [])
+        if not _is_array(raw):
+            raise self.error("output.points", f"expected an array of points, "
+                                              f"got {_show(raw)}")
+        points = tuple(self.point(p, f"output.points[{j}]") for j, p in enumerate(raw))
+        xdmf = self.boolean(tbl.get("xdmf", True), "output.xdmf")
+        return OutputSpec(file=file, points=points, xdmf=xdmf)
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+# --------------------------------------------------------------------------- public API
+
+def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
+    """Validate a spec mapping (as read from TOML) into a :class:`ComponentSpec`.
+
+    ``source`` names the spec file: it is the default ``name`` (its stem), the base
+    for a relative ``geometry.path``, and is appended to error messages; the default
+    ``"<spec>"`` means "not from a file" (name "component", paths relative to the
+    working directory). Raises :class:`SpecError`."""
+    return _Parser(os.fspath(source)).component(data)
+
+
+def load(path: str | os.PathLike) -> ComponentSpec:
+    """Read and validate a TOML spec file. SpecError naming the file when it cannot
+    be read or is not valid TOML (with tomllib's line and column)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"{p}: cannot read spec file ({exc.strerror or exc})",
+                        source=str(p)) from exc
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})",
+                        source=str(p)) from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{p}: malformed TOML: {exc}", source=str(p)) from exc
+    return parse(data, source=str(p))
+
+
+def default_spec_path() -> Path:
+    """``examples/extended_rod3d.toml`` of the repository (editable installs)."""
+    return Path(__file__).resolve().parents[1] / "examples" / "extended_rod3d.toml"
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {k: _plain(v) for k, v in obj.items()}
+    if _is_array(obj):
+        return [_plain(v) for v in obj]
+    return copy.deepcopy(obj)
+
+
+def with_overrides(spec_data: Mapping, overrides: Mapping[str, object]) -> dict:
+    """A new nested dict: ``spec_data`` (not modified) with dotted-key overrides, e.g.
+    ``{"geometry.length": 0.5, "interfaces.A.at": [0.3, 0, 0]}``, for parametric
+    sweeps. A value of ``None`` removes the key (TOML has no null). A whole table can be
+    replaced (``"mesh": {...}``), and a new interface added as a table
+    (``"interfaces.C": {"at": [...]}``). Keys are checked against the schema (geometry
+    keys against the final kind; interface names against the existing ones); unknown
+    ones raise SpecError with a suggestion. Values are validated by :func:`parse`."""
+    data = _plain(spec_data)
+    if not isinstance(data, dict):
+        raise SpecError(f"<spec>: a spec must be a table, got {_show(spec_data)}")
+    geometry = data.get("geometry")
+    kind = geometry.get("kind") if isinstance(geometry, dict) else None
+    if isinstance(overrides.get("geometry"), Mapping):
+        kind = overrides["geometry"].get("kind", kind)
+    kind = overrides.get("geometry.kind", kind)
+    all_geometry_keys = ("kind",) + tuple(dict.fromkeys(
+        p for ps in GEOMETRY_PARAMS.values() for p in ps))
+    if kind in GEOMETRY_PARAMS:
+        geometry_keys = ("kind",) + GEOMETRY_PARAMS[kind]
+        geometry_what = f" for geometry kind {kind!r}"
+    else:
+        geometry_keys, geometry_what = all_geometry_keys, ""
+    existing = data.get("interfaces")
+    names = [n for n in existing] if isinstance(existing, dict) else []
+
+    def fail(key: str, detail: str) -> SpecError:
+        return SpecError(f"{key}: {detail}", key=key)
+
+    for dotted, value in overrides.items():
+        if not isinstance(dotted, str) or not dotted or "" in dotted.split("."):
+            raise fail(str(dotted), "override keys must be dotted names such as "
+                                    "'geometry.length'")
+        parts = dotted.split(".")
+        top = parts[0]
+        if top not in _TOP_KEYS:
+            raise fail(dotted, f"unknown key {top!r}" + _suggest(top, _TOP_KEYS))
+        depth = 1  # number of parts the schema allows
+        if top == "geometry":
+            depth = 2
+            # removing (None) a parameter of another kind is allowed when switching kind
+            keys = geometry_keys if value is not None else all_geometry_keys
+            if len(parts) >= 2 and parts[1] not in keys:
+                raise fail(dotted, f"unknown key {parts[1]!r}{geometry_what}"
+                           + _suggest(parts[1], geometry_keys))
+        elif top == "interfaces":
+            depth = 3
+            if len(parts) >= 2 and parts[1] not in names:
+                adding = len(parts) == 2 and isinstance(value, Mapping)
+                if not adding:
+                    raise fail(dotted, f"unknown interface {parts[1]!r}"
+                               + _suggest(parts[1], names))
+            if len(parts) >= 3 and parts[2] not in _INTERFACE_KEYS:
+                raise fail(dotted, f"unknown key {parts[2]!r}"
+                           + _suggest(parts[2], _INTERFACE_KEYS))
+        elif top in _TABLE_KEYS:
+            depth = 2
+            if len(parts) >= 2 and parts[1] not in _TABLE_KEYS[top]:
+                raise fail(dotted, f"unknown key {parts[1]!r}"
+                           + _suggest(parts[1], _TABLE_KEYS[top]))
+        if len(parts) > depth:
+            raise fail(dotted, f"{'.'.join(parts[:depth])!r} is not a table")
+        node = data
+        for j, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if child is None:
+                if value is None:
+                    break
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise fail(dotted, f"{'.'.join(parts[:j + 1])!r} is not a table in the "
+                                   f"spec data")
+            node = child
+        else:
+            if value is None:
+                node.pop(parts[-1], None)
+            else:
+                node[parts[-1]] = _plain(value)
+    return data
+
+
+def to_dict(spec: ComponentSpec) -> dict:
+    """Plain nested dict (JSON- and TOML-serialisable; ``None`` fields omitted), in the
+    spec's unit system; ``parse(to_dict(s), s.source) == s``. ``source`` is not a spec
+    key and is not included."""
+    interfaces: dict[str, dict] = {}
+    for i in spec.interfaces:
+        body: dict[str, Any] = {}
+        if i.group is not None:
+            body["group"] = i.group
+        if i.at is not None:
+            body["at"] = list(i.at)
+        body["coupling"] = i.coupling
+        if i.node is not None:
+            body["node"] = list(i.node)
+        interfaces[i.name] = body
+    reduction: dict[str, Any] = {
+        "method": spec.reduction.method,
+        "fixed_interface_modes": spec.reduction.fixed_interface_modes,
+    }
+    if spec.reduction.modes is not None:
+        reduction["modes"] = spec.reduction.modes
+    reduction["solver"] = spec.reduction.solver
+    conditions = spec.reference.conditions
+    out: dict[str, Any] = {
+        "name": spec.name,
+        "units": {"system": spec.units.system},
+        "geometry": {"kind": spec.geometry.kind, **spec.geometry.as_dict()},
+        "mesh": {"size": spec.mesh.size, "order": spec.mesh.order},
+        "material": {
+            "youngs_modulus": spec.material.youngs_modulus,
+            "poissons_ratio": spec.material.poissons_ratio,
+            "density": spec.material.density,
+        },
+        "interfaces": interfaces,
+        "reference": {"conditions": conditions if isinstance(conditions, str)
+                      else list(conditions)},
+        "reduction": reduction,
+        "output": {
+            "file": spec.output.file,
+            "points": [list(p) for p in spec.output.points],
+            "xdmf": spec.output.xdmf,
+        },
+    }
+    return out
