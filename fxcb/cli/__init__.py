@@ -10,7 +10,7 @@ import sys
 from typing import Sequence
 
 from fxcb import __version__
-from fxcb.cli import paper
+from fxcb.cli import paper, reduce
 
 
 class InputError(ValueError):
@@ -28,8 +28,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"fxcb {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    reduce.add_parsers(sub)
     paper.add_parser(sub)
     return parser
+
+
+def _quiet_logging() -> None:
+    """The FFCx JIT logs each compilation at INFO on the root logger; keep it quiet."""
+    import logging
+
+    logging.basicConfig(level=logging.WARNING)
+    logging.getLogger().setLevel(logging.WARNING)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -38,12 +47,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    _quiet_logging()
     try:
         return int(args.func(args))
     except KeyboardInterrupt:
         print("fxcb: interrupted; nothing was written", file=sys.stderr)
         return 130
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, KeyError) as exc:
         if args.debug:
             raise
         print(f"fxcb: error: {exc}", file=sys.stderr)

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from fxcb.cli.files import atomic_write, atomic_write_text, ensure_dir
+from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
 
 DEFAULT_OUT = Path("results/paper")
 

@@ -44,7 +44,7 @@ def _comm(a: Any) -> MPI.Comm:
     return a.getComm().tompi4py()
 
 
-def _allsum(comm: MPI.Comm, x: np.ndarray) -> np.ndarray:
+def allsum(comm: MPI.Comm, x: np.ndarray) -> np.ndarray:
     out = np.empty_like(x)
     comm.Allreduce(np.ascontiguousarray(x), out, op=MPI.SUM)
     return out
@@ -78,7 +78,7 @@ def from_scipy(a: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> Any:
 def coupling_matrix(coupling: "Coupling", like: Any) -> Any:
     """T (n_full × n_reduced) of an interface coupling, with the row layout of the
     operator ``like`` and columns [kept DOFs of each process | interface-node DOFs on
-    the last process]."""
+    the last process].  Built from local CSR arrays in one call."""
     comm = _comm(like)
     lo, hi = like.getOwnershipRange()
     kept = coupling.kept
@@ -86,24 +86,17 @@ def coupling_matrix(coupling: "Coupling", like: Any) -> Any:
     n_cols_local = int(mine.sum())
     if comm.rank == comm.size - 1:
         n_cols_local += coupling.n_reduced - kept.size
+    sel = (coupling.dep_rows >= lo) & (coupling.dep_rows < hi)
+    rows = np.concatenate([kept[mine], coupling.dep_rows[sel]]) - lo
+    cols = np.concatenate([np.flatnonzero(mine), coupling.dep_cols[sel]])
+    vals = np.concatenate([np.ones(int(mine.sum())), coupling.dep_vals[sel]])
+    order = np.lexsort((cols, rows))
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    indptr = np.zeros(hi - lo + 1, dtype=PETSc.IntType)
+    np.add.at(indptr, rows + 1, 1)
+    indptr = np.cumsum(indptr).astype(PETSc.IntType)
     t = PETSc.Mat().createAIJ(size=((hi - lo, coupling.n_full), (n_cols_local, coupling.n_reduced)),
-                              comm=like.getComm())
-    rows_dep = (coupling.dep_rows >= lo) & (coupling.dep_rows < hi)
-    dr, dc, dv = coupling.dep_rows[rows_dep], coupling.dep_cols[rows_dep], coupling.dep_vals[rows_dep]
-    kept_rows = kept[mine]
-    nnz = np.ones(hi - lo, dtype=PETSc.IntType)
-    if dr.size:
-        counts = np.bincount(dr - lo, minlength=hi - lo)
-        nnz = np.where(counts > 0, counts, 1).astype(PETSc.IntType)
-    t.setPreallocationNNZ((nnz, nnz))
-    t.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
-    for r, c in zip(kept_rows, np.flatnonzero(mine)):
-        t.setValue(int(r), int(c), 1.0)
-    if dr.size:
-        starts = np.flatnonzero(np.r_[True, dr[1:] != dr[:-1]])
-        ends = np.r_[starts[1:], dr.size]
-        for s0, e0 in zip(starts, ends):
-            t.setValues([int(dr[s0])], dc[s0:e0].astype(PETSc.IntType), dv[s0:e0])
+                              csr=(indptr, cols.astype(PETSc.IntType), vals), comm=like.getComm())
     t.assemble()
     return t
 
@@ -127,7 +120,7 @@ def _vec(a: Any, local: np.ndarray) -> Any:
     return v
 
 
-def _matmul(a: Any, x: np.ndarray) -> np.ndarray:
+def matmul(a: Any, x: np.ndarray) -> np.ndarray:
     """A X for local rows X (n_local × m) → local rows of A X."""
     xv, yv = a.createVecRight(), a.createVecLeft()
     out = np.empty((yv.getLocalSize(), x.shape[1]))
@@ -219,7 +212,7 @@ class PetscBackend:
     def _m_orthonormalize(self, v: np.ndarray, m: Any) -> np.ndarray:
         import scipy.linalg as sla
 
-        gram = _allsum(_comm(m), v.T @ _matmul(m, v))
+        gram = allsum(_comm(m), v.T @ matmul(m, v))
         chol = np.linalg.cholesky(0.5 * (gram + gram.T))
         return sla.solve_triangular(chol, v.T, lower=True).T
 
@@ -260,7 +253,7 @@ class PetscBackend:
         return ritz_rows(parts)
 
     def galerkin(self, a: Any, phi: np.ndarray) -> np.ndarray:
-        r = _allsum(_comm(a), phi.T @ _matmul(a, phi))
+        r = allsum(_comm(a), phi.T @ matmul(a, phi))
         return 0.5 * (r + r.T)
 
     def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int) -> EigenPairs:
@@ -275,7 +268,7 @@ class PetscBackend:
               stage: str) -> ModeCheck:
         comm = _comm(k)
         lam = np.asarray(omega2)
-        kphi, mphi = _matmul(k, vectors), _matmul(m, vectors)
+        kphi, mphi = matmul(k, vectors), matmul(m, vectors)
         ak, am = _abs_copy(k), _abs_copy(m)
         aphi = np.abs(vectors)
         ai = k.getValuesCSR()[0]
@@ -285,10 +278,10 @@ class PetscBackend:
             ((kphi - mphi * lam) ** 2).sum(axis=0),
             (vectors**2).sum(axis=0),
             (mphi**2).sum(axis=0),
-            ((_matmul(ak, aphi) + _matmul(am, aphi) * lam) ** 2).sum(axis=0),
+            ((matmul(ak, aphi) + matmul(am, aphi) * lam) ** 2).sum(axis=0),
         ])
-        sq = np.sqrt(_allsum(comm, sq))
-        gram = _allsum(comm, vectors.T @ mphi)
+        sq = np.sqrt(allsum(comm, sq))
+        gram = allsum(comm, vectors.T @ mphi)
         return judge(stage, PairMeasures(
             omega2=lam, residual=sq[0], phi_norm=sq[1], m_phi_norm=sq[2],
             rounding=gamma * sq[3], gram=gram,

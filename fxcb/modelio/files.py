@@ -1,5 +1,5 @@
-"""Atomic file output for the CLI: write to a temporary file beside the target, then
-rename, so that a failed or interrupted run never leaves a partial file."""
+"""Atomic file output: write to a temporary file beside the target, then rename, so
+that a failed or interrupted run never leaves a partial file, nor replaces a good one."""
 from __future__ import annotations
 
 import os

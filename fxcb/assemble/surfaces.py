@@ -1,0 +1,121 @@
+"""Interface surfaces and points on a DOLFINx mesh: the mesh nodes of a facet group,
+its centroid, and point evaluation of displacement fields."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def _facets(facet_tags: Any, tag: int) -> np.ndarray:
+    return facet_tags.indices[facet_tags.values == tag]
+
+
+def surface_nodes(space: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, np.ndarray]:
+    """Global node (block) indices on the facets tagged ``tag`` and their
+    coordinates [m], gathered on every process and sorted by index.
+
+    Returns:
+        (nodes (n_s,), coords (n_s, gdim)).
+    """
+    from dolfinx import fem
+
+    mesh = space.mesh
+    comm = mesh.comm
+    tdim, gdim = mesh.topology.dim, mesh.geometry.dim
+    mesh.topology.create_connectivity(tdim - 1, tdim)
+    blocks = fem.locate_dofs_topological(space, tdim - 1, _facets(facet_tags, tag))
+    imap = space.dofmap.index_map
+    owned = blocks[blocks < imap.size_local]
+    glob = owned.astype(np.int64) + imap.local_range[0]
+    xyz = space.tabulate_dof_coordinates()[owned, :gdim]
+    all_nodes = np.concatenate(comm.allgather(glob))
+    all_xyz = np.vstack(comm.allgather(xyz)) if all_nodes.size else np.zeros((0, gdim))
+    order = np.argsort(all_nodes)
+    return all_nodes[order], all_xyz[order]
+
+
+def surface_centroid(mesh: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, float]:
+    """Area-weighted centroid [m] and area [m²] (length in 2D) of a facet group,
+    boundary or interior (∫ x ds + ∫ x dS over the tagged facets)."""
+    import ufl
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    gdim = mesh.geometry.dim
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags)(tag)
+    dS = ufl.Measure("dS", domain=mesh, subdomain_data=facet_tags)(tag)
+    x = ufl.SpatialCoordinate(mesh)
+    one = fem.Constant(mesh, 1.0)
+
+    def integral(expr: Any) -> float:
+        local = fem.assemble_scalar(fem.form(expr * ds)) + fem.assemble_scalar(
+            fem.form(ufl.avg(expr) * dS))
+        return float(mesh.comm.allreduce(local, op=MPI.SUM))
+
+    area = integral(one)
+    if area <= 0:
+        raise ValueError(f"facet group with tag {tag} has no area on this mesh")
+    return np.array([integral(x[i]) / area for i in range(gdim)]), area
+
+
+def locate_points(space: Any, points: np.ndarray) -> list[tuple[int, int]]:
+    """For each point, (owning process, local cell) of a cell that contains it; the
+    process is −1 for points outside the body."""
+    from dolfinx import geometry as dgeo
+
+    mesh = space.mesh
+    comm = mesh.comm
+    pts = np.zeros((len(points), 3))
+    pts[:, : points.shape[1]] = points
+    tree = dgeo.BoundingBoxTree(mesh, mesh.topology.dim)
+    candidates = dgeo.compute_collisions(tree, pts)
+    colliding = dgeo.compute_colliding_cells(mesh, candidates, pts)
+    n_local = mesh.topology.index_map(mesh.topology.dim).size_local
+    found = []
+    for i in range(len(points)):
+        cells = [c for c in colliding.links(i) if c < n_local]
+        found.append((comm.rank, int(cells[0])) if cells else (comm.size, -1))
+    owners = [comm.allreduce(f[0], op=_min()) for f in found]
+    return [(o if o < comm.size else -1, f[1] if o == comm.rank else -1)
+            for o, f in zip(owners, found)]
+
+
+def _min() -> Any:
+    from mpi4py import MPI
+
+    return MPI.MIN
+
+
+def point_values(space: Any, fields_local: np.ndarray, points: np.ndarray,
+                 located: list[tuple[int, int]]) -> np.ndarray:
+    """Values of displacement fields at points, replicated on every process.
+
+    Args:
+        space: the vector function space.
+        fields_local: (n_owned_dofs, r) owned DOF values of r fields.
+        points: (p, gdim) points [m].
+        located: the result of :func:`locate_points` for ``points``.
+
+    Returns:
+        (p, gdim, r) array.
+    """
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    mesh = space.mesh
+    gdim = mesh.geometry.dim
+    comm = mesh.comm
+    u = fem.Function(space)
+    n_owned = space.dofmap.index_map.size_local * space.dofmap.index_map_bs
+    r = fields_local.shape[1]
+    out = np.zeros((len(points), gdim, r))
+    pts = np.zeros((len(points), 3))
+    pts[:, :gdim] = points
+    for j in range(r):
+        u.x.array[:n_owned] = fields_local[:, j]
+        u.x.scatter_forward()
+        for i, (owner, cell) in enumerate(located):
+            if owner == comm.rank and cell >= 0:
+                out[i, :, j] = u.eval(pts[i:i + 1], np.array([cell], dtype=np.int32))[0]
+    return comm.allreduce(out, op=MPI.SUM)

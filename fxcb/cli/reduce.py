@@ -1,0 +1,156 @@
+"""``fxcb reduce`` and ``fxcb modes``: build a reduced flexible-body model from a spec."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+DEFAULT_SPEC_HELP = "examples/extended_rod3d.toml"
+
+
+def add_parsers(sub: Any) -> None:
+    p = sub.add_parser(
+        "reduce",
+        help="build a reduced flexible-body model from a component spec",
+        description=(
+            "Mesh the component with gmsh, assemble K and M with DOLFINx, tie each joint "
+            "surface to an interface node, impose the reference conditions and reduce "
+            "with the spec's method (PETSc/SLEPc).  Every eigen solve is verified. "
+            "Writes the reduced model (HDF5) and, unless output.xdmf = false, the mode "
+            "shapes as XDMF beside it.  Without SPEC it runs the paper's extended beam "
+            f"as a 3D solid rod ({DEFAULT_SPEC_HELP}) and prints it beside the embedded "
+            "1D beam reference."
+        ),
+    )
+    _common(p)
+    p.set_defaults(func=run_reduce)
+    q = sub.add_parser(
+        "modes",
+        help="normal modes of a component under its reference conditions",
+        description=("The normal-mode approach (paper Eqs. 10-15) on the spec's component: "
+                     "the spec's reduction method is replaced by normal-modes."),
+    )
+    _common(q)
+    q.set_defaults(func=run_modes)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", nargs="?", type=Path, metavar="SPEC.toml",
+                   help=f"component spec (default: {DEFAULT_SPEC_HELP})")
+    p.add_argument("--out", type=Path, metavar="FILE",
+                   help="reduced-model file (default: the spec's output.file)")
+    p.add_argument("--json", action="store_true",
+                   help="print a JSON summary on stdout (progress still goes to stderr)")
+    p.add_argument("--no-xdmf", action="store_true", help="do not write the XDMF mode shapes")
+
+
+def _load(path: Path | None) -> Any:
+    from fxcb import spec as specmod
+
+    return specmod.load(path if path is not None else specmod.default_spec_path())
+
+
+def run_reduce(args: argparse.Namespace) -> int:
+    return _run(args, _load(args.spec))
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    s = _load(args.spec)
+    red = replace(s.reduction, method="normal-modes")
+    return _run(args, replace(s, reduction=red))
+
+
+def summary(cm: Any, output: str | None, xdmf: str | None) -> dict[str, Any]:
+    """The ``--json`` summary of a component model."""
+    from fxcb import reference1d
+
+    freqs = cm.frequencies_hz.tolist()
+    out: dict[str, Any] = {
+        "name": cm.spec.name,
+        "method": cm.reduced.method.value,
+        "frequencies_hz": freqs,
+        "reference_1d_hz": None,
+        "dofs": {"full": cm.full_dofs, "coupled": cm.coupled_dofs, "reduced": cm.reduced.size},
+        "rigid_modes": cm.rigid_modes,
+        "timings_s": cm.timings_s,
+        "verification": [c.as_dict() for c in cm.reduced.checks],
+        "output": output,
+        "xdmf": xdmf,
+    }
+    return out
+
+
+def _run(args: argparse.Namespace, spec: Any) -> int:
+    from mpi4py import MPI
+
+    from fxcb import modelio, reference1d
+    from fxcb.component import build_component, to_body
+    from fxcb.modelio.files import ensure_dir
+    from fxcb.modelio.xdmf import write_modes
+
+    comm = MPI.COMM_WORLD
+    rank0 = comm.rank == 0
+    out = Path(args.out) if args.out else Path(spec.output.file)
+    if out.suffix not in (".h5", ".hdf5"):
+        raise ValueError(f"--out: {out}: the reduced-model file must end in .h5")
+    if rank0:
+        ensure_dir(out.parent.resolve())
+    t0 = time.perf_counter()
+
+    def progress(stage: str) -> None:
+        if rank0:
+            print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
+
+    cm = build_component(spec, comm, progress=progress)
+    progress("write")
+    t_write = time.perf_counter()
+    body = to_body(cm)
+    xdmf_path = None
+    if rank0:
+        modelio.write(body, out)
+        if spec.output.xdmf and not args.no_xdmf:
+            xdmf_path = str(write_modes(body, out.with_suffix(".xdmf")))
+    cm.timings_s["write"] = time.perf_counter() - t_write
+    if not rank0:
+        return 0
+    result = summary(cm, str(out), xdmf_path)
+    in_plane = None
+    if reference1d.applies(spec):
+        idx = reference1d.in_plane_modes(cm.frequencies_hz, body.node_basis)
+        ref = reference1d.beam_reference(spec, max(len(idx), 1))
+        result["reference_1d_hz"] = ref.frequencies_hz.tolist()
+        result["in_plane_modes"] = idx.tolist()
+        in_plane = (idx, ref)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(render(cm, result, in_plane))
+    return 0
+
+
+def render(cm: Any, result: dict[str, Any], in_plane: Any) -> str:
+    lines = [f"{result['name']}: {result['method']}, {cm.gdim}D, P{cm.order}, "
+             f"{result['dofs']['full']} DOFs → {result['dofs']['reduced']} coordinates",
+             "", "| mode | f [Hz] | in-plane | 1D beam [Hz] | rel. diff |", "|---:|---:|:---:|---:|---:|"]
+    ref_of = {}
+    if in_plane is not None:
+        idx, ref = in_plane
+        for j, i in enumerate(idx[: len(ref.frequencies_hz)]):
+            ref_of[int(i)] = float(ref.frequencies_hz[j])
+    for j, f in enumerate(result["frequencies_hz"]):
+        r = ref_of.get(j)
+        mark = "yes" if (in_plane is not None and j in set(in_plane[0].tolist())) else ""
+        rs = f"{r:.2f}" if r is not None else ""
+        rel = f"{(f - r) / r:+.3%}" if r else ""
+        lines.append(f"| {j + 1} | {f:.2f} | {mark} | {rs} | {rel} |")
+    ver = result["verification"]
+    lines += ["", "verification: " + "; ".join(
+        f"{c['stage']}: residual {c['max_residual']:.1e}, ‖ΦᵀMΦ−I‖ {c['max_orthonormality_error']:.1e}"
+        for c in ver)]
+    lines.append("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result["timings_s"].items()))
+    lines.append(f"wrote {result['output']}" + (f" and {result['xdmf']}" if result["xdmf"] else ""))
+    return "\n".join(lines)

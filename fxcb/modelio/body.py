@@ -1,0 +1,107 @@
+"""The reduced flexible body as it is stored: one frozen object, replicated, in a
+partition-independent order (no process-local rows, no solver handles)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+SCHEMA_VERSION = 1
+
+UNITS = {
+    "SI": {"length": "m", "mass": "kg", "time": "s", "force": "N", "stress": "Pa",
+           "frequency": "Hz"},
+    "mm-t-s": {"length": "mm", "mass": "t", "time": "s", "force": "N", "stress": "MPa",
+               "frequency": "Hz"},
+}
+
+
+@dataclass(frozen=True)
+class FlexibleBody:
+    """A reduced flexible-body model, q = Φ p.
+
+    Shapes use r generalized coordinates, n_if interfaces with nd DOFs each (3 in 2D,
+    6 in 3D), p output points and N mesh nodes.
+
+    Attributes:
+        schema_version: file format version (:data:`SCHEMA_VERSION`).
+        name: component name.
+        method: reduction method.
+        units: unit system, {'length': 'm', …}.
+        gdim: 2 or 3.
+        stiffness: reduced K̄ = Φᵀ K Φ (r × r) [force/length].
+        mass: reduced M̄ = Φᵀ M Φ (r × r) [mass].
+        frequencies_hz: (r,) natural frequencies of the reduced model.
+        coordinate_labels: (r,) names of the generalized coordinates.
+        interface_names: (n_if,) names.
+        interface_positions: (n_if, gdim) node positions [length].
+        interface_couplings: (n_if,) 'rigid' | 'averaging'.
+        interface_dof_labels: (n_if·nd,) 'O.ux', …
+        interface_basis: (n_if·nd, r) rows of Φ at the interface-node DOFs.
+        reference_conditions: the imposed conditions ('O.ux', …) or ('mean-axis',).
+        output_points: (p, gdim) [length].
+        point_basis: (p, gdim, r) Φ interpolated at the output points.
+        node_coordinates: (N, gdim) mesh nodes (DOF points), sorted by (x, y, z).
+        node_basis: (N, gdim, r) the full mode shapes at those nodes.
+        cell_type: 'triangle' or 'tetrahedron'.
+        cells: (n_cells, nodes per cell) node indices, XDMF/VTK node order
+            (vertices, then edge midpoints for P2).
+        inertia: FFR invariants: 'mass', 'centre_of_mass', 'inertia',
+            'modal_translation', 'modal_rotation', 'modal_products', 'position_modal'
+            (see :class:`fxcb.component.Invariants`).
+        verification: figures of each eigen solve (stage → measures).
+        provenance: spec, mesh statistics, element order, solver settings, software
+            versions and timings (JSON-compatible).
+    """
+
+    schema_version: int
+    name: str
+    method: str
+    units: dict[str, str]
+    gdim: int
+    stiffness: np.ndarray
+    mass: np.ndarray
+    frequencies_hz: np.ndarray
+    coordinate_labels: tuple[str, ...]
+    interface_names: tuple[str, ...]
+    interface_positions: np.ndarray
+    interface_couplings: tuple[str, ...]
+    interface_dof_labels: tuple[str, ...]
+    interface_basis: np.ndarray
+    reference_conditions: tuple[str, ...]
+    output_points: np.ndarray
+    point_basis: np.ndarray
+    node_coordinates: np.ndarray
+    node_basis: np.ndarray
+    cell_type: str
+    cells: np.ndarray
+    inertia: dict[str, Any] = field(default_factory=dict)
+    verification: tuple[dict[str, Any], ...] = ()
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def equals(self, other: "FlexibleBody") -> bool:
+        """Exact equality of every field (arrays elementwise)."""
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if not _equal(a, b):
+                return False
+        return True
+
+    def interface_rows(self, name: str) -> np.ndarray:
+        """Rows of Φ for one interface node (nd × r)."""
+        if name not in self.interface_names:
+            raise KeyError(f"no interface {name!r} (have {', '.join(self.interface_names)})")
+        nd = len(self.interface_dof_labels) // len(self.interface_names)
+        j = self.interface_names.index(name)
+        return self.interface_basis[j * nd:(j + 1) * nd]
+
+
+def _equal(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    return bool(a == b)

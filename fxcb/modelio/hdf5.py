@@ -1,0 +1,133 @@
+"""The versioned HDF5 reduced-model file (h5py; readable without pickle).
+
+Layout (``schema_version`` = 1)::
+
+    /                       attrs: schema_version, name, method, gdim, units (JSON)
+    /reduced/stiffness      (r, r)     /reduced/mass (r, r)
+    /reduced/frequencies_hz (r,)       /reduced/coordinate_labels (r,) str
+    /interfaces/names, positions (n_if, gdim), couplings, dof_labels, basis (n_if·nd, r)
+    /reference/conditions   (c,) str
+    /points/coordinates (p, gdim)      /points/basis (p, gdim, r)
+    /modes/node_coordinates (N, gdim)  /modes/node_basis (N, gdim, r)   [gzip]
+    /modes/cells (n_cells, k)          attrs cell_type                   [gzip]
+    /inertia/<invariant>               arrays, attrs units
+    /verification           attr 'json'
+    /provenance             attr 'json'
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fxcb.modelio.body import SCHEMA_VERSION, FlexibleBody
+from fxcb.modelio.files import atomic_write
+
+_STR = None  # h5py string dtype, created lazily
+
+
+def _strings(values: tuple[str, ...]) -> np.ndarray:
+    import h5py
+
+    return np.array(values, dtype=h5py.string_dtype())
+
+
+def _read_strings(ds: Any) -> tuple[str, ...]:
+    return tuple(v.decode() if isinstance(v, bytes) else str(v) for v in ds[()])
+
+
+def write(body: FlexibleBody, path: str | Path) -> Path:
+    """Write ``body`` atomically to ``path`` (HDF5)."""
+    import h5py
+
+    target = Path(path)
+
+    def _write(tmp: Path) -> None:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["schema_version"] = body.schema_version
+            f.attrs["format"] = "fxcb reduced flexible body"
+            f.attrs["name"] = body.name
+            f.attrs["method"] = body.method
+            f.attrs["gdim"] = body.gdim
+            f.attrs["units"] = json.dumps(body.units)
+            g = f.create_group("reduced")
+            g["stiffness"] = body.stiffness
+            g["mass"] = body.mass
+            g["frequencies_hz"] = body.frequencies_hz
+            g["coordinate_labels"] = _strings(body.coordinate_labels)
+            g = f.create_group("interfaces")
+            g["names"] = _strings(body.interface_names)
+            g["positions"] = body.interface_positions
+            g["couplings"] = _strings(body.interface_couplings)
+            g["dof_labels"] = _strings(body.interface_dof_labels)
+            g["basis"] = body.interface_basis
+            f.create_group("reference")["conditions"] = _strings(body.reference_conditions)
+            g = f.create_group("points")
+            g["coordinates"] = body.output_points
+            g["basis"] = body.point_basis
+            g = f.create_group("modes")
+            g.create_dataset("node_coordinates", data=body.node_coordinates, compression="gzip")
+            g.create_dataset("node_basis", data=body.node_basis, compression="gzip")
+            g.create_dataset("cells", data=body.cells, compression="gzip")
+            g["cells"].attrs["cell_type"] = body.cell_type
+            g = f.create_group("inertia")
+            for key, value in body.inertia.items():
+                g[key] = np.asarray(value)
+            f.create_group("verification").attrs["json"] = json.dumps(list(body.verification))
+            f.create_group("provenance").attrs["json"] = json.dumps(body.provenance)
+
+    return atomic_write(target, _write)
+
+
+def load(path: str | Path) -> FlexibleBody:
+    """Read a reduced-model file written by :func:`write`.
+
+    Raises:
+        ValueError: not an fxcb file, or a schema version this fxcb cannot read.
+    """
+    import h5py
+
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such model file")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as exc:
+        raise ValueError(f"{p}: not an HDF5 file ({exc})") from None
+    with f:
+        version = int(f.attrs.get("schema_version", -1))
+        if version != SCHEMA_VERSION:
+            raise ValueError(f"{p}: schema_version {version} is not supported "
+                             f"(this fxcb reads {SCHEMA_VERSION})")
+        inertia = {}
+        for key in f["inertia"]:
+            v = f["inertia"][key][()]
+            inertia[key] = float(v) if np.ndim(v) == 0 else np.asarray(v)
+        return FlexibleBody(
+            schema_version=version,
+            name=str(f.attrs["name"]),
+            method=str(f.attrs["method"]),
+            units=json.loads(f.attrs["units"]),
+            gdim=int(f.attrs["gdim"]),
+            stiffness=f["reduced/stiffness"][()],
+            mass=f["reduced/mass"][()],
+            frequencies_hz=f["reduced/frequencies_hz"][()],
+            coordinate_labels=_read_strings(f["reduced/coordinate_labels"]),
+            interface_names=_read_strings(f["interfaces/names"]),
+            interface_positions=f["interfaces/positions"][()],
+            interface_couplings=_read_strings(f["interfaces/couplings"]),
+            interface_dof_labels=_read_strings(f["interfaces/dof_labels"]),
+            interface_basis=f["interfaces/basis"][()],
+            reference_conditions=_read_strings(f["reference/conditions"]),
+            output_points=f["points/coordinates"][()],
+            point_basis=f["points/basis"][()],
+            node_coordinates=f["modes/node_coordinates"][()],
+            node_basis=f["modes/node_basis"][()],
+            cell_type=str(f["modes/cells"].attrs["cell_type"]),
+            cells=f["modes/cells"][()],
+            inertia=inertia,
+            verification=tuple(json.loads(f["verification"].attrs["json"])),
+            provenance=json.loads(f["provenance"].attrs["json"]),
+        )

@@ -1,0 +1,116 @@
+"""Geometry stage: gmsh (OpenCASCADE) builders of meshed bodies for fxcb's assemble stage.
+
+``build(kind, params, mesh_size, order, cuts)`` leaves a meshed model as gmsh's current
+model and returns a :class:`GeometryResult` (dimension, physical groups, cut positions).
+Convert it on rank 0 with ``dolfinx.io.gmshio.model_to_mesh(gmsh.model, comm, 0,
+gdim=result.gdim)``.  Lengths are in metres.
+
+Importing this package is cheap: gmsh is loaded on first use of ``build`` or of any
+other exported name (PEP 562 module ``__getattr__``).
+"""
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .common import CELL_GROUP, GeometryResult, close_session, cut_group_name
+    from .conrod import CONROD2D_DEFAULTS, CONROD3D_DEFAULTS, CONROD_DEFAULTS
+    from .rod import ROD2D_DEFAULTS, ROD3D_DEFAULTS
+
+KINDS: tuple[str, ...] = ("rod2d", "rod3d", "conrod2d", "conrod3d", "file")
+"""Accepted values of ``kind``."""
+
+_BUILDERS: dict[str, tuple[str, str]] = {
+    "rod2d": ("rod", "build_rod2d"),
+    "rod3d": ("rod", "build_rod3d"),
+    "conrod2d": ("conrod", "build_conrod2d"),
+    "conrod3d": ("conrod", "build_conrod3d"),
+    "file": ("fromfile", "build_file"),
+}
+
+_LAZY: dict[str, str] = {
+    "GeometryResult": "common",
+    "CELL_GROUP": "common",
+    "cut_group_name": "common",
+    "close_session": "common",
+    "ROD2D_DEFAULTS": "rod",
+    "ROD3D_DEFAULTS": "rod",
+    "CONROD_DEFAULTS": "conrod",
+    "CONROD2D_DEFAULTS": "conrod",
+    "CONROD3D_DEFAULTS": "conrod",
+}
+
+__all__ = ["KINDS", "DEFAULTS", "build", *_LAZY]
+
+
+def build(
+    kind: str,
+    params: Mapping[str, float | str],
+    mesh_size: float,
+    order: int,
+    cuts: Sequence[float] = (),
+) -> GeometryResult:
+    """Build, group and mesh a body in a fresh gmsh model (left as the current model).
+
+    Initialises gmsh if needed (terminal output off), clears it, builds the geometry
+    with OpenCASCADE, fragments it with the planes x = c of ``cuts``, defines the
+    physical groups, meshes in dimension gdim and, for order 2, curves the mesh onto the
+    geometry with ``setOrder(2)``.  Safe to call repeatedly in one process.
+
+    Args:
+        kind: One of :data:`KINDS`.
+        params: Dimensions [m] (missing keys take the defaults of :data:`DEFAULTS`);
+            ``{"path": ...}`` for kind "file".
+        mesh_size: Characteristic element size [m] (``Mesh.MeshSizeMax``), > 0.
+        order: Geometric order of the mesh, 1 or 2.
+        cuts: x positions [m] where the mesh must be conforming; each gets a group
+            ``f"x={c:g}"`` of dimension gdim − 1.  Not supported for kind "file".
+
+    Returns:
+        The dimension, the physical groups name -> (dim, tag) and the cut positions.
+
+    Raises:
+        ValueError: naming ``geometry.<key>``, ``mesh.size``/``mesh.order``, or the file.
+        FileNotFoundError: for kind "file", naming the missing path.
+    """
+    if kind not in _BUILDERS:
+        raise ValueError(f"geometry.kind must be one of {', '.join(KINDS)}; got {kind!r}")
+    if not isinstance(params, Mapping):
+        raise ValueError(f"geometry parameters must be a mapping, got {type(params).__name__}")
+    common = importlib.import_module(".common", __name__)
+    size = common.check_mesh_size(mesh_size)
+    geometric_order = common.check_order(order)
+    module, function = _BUILDERS[kind]
+    builder = getattr(importlib.import_module(f".{module}", __name__), function)
+    result: GeometryResult = builder(params, size, geometric_order, cuts)
+    return result
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    if name == "DEFAULTS":
+        from types import MappingProxyType
+
+        rod = importlib.import_module(".rod", __name__)
+        conrod = importlib.import_module(".conrod", __name__)
+        value = MappingProxyType(
+            {
+                "rod2d": rod.ROD2D_DEFAULTS,
+                "rod3d": rod.ROD3D_DEFAULTS,
+                "conrod2d": conrod.CONROD2D_DEFAULTS,
+                "conrod3d": conrod.CONROD3D_DEFAULTS,
+                "file": MappingProxyType({}),
+            }
+        )
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,173 @@
+"""Connecting rods: two pin bosses joined by a straight shank, with a hole in each boss.
+
+The profile in the xy plane is the union of the small boss (disc of radius R_s centred
+at (0, 0)), the big boss (disc of radius R_b centred at (c, 0)) and the shank (rectangle
+[0, c] × [−w/2, w/2]), minus the holes (discs of radius r_s at (0, 0) and r_b at
+(c, 0)).  conrod2d meshes the profile (plane stress, thickness t carried); conrod3d
+extrudes it along z from −t/2 to t/2.
+
+Physical groups: "body" (cells), "small_end" (hole boundary at x = 0: a circle in 2D,
+the cylindrical surface in 3D), "big_end" (hole boundary at x = c) and one section group
+``f"x={c:g}"`` per cut.  The hole boundaries are resolved by curvature-based sizing
+(:data:`~geometry.common.CURVATURE_ELEMENTS` elements per 2π) on top of mesh_size.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+
+import gmsh
+
+from .common import (
+    CURVATURE_ELEMENTS,
+    GeometryResult,
+    GroupRegistry,
+    check_cuts,
+    check_positive,
+    entities_on_cylinder,
+    fragment_at_cuts,
+    generate,
+    geometric_tolerance,
+    resolve_params,
+    start_model,
+)
+
+CONROD_DEFAULTS: Mapping[str, float] = MappingProxyType(
+    {
+        "centre_distance": 0.15,  # c [m], small-end to big-end centre
+        "small_hole_radius": 0.011,  # r_s [m]
+        "small_boss_radius": 0.02,  # R_s [m]
+        "big_hole_radius": 0.025,  # r_b [m]
+        "big_boss_radius": 0.042,  # R_b [m]
+        "shank_width": 0.018,  # w [m]
+        "thickness": 0.02,  # t [m]: extrusion (3D) or plane-stress thickness (2D)
+    }
+)
+"""conrod2d and conrod3d parameters (same keys for both)."""
+
+CONROD2D_DEFAULTS: Mapping[str, float] = CONROD_DEFAULTS
+CONROD3D_DEFAULTS: Mapping[str, float] = CONROD_DEFAULTS
+
+
+def check_conrod(p: Mapping[str, float]) -> None:
+    """Validate a resolved conrod parameter set.
+
+    Raises:
+        ValueError: naming ``geometry.<key>`` if a dimension is not positive, a hole is
+            not smaller than its boss, the shank is not narrower than both bosses, or the
+            bosses overlap (R_s + R_b must be < c).
+    """
+    check_positive(p)
+    for end in ("small", "big"):
+        hole, boss = p[f"{end}_hole_radius"], p[f"{end}_boss_radius"]
+        if not hole < boss:
+            raise ValueError(
+                f"geometry.{end}_hole_radius must be smaller than geometry.{end}_boss_radius, "
+                f"got {hole!r} >= {boss!r}"
+            )
+    narrowest = 2.0 * min(p["small_boss_radius"], p["big_boss_radius"])
+    if not p["shank_width"] < narrowest:
+        raise ValueError(
+            f"geometry.shank_width must be smaller than 2 * min(boss radii) = {narrowest!r}, "
+            f"got {p['shank_width']!r}"
+        )
+    bosses = p["small_boss_radius"] + p["big_boss_radius"]
+    if not bosses < p["centre_distance"]:
+        raise ValueError(
+            f"geometry.centre_distance must exceed small_boss_radius + big_boss_radius = "
+            f"{bosses!r} (the bosses would merge), got {p['centre_distance']!r}"
+        )
+
+
+def build_conrod2d(
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+) -> GeometryResult:
+    """Mesh the conrod profile with triangles (gdim = 2); thickness is only carried.
+
+    Args:
+        params: Keys of :data:`CONROD_DEFAULTS` [m].
+        mesh_size: Characteristic element size [m], already validated.
+        order: 1 or 2, already validated.
+        cuts: x positions [m] strictly inside (−R_s, c + R_b).
+    """
+    return _build("conrod2d", 2, params, mesh_size, order, cuts)
+
+
+def build_conrod3d(
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+) -> GeometryResult:
+    """Mesh the conrod profile extruded over z ∈ [−t/2, t/2] with tetrahedra (gdim = 3).
+
+    Args:
+        params: Keys of :data:`CONROD_DEFAULTS` [m].
+        mesh_size: Characteristic element size [m], already validated.
+        order: 1 or 2, already validated.
+        cuts: x positions [m] strictly inside (−R_s, c + R_b).
+    """
+    return _build("conrod3d", 3, params, mesh_size, order, cuts)
+
+
+def _profile(p: Mapping[str, float], z: float) -> list[tuple[int, int]]:
+    """OCC surface(s) of the profile in the plane at height z [m]."""
+    occ = gmsh.model.occ
+    c = p["centre_distance"]
+    small = occ.addDisk(0.0, 0.0, z, p["small_boss_radius"], p["small_boss_radius"])
+    big = occ.addDisk(c, 0.0, z, p["big_boss_radius"], p["big_boss_radius"])
+    shank = occ.addRectangle(0.0, -p["shank_width"] / 2, z, c, p["shank_width"])
+    solid, _ = occ.fuse([(2, small)], [(2, big), (2, shank)])
+    holes = [
+        (2, occ.addDisk(0.0, 0.0, z, p["small_hole_radius"], p["small_hole_radius"])),
+        (2, occ.addDisk(c, 0.0, z, p["big_hole_radius"], p["big_hole_radius"])),
+    ]
+    profile, _ = occ.cut(solid, holes)
+    return profile
+
+
+def _build(
+    kind: str,
+    gdim: int,
+    params: Mapping[str, float | str],
+    mesh_size: float,
+    order: int,
+    cuts: Sequence[float],
+) -> GeometryResult:
+    p = resolve_params(kind, params, CONROD_DEFAULTS)
+    check_conrod(p)
+    c, t = p["centre_distance"], p["thickness"]
+    extent = (-p["small_boss_radius"], c + p["big_boss_radius"])
+    size = max(extent[1] - extent[0], 2 * p["big_boss_radius"], t)
+    tol = geometric_tolerance(extent, size)
+    axis_cuts = check_cuts(cuts, extent, tol, ends_are_faces=False)
+
+    start_model(kind, mesh_size, CURVATURE_ELEMENTS)
+    occ = gmsh.model.occ
+    if gdim == 2:
+        body = _profile(p, 0.0)
+    else:
+        faces = _profile(p, -t / 2)
+        extruded = occ.extrude(faces, 0.0, 0.0, t)
+        body = [dt for dt in extruded if dt[0] == 3]
+    fragment_at_cuts(gdim, body, axis_cuts, extent, tol)
+
+    half = t / 2 if gdim == 3 else 0.0
+    registry = GroupRegistry()
+    registry.add_body(gdim)
+    for name, x, r in (
+        ("small_end", 0.0, p["small_hole_radius"]),
+        ("big_end", c, p["big_hole_radius"]),
+    ):
+        registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (x, 0.0), r, (-half, half), tol))
+    registry.add_cuts(gdim, axis_cuts, tol)
+    straightened = generate(gdim, order)
+    return GeometryResult(
+        gdim=gdim,
+        groups=dict(registry.groups),
+        cell_group="body",
+        axis_cuts=axis_cuts,
+        kind=kind,
+        parameters=dict(p),
+        mesh_size=mesh_size,
+        order=order,
+        x_extent=extent,
+        straightened=straightened,
+    )

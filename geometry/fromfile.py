@@ -1,0 +1,173 @@
+"""A user's geometry or mesh file: ``.msh`` (used as is), ``.geo`` or ``.step``/``.stp``.
+
+The file's own physical groups are kept by name.  The cells must be covered by a
+physical group: the only cell-dimension group, or the one named "body"; either way the
+result's groups contain "body".  A STEP file has no physical groups, so "body" is made of
+all its volumes (faces for a 2D STEP) and each boundary face (curve) becomes
+"surface_<tag>" ("curve_<tag>").  STEP lengths are converted to metres on import.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import gmsh
+
+from .common import (
+    CELL_GROUP,
+    GeometryResult,
+    GroupRegistry,
+    generate,
+    geometric_tolerance,
+    mesh_order,
+    run_gmsh,
+    set_mesh_options,
+    start_model,
+    straighten_inverted,
+)
+
+SUFFIXES = (".msh", ".geo", ".step", ".stp")
+"""File types accepted by :func:`build_file`."""
+
+FILE_KEYS = ("path",)
+"""The only parameter of kind "file": ``path`` (str), the file to read."""
+
+
+def build_file(
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+) -> GeometryResult:
+    """Read a file into a fresh gmsh model and mesh it (``.geo``/STEP) or keep its mesh.
+
+    Args:
+        params: ``{"path": str}``.
+        mesh_size: Characteristic element size [m] for ``.geo``/STEP (a ``.msh`` mesh is
+            kept as it is), already validated.
+        order: 1 or 2, already validated.  A ``.msh`` of another order is converted with
+            ``setOrder`` (without CAD the new nodes are straight).
+        cuts: Must be empty (not supported for files).
+
+    Raises:
+        ValueError: for unknown keys, cuts, an unsupported suffix, an unreadable file or a
+            file without a physical group on its cells (the message names the path).
+        FileNotFoundError: if the file does not exist (the message names the path).
+    """
+    unknown = [key for key in params if key not in FILE_KEYS]
+    if unknown:
+        raise ValueError(f"geometry.{unknown[0]} is not a parameter of file; valid keys: path")
+    if "path" not in params or not isinstance(params["path"], (str, Path)) or not str(params["path"]):
+        raise ValueError(f"geometry.path must be a file name, got {params.get('path')!r}")
+    if len(cuts) > 0:
+        raise ValueError("geometry.cuts are not supported for kind 'file'; got " + repr(tuple(cuts)))
+    path = Path(params["path"]).expanduser()
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise ValueError(f"{path}: unsupported file type {path.suffix!r}; expected one of {SUFFIXES}")
+    if not path.is_file():
+        raise FileNotFoundError(f"geometry.path: no such file: {path}")
+
+    start_model(path.stem or "file", mesh_size)
+    is_step = suffix in (".step", ".stp")
+    _merge(path, is_step)
+
+    gdim = gmsh.model.getDimension()
+    if gdim not in (2, 3):
+        raise ValueError(f"{path}: expected a 2D or 3D model, got dimension {gdim}")
+    box = gmsh.model.getBoundingBox(-1, -1)
+    tol = geometric_tolerance((box[0], box[3]), max(box[4] - box[1], box[5] - box[2]))
+    if gdim == 2 and max(abs(box[2]), abs(box[5])) > tol:
+        raise ValueError(f"{path}: a 2D model must lie in the plane z = 0 (z from {box[2]:g} to {box[5]:g})")
+
+    if is_step and not gmsh.model.getPhysicalGroups():
+        _name_step_entities(gdim)
+    if suffix == ".msh":
+        if mesh_order(gdim) == 0:
+            raise ValueError(f"{path}: the file has no elements of dimension {gdim}")
+        if mesh_order(gdim) != order:
+            gmsh.model.mesh.setOrder(order)
+        straightened = straighten_inverted(gdim) if order == 2 else 0
+    else:
+        set_mesh_options(mesh_size)  # a .geo may have set its own sizes: mesh_size wins
+        gmsh.option.setNumber("Mesh.ElementOrder", 1)
+        gmsh.model.mesh.clear()
+        straightened = generate(gdim, order)
+
+    groups, subdomains = _collect_groups(path, gdim)
+    x = gmsh.model.mesh.getNodes()[1].reshape(-1, 3)[:, 0]
+    return GeometryResult(
+        gdim=gdim,
+        groups=groups,
+        cell_group=CELL_GROUP,
+        axis_cuts=(),
+        kind="file",
+        parameters={"path": str(path)},
+        mesh_size=mesh_size,
+        order=order,
+        x_extent=(float(x.min()), float(x.max())),
+        subdomains=subdomains,
+        straightened=straightened,
+    )
+
+
+def _merge(path: Path, is_step: bool) -> None:
+    """gmsh.merge the file; gmsh errors become ValueError naming the path."""
+    if is_step:
+        gmsh.option.setString("Geometry.OCCTargetUnit", "M")
+    try:
+        errors = run_gmsh(lambda: gmsh.merge(str(path)))
+    finally:
+        if is_step:
+            gmsh.option.setString("Geometry.OCCTargetUnit", "")
+    if errors:
+        raise ValueError(f"{path}: gmsh could not read the file: {errors[0]}")
+
+
+def _name_step_entities(gdim: int) -> None:
+    """Groups for a STEP file: "body" on all cells, one group per boundary entity."""
+    registry = GroupRegistry()
+    registry.add_body(gdim)
+    prefix = "surface" if gdim == 3 else "curve"
+    boundary = gmsh.model.getBoundary(gmsh.model.getEntities(gdim), combined=True, oriented=False)
+    for _, tag in sorted({(d, abs(t)) for d, t in boundary}):
+        registry.add(f"{prefix}_{tag}", gdim - 1, [tag])
+
+
+def _collect_groups(path: Path, gdim: int) -> tuple[dict[str, tuple[int, int]], dict[str, tuple[int, ...]]]:
+    """The file's groups by name; identify "body"; drop other cell groups from the model.
+
+    Unnamed groups are called ``f"group_{dim}_{tag}"``.
+    """
+    groups: dict[str, tuple[int, int]] = {}
+    for dim, tag in gmsh.model.getPhysicalGroups():
+        name = gmsh.model.getPhysicalName(dim, tag) or f"group_{dim}_{tag}"
+        if name in groups:
+            raise ValueError(f"{path}: physical group name {name!r} is used twice")
+        groups[name] = (dim, tag)
+    cell_groups = [name for name, (dim, _) in groups.items() if dim == gdim]
+    if not cell_groups:
+        raise ValueError(
+            f"{path}: no physical group on the cells (dimension {gdim}); define one, "
+            f"e.g. Physical {'Volume' if gdim == 3 else 'Surface'}(\"body\")"
+        )
+    if len(cell_groups) == 1:
+        body = cell_groups[0]
+    elif CELL_GROUP in cell_groups:
+        body = CELL_GROUP
+    else:
+        raise ValueError(
+            f"{path}: several cell groups ({', '.join(cell_groups)}) and none named 'body'"
+        )
+    body_entities = set(gmsh.model.getEntitiesForPhysicalGroup(*groups[body]).tolist())
+    all_entities = {tag for _, tag in gmsh.model.getEntities(gdim)}
+    if body_entities != all_entities:
+        raise ValueError(
+            f"{path}: the cell group {body!r} must hold every cell entity "
+            f"({len(body_entities)} of {len(all_entities)})"
+        )
+    subdomains: dict[str, tuple[int, ...]] = {}
+    for name in cell_groups:
+        if name != body:
+            dim, tag = groups.pop(name)
+            subdomains[name] = tuple(int(t) for t in gmsh.model.getEntitiesForPhysicalGroup(dim, tag))
+            gmsh.model.removePhysicalGroups([(dim, tag)])
+    groups[CELL_GROUP] = groups[body]
+    return groups, subdomains

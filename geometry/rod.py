@@ -1,0 +1,128 @@
+"""Straight rods along x from 0 to L: a plane-stress strip (2D) and a circular cylinder (3D).
+
+The section is centred on y = 0 (and z = 0).  Physical groups: "body" (cells), "end_x0"
+(x = 0), "end_xL" (x = L) and one section group ``f"x={c:g}"`` per cut (a cut at an end
+gives a group on the same facets as that end).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from types import MappingProxyType
+
+import gmsh
+
+from .common import (
+    GeometryResult,
+    GroupRegistry,
+    check_cuts,
+    check_positive,
+    entities_on_plane,
+    fragment_at_cuts,
+    generate,
+    geometric_tolerance,
+    resolve_params,
+    start_model,
+)
+
+ROD2D_DEFAULTS: Mapping[str, float] = MappingProxyType(
+    {
+        "length": 0.4572,  # L [m]
+        # h = sqrt(12 I / A) [m], t = A / h [m]: the reference beam's A = 3.167e-5 m²
+        # and I = 7.981e-11 m⁴ (fxcb/data/paper_beam.json)
+        "height": 5.499e-3,
+        "thickness": 5.759e-3,  # carried for plane stress only
+    }
+)
+"""rod2d: rectangle [0, L] × [−h/2, h/2] with out-of-plane thickness t."""
+
+ROD3D_DEFAULTS: Mapping[str, float] = MappingProxyType(
+    {
+        "length": 0.4572,  # L [m]
+        "radius": 3.175e-3,  # r [m]
+    }
+)
+"""rod3d: solid circular cylinder of radius r along x, length L."""
+
+
+def build_rod2d(
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+) -> GeometryResult:
+    """Mesh the rectangle [0, L] × [−h/2, h/2] with triangles (gdim = 2).
+
+    Args:
+        params: ``length`` L [m], ``height`` h [m], ``thickness`` t [m] (only carried
+            into the result's parameters).
+        mesh_size: Characteristic element size [m], already validated.
+        order: 1 or 2, already validated.
+        cuts: x positions [m] in [0, L].
+    """
+    p = resolve_params("rod2d", params, ROD2D_DEFAULTS)
+    check_positive(p)
+    length, height = p["length"], p["height"]
+
+    def shape() -> list[tuple[int, int]]:
+        return [(2, gmsh.model.occ.addRectangle(0.0, -height / 2, 0.0, length, height))]
+
+    return _build("rod2d", 2, shape, p, length, max(length, height), mesh_size, order, cuts)
+
+
+def build_rod3d(
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+) -> GeometryResult:
+    """Mesh the cylinder of radius r on the x axis from 0 to L with tetrahedra (gdim = 3).
+
+    Args:
+        params: ``length`` L [m], ``radius`` r [m].
+        mesh_size: Characteristic element size [m], already validated.
+        order: 1 or 2, already validated.  Order 2 curves the nodes onto the cylinder:
+            straight tetrahedra at h = r lose ~11 % of A and ~20 % of I.
+        cuts: x positions [m] in [0, L].
+    """
+    p = resolve_params("rod3d", params, ROD3D_DEFAULTS)
+    check_positive(p)
+    length, radius = p["length"], p["radius"]
+
+    def shape() -> list[tuple[int, int]]:
+        return [(3, gmsh.model.occ.addCylinder(0.0, 0.0, 0.0, length, 0.0, 0.0, radius))]
+
+    return _build("rod3d", 3, shape, p, length, max(length, 2 * radius), mesh_size, order, cuts)
+
+
+def _build(
+    kind: str,
+    gdim: int,
+    shape: Callable[[], list[tuple[int, int]]],
+    p: dict[str, float],
+    length: float,
+    size: float,
+    mesh_size: float,
+    order: int,
+    cuts: Sequence[float],
+) -> GeometryResult:
+    """Shared rod pipeline: CAD from shape(), cuts, groups, mesh."""
+    extent = (0.0, length)
+    tol = geometric_tolerance(extent, size)
+    axis_cuts = check_cuts(cuts, extent, tol, ends_are_faces=True)
+    start_model(kind, mesh_size)
+    body = shape()
+    fragment_at_cuts(gdim, body, axis_cuts, extent, tol)
+    registry = GroupRegistry()
+    registry.add_body(gdim)
+    registry.add("end_x0", gdim - 1, entities_on_plane(gdim, 0.0, tol))
+    registry.add("end_xL", gdim - 1, entities_on_plane(gdim, length, tol))
+    registry.add_cuts(gdim, axis_cuts, tol)
+    straightened = generate(gdim, order)
+    parameters: dict[str, float | str] = dict(p)
+    return GeometryResult(
+        gdim=gdim,
+        groups=dict(registry.groups),
+        cell_group="body",
+        axis_cuts=axis_cuts,
+        kind=kind,
+        parameters=parameters,
+        mesh_size=mesh_size,
+        order=order,
+        x_extent=extent,
+        straightened=straightened,
+    )
+
