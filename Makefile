@@ -10,7 +10,7 @@ setup:
 	@bash .ci/setup.sh
 
 demo: setup
-	$(VENV)/bin/fxcb paper
+	$(VENV)/bin/fxcb reduce --plot
 
 paper: setup
 	$(VENV)/bin/fxcb paper

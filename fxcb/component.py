@@ -167,6 +167,22 @@ def _check_at_inside(spec: ComponentSpec, lo: np.ndarray, hi: np.ndarray, gdim: 
                                  f"the body (bounding box {tuple(lo)} – {tuple(hi)})")
 
 
+def _early_reference_check(spec: ComponentSpec) -> None:
+    """Reject conditions that leave rigid motion before any meshing, when every
+    interface position is known from the spec (``node`` or ``at``)."""
+    if spec.reference.mean_axis or spec.dim is None:
+        return
+    pos = {}
+    for iface in spec.interfaces:
+        p = iface.node if iface.node is not None else iface.at
+        if p is None:
+            return
+        pos[iface.name] = np.asarray(p, float)
+    free = unconstrained_rigid_motions(pos, list(spec.reference.conditions), spec.dim)
+    if free:
+        raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
+
+
 def build_component(spec: ComponentSpec, comm: Any = None,
                     progress: Callable[[str], None] | None = None) -> ComponentModel:
     """Run the whole pipeline for ``spec`` on ``comm`` (default: COMM_WORLD)."""
@@ -184,6 +200,7 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     method = Method.parse(spec.reduction.method)
     cuts, group_of = _cuts_and_groups(spec)
 
+    _early_reference_check(spec)
     say("mesh")
     with clock.stage("mesh"):
         md = from_gmsh(lambda: geometry.build(spec.geometry.kind, _geometry_params(spec),
@@ -191,7 +208,11 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     gdim = md.gdim
     lo, hi = bounding_box(md.mesh, comm)
     _check_at_inside(spec, lo, hi, gdim)
-    thickness = float(md.geometry.parameters.get("thickness", 1.0)) if gdim == 2 else 1.0
+    thickness = 1.0
+    if gdim == 2:
+        if "thickness" not in md.geometry.parameters:
+            raise ValueError("geometry.thickness: a 2D (plane-stress) body needs its thickness")
+        thickness = float(md.geometry.parameters["thickness"])
 
     say("assemble")
     with clock.stage("assemble"):
@@ -404,11 +425,16 @@ def to_body(cm: ComponentModel) -> "FlexibleBody | None":
     xyz_all = np.vstack([p[1] for p in parts])
     r = cm.reduced.size
     basis_all = np.vstack([p[2].reshape(-1, gdim, r) for p in parts])
-    order = np.lexsort(tuple(xyz_all[:, d] for d in reversed(range(gdim))))
+    # Coordinates differ by round-off between partitions: sort on a 1e-9 grid.
+    extent = float(np.ptp(xyz_all, axis=0).max()) or 1.0
+    keys = np.round(xyz_all / (1e-9 * extent)).astype(np.int64)
+    order = np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim))))
     xyz_all, basis_all = xyz_all[order], basis_all[order]
     position = np.empty(glob.max() + 1 if glob.size else 0, dtype=np.int64)
     position[glob[order]] = np.arange(order.size)
     cells = position[np.vstack([p[3] for p in parts])][:, _XDMF_ORDER[(tdim, dofs_per_cell)]]
+    ckey = np.sort(cells, axis=1)        # a partition-independent cell order
+    cells = cells[np.lexsort(tuple(ckey[:, d] for d in reversed(range(ckey.shape[1]))))]
     model = cm.reduced
     orthogonal = model.method in (Method.NORMAL_MODES, Method.CB_ORTHOGONAL, Method.IMPROVED_CB_2)
     sign = np.ones(r)

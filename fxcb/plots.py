@@ -85,3 +85,43 @@ def cb_convergence(conv: dict[str, Any]) -> "Figure":
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     return fig
+
+
+def mode_shapes(body: Any, count: int = 6) -> "Figure":
+    """The first ``count`` mode shapes of a stored body.
+
+    2D: the deformed node cloud (coloured by |u|), scaled to 10 % of the length.
+    3D: the nodal displacement components u_y and u_z against x, so that bending in
+    both planes (and the mixing inside a repeated pair) is visible.
+    """
+    count = min(count, body.node_basis.shape[2])
+    ncol = 2 if count > 1 else 1
+    nrow = (count + ncol - 1) // ncol
+    fig = _figure(figsize=(11.0, 1.7 * nrow + 0.6), layout="constrained")
+    x = body.node_coordinates
+    extent = float(np.ptp(x[:, 0])) or 1.0
+    for j in range(count):
+        ax = fig.add_subplot(nrow, ncol, j + 1)
+        u = body.node_basis[:, :, j]
+        ax.set_title(f"mode {j + 1}: {body.frequencies_hz[j]:.2f} Hz", fontsize=9)
+        ax.tick_params(labelsize=7)
+        if body.gdim == 2:
+            mag = np.linalg.norm(u, axis=1)
+            s = 0.1 * extent / (mag.max() or 1.0)
+            ax.scatter(x[:, 0], x[:, 1], s=0.3, color="0.85")
+            ax.scatter(x[:, 0] + s * u[:, 0], x[:, 1] + s * u[:, 1], c=mag, s=0.6, cmap="viridis")
+            ax.set_aspect("equal", adjustable="datalim")
+        else:
+            scale = np.abs(u).max() or 1.0
+            for comp, name, color in ((0, "u_x", "tab:green"), (1, "u_y", "tab:blue"),
+                                      (2, "u_z", "tab:red")):
+                ax.scatter(x[:, 0], u[:, comp] / scale, s=0.4, color=color, label=name)
+            ax.axhline(0.0, color="0.7", lw=0.6)
+            ax.set_ylim(-1.1, 1.1)
+            if j == 0:
+                ax.legend(fontsize=7, markerscale=10, loc="upper left")
+        if j >= count - ncol:
+            ax.set_xlabel("x", fontsize=8)
+    view = "x–y view" if body.gdim == 2 else "nodal u_x, u_y, u_z against x (normalised)"
+    fig.suptitle(f"{body.name} ({body.method}): mode shapes, {view}", fontsize=10)
+    return fig

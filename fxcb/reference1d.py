@@ -35,10 +35,25 @@ class BeamReference:
     frequencies_hz: np.ndarray
 
 
+_END_GROUPS = ("end_x0", "end_xL")
+
+
+def _joint_x(iface, length: float) -> float | None:
+    if iface.at is not None:
+        return float(iface.at[0])
+    if iface.group == "end_x0":
+        return 0.0
+    if iface.group == "end_xL":
+        return length
+    return None
+
+
 def applies(spec: ComponentSpec) -> bool:
-    """A 1D reference exists for rods whose joints are all cross-sections."""
+    """A 1D reference exists for rods whose joints are all cross-sections (``at``
+    points, or the end groups ``end_x0`` / ``end_xL``)."""
     return spec.geometry.kind in ("rod2d", "rod3d") and all(
-        i.at is not None for i in spec.interfaces) and not spec.reference.mean_axis
+        i.at is not None or i.group in _END_GROUPS for i in spec.interfaces
+    ) and not spec.reference.mean_axis
 
 
 def beam_reference(spec: ComponentSpec, count: int) -> BeamReference:
@@ -55,7 +70,7 @@ def beam_reference(spec: ComponentSpec, count: int) -> BeamReference:
         area, second = par["height"] * par["thickness"], par["thickness"] * par["height"] ** 3 / 12
     else:
         area, second = np.pi * par["radius"] ** 2, np.pi * par["radius"] ** 4 / 4
-    xs = {i.name: float(i.at[0]) for i in spec.interfaces if i.at is not None}
+    xs = {i.name: _joint_x(i, length) for i in spec.interfaces}
     elements = next((ne for ne in range(12, MAX_ELEMENTS + 1, 12)
                      if all(abs(x / length * ne - round(x / length * ne)) < 1e-9 for x in xs.values())),
                     None)

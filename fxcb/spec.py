@@ -159,7 +159,7 @@ GEOMETRY_PARAMS: dict[str, tuple[str, ...]] = {
     "rod3d": ("length", "radius"),
     "conrod2d": _CONROD_PARAMS,
     "conrod3d": _CONROD_PARAMS,
-    "file": ("path",),
+    "file": ("path", "thickness"),
 }
 GEOMETRY_KINDS: tuple[str, ...] = tuple(GEOMETRY_PARAMS)
 _GEOMETRY_DIM: dict[str, int | None] = {

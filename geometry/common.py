@@ -98,7 +98,19 @@ def ensure_session() -> None:
     if not _session_started:
         gmsh.initialize(readConfigFiles=False)
         _session_started = True
+        _restore_sigint()
     gmsh.option.setNumber("General.Terminal", 0)
+
+
+def _restore_sigint() -> None:
+    """Importing gmsh resets SIGINT to the OS default (Ctrl-C kills the process with no
+    clean-up); give Python its KeyboardInterrupt back so that partial outputs are
+    removed."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def close_session() -> None:

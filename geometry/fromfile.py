@@ -29,8 +29,9 @@ from .common import (
 SUFFIXES = (".msh", ".geo", ".step", ".stp")
 """File types accepted by :func:`build_file`."""
 
-FILE_KEYS = ("path",)
-"""The only parameter of kind "file": ``path`` (str), the file to read."""
+FILE_KEYS = ("path", "thickness")
+"""Parameters of kind "file": ``path`` (str), the file to read, and for a 2D body its
+plane-stress ``thickness`` [m] (required in 2D)."""
 
 
 def build_file(
@@ -53,7 +54,8 @@ def build_file(
     """
     unknown = [key for key in params if key not in FILE_KEYS]
     if unknown:
-        raise ValueError(f"geometry.{unknown[0]} is not a parameter of file; valid keys: path")
+        raise ValueError(f"geometry.{unknown[0]} is not a parameter of file; valid keys: "
+                         f"{', '.join(FILE_KEYS)}")
     if "path" not in params or not isinstance(params["path"], (str, Path)) or not str(params["path"]):
         raise ValueError(f"geometry.path must be a file name, got {params.get('path')!r}")
     if len(cuts) > 0:
@@ -99,7 +101,8 @@ def build_file(
         cell_group=CELL_GROUP,
         axis_cuts=(),
         kind="file",
-        parameters={"path": str(path)},
+        parameters={"path": str(path), **({"thickness": float(params["thickness"])}
+                                           if "thickness" in params else {})},
         mesh_size=mesh_size,
         order=order,
         x_extent=(float(x.min()), float(x.max())),

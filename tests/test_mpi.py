@@ -47,3 +47,64 @@ def test_two_ranks_match_serial(elements):
         elastic = serial.omega2 > 1e-6 * serial.omega2.max()
         np.testing.assert_allclose(lam[elastic], serial.omega2[elastic], rtol=1e-6)
         assert out[method.value]["orth"] < 1e-10
+
+
+def _spec_copy(tmp_path: Path, name: str, size: float) -> Path:
+    """An example spec with a coarser mesh (MPI and serial build the same mesh)."""
+    import tomllib
+
+    from fxcb import spec as specmod
+
+    root = Path(__file__).parents[1]
+    data = tomllib.loads((root / "examples" / name).read_text())
+    data = specmod.with_overrides(data, {"mesh.size": size})
+    out = tmp_path / name
+    lines = []
+    import json as _json
+
+    def emit(prefix: str, table: dict) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        if prefix:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_json.dumps(v)}")
+        for k, v in table.items():
+            if isinstance(v, dict):
+                emit(f"{prefix}.{k}" if prefix else k, v)
+
+    emit("", data)
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+@pytest.mark.parametrize("example,size", [("extended_rod2d.toml", 2.75e-3),
+                                          ("extended_rod3d.toml", 4.0e-3)])
+def test_cli_reduce_under_mpirun_matches_serial(tmp_path, example, size):
+    """`mpirun -n 2 fxcb reduce` gives the serial frequencies (1e-6) and writes one file
+    with the same data in the partition-independent node order."""
+    from fxcb import modelio
+
+    spec = _spec_copy(tmp_path, example, size)
+    serial, parallel = tmp_path / "serial.h5", tmp_path / "mpi.h5"
+    r = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(spec), "--out", str(serial),
+                        "--json", "--no-xdmf"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(mpirun(2, Path(__file__).parents[1] / "fxcb" / "__main__.py", "reduce",
+                            str(spec), "--out", str(parallel), "--json", "--no-xdmf"))
+    ref = json.loads(r.stdout)
+    np.testing.assert_allclose(out["frequencies_hz"], ref["frequencies_hz"], rtol=1e-6)
+    a, b = modelio.load(serial), modelio.load(parallel)
+    assert b.provenance["processes"] == 2 and a.provenance["processes"] == 1
+    np.testing.assert_array_equal(a.cells, b.cells)
+    np.testing.assert_allclose(a.node_coordinates, b.node_coordinates, rtol=0, atol=1e-12)
+    big = np.abs(a.inertia["inertia"]).max()
+    np.testing.assert_allclose(a.inertia["inertia"], b.inertia["inertia"], rtol=0, atol=1e-10 * big)
+    if a.gdim == 2:  # simple modes: the shapes themselves agree (signs are normalised)
+        scale = np.abs(a.node_basis).max()
+        np.testing.assert_allclose(a.node_basis, b.node_basis, rtol=0, atol=1e-6 * scale)
+    else:            # bending pairs: compare the spanned subspaces, not the vectors
+        import scipy.linalg as sla
+
+        pa = a.node_basis.reshape(-1, a.node_basis.shape[2])
+        pb = b.node_basis.reshape(-1, b.node_basis.shape[2])
+        assert np.max(sla.subspace_angles(pa, pb)) < 1e-6

@@ -82,4 +82,7 @@ def bounding_box(mesh: Any, comm: Any) -> tuple[np.ndarray, np.ndarray]:
     hi = x.max(axis=0) if x.size else np.full(gdim, -np.inf)
     from mpi4py import MPI
 
-    return comm.allreduce(lo, op=MPI.MIN), comm.allreduce(hi, op=MPI.MAX)
+    glo, ghi = np.empty(gdim), np.empty(gdim)
+    comm.Allreduce(np.ascontiguousarray(lo, dtype=float), glo, op=MPI.MIN)
+    comm.Allreduce(np.ascontiguousarray(hi, dtype=float), ghi, op=MPI.MAX)
+    return glo, ghi

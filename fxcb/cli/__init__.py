@@ -10,7 +10,7 @@ import sys
 from typing import Sequence
 
 from fxcb import __version__
-from fxcb.cli import paper, reduce
+from fxcb.cli import paper, reduce, sweep
 
 
 class InputError(ValueError):
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     reduce.add_parsers(sub)
+    sweep.add_parser(sub)
     paper.add_parser(sub)
     return parser
 
@@ -56,8 +57,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError, KeyError) as exc:
         if args.debug:
             raise
-        print(f"fxcb: error: {exc}", file=sys.stderr)
+        print(f"fxcb: error: {exc}", file=sys.stderr, flush=True)
+        _abort_other_ranks(2)
         return 2
+
+
+def _abort_other_ranks(code: int) -> None:
+    """Under MPI an error seen by one process would leave the others waiting in a
+    collective call: end them all."""
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is not None and mpi.COMM_WORLD.size > 1:
+        mpi.COMM_WORLD.Abort(code)
 
 
 if __name__ == "__main__":

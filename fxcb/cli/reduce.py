@@ -46,6 +46,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true",
                    help="print a JSON summary on stdout (progress still goes to stderr)")
     p.add_argument("--no-xdmf", action="store_true", help="do not write the XDMF mode shapes")
+    p.add_argument("--plot", action="store_true",
+                   help="also draw the first mode shapes to <FILE stem>_modes.png")
 
 
 def _load(path: Path | None) -> Any:
@@ -113,7 +115,14 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
     if rank0:
         modelio.write(body, out)
         if spec.output.xdmf and not args.no_xdmf:
-            xdmf_path = str(write_modes(body, out.with_suffix(".xdmf")))
+            xdmf_path = str(write_modes(body, out.with_name(out.stem + "_modes.xdmf")))
+        if args.plot:
+            from fxcb.modelio.files import atomic_write
+            from fxcb.plots import mode_shapes
+
+            fig = mode_shapes(body)
+            png = out.with_name(out.stem + "_modes.png")
+            atomic_write(png, lambda p: fig.savefig(p, dpi=110, format="png"))
     cm.timings_s["write"] = time.perf_counter() - t_write
     if not rank0:
         return 0

@@ -267,10 +267,17 @@ def unconstrained_rigid_motions(positions: dict[str, np.ndarray], conditions: Se
         null = vt[rank:]
     else:
         null = np.eye(nd)
-    return [_describe(v, gdim) for v in null]
+    scale = max([float(np.abs(np.asarray(p, float)).max()) for p in positions.values()] + [1.0])
+    return [_describe(v, gdim, scale) for v in null]
 
 
-def _describe(v: np.ndarray, gdim: int) -> str:
+def _fmt(values: np.ndarray, scale: float) -> str:
+    """Coordinates with round-off (below 1e-9 of ``scale``) shown as 0."""
+    clean = np.where(np.abs(values) < 1e-9 * scale, 0.0, values)
+    return "(" + ", ".join(f"{x:.4g}" for x in clean) + ")"
+
+
+def _describe(v: np.ndarray, gdim: int, scale: float = 1.0) -> str:
     ntr = gdim
     t, th = v[:ntr], v[ntr:]
     axes = "xyz"
@@ -281,10 +288,11 @@ def _describe(v: np.ndarray, gdim: int) -> str:
         return f"translation along ({', '.join(f'{x:.3g}' for x in t / np.linalg.norm(t))})"
     if gdim == 2:
         # u = t + θ e_z × x vanishes at the pivot p: p = (t_y, −t_x)/θ ... (−θ p_y = −t_x)
-        p = np.array([t[1], -t[0]]) / th[0] * -1.0
-        return f"rotation about z through ({p[0]:.4g}, {p[1]:.4g})"
+        # t = −θ e_z × p  ⇒  p = (−t_y, t_x)/θ
+        p = np.array([-t[1], t[0]]) / th[0]
+        return f"rotation about z through {_fmt(p, scale)}"
     axis = th / np.linalg.norm(th)
     k = int(np.argmax(np.abs(axis)))
     p = np.cross(th, t) / float(th @ th)       # point on the axis (t = −θ × p)
     name = axes[k] if abs(abs(axis[k]) - 1.0) < 1e-9 else "(" + ", ".join(f"{x:.3g}" for x in axis) + ")"
-    return f"rotation about {name} through ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})"
+    return f"rotation about {name} through {_fmt(p, scale)}"

@@ -27,6 +27,9 @@ def write_modes(body: FlexibleBody, path: str | Path) -> Path:
         raise ValueError(f"{body.name}: the model holds no mesh cells to write")
     target = Path(path).with_suffix(".xdmf")
     h5_target = target.with_suffix(".h5")
+    if h5_target.exists() and _is_model_file(h5_target):
+        raise ValueError(f"{target}: its data file {h5_target.name} would replace a reduced-model "
+                         "file; choose another name (e.g. <model>_modes.xdmf)")
     n_nodes, gdim = body.node_coordinates.shape
     xyz = np.zeros((n_nodes, 3))
     xyz[:, :gdim] = body.node_coordinates
@@ -72,3 +75,13 @@ def write_modes(body: FlexibleBody, path: str | Path) -> Path:
 </Xdmf>
 """
     return atomic_write(target, lambda tmp: tmp.write_text(xml))
+
+
+def _is_model_file(path: Path) -> bool:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            return "schema_version" in f.attrs
+    except OSError:
+        return False
