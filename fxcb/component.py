@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator
 
 import numpy as np
 
+from fxcb import timing
 from fxcb.constrain import Partition, fixed_dofs
 from fxcb.constrain.interfaces import (
     NODE_DOFS,
@@ -265,10 +266,12 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         n_modes += n_rigid_expected
     backend = PetscBackend(spec.reduction.solver, comm=comm)
     say(f"reduce ({method.value})")
-    with clock.stage("reduce"):
+    with clock.stage("reduce"), timing.collect() as inner:
         model = reduce(k_hat, m_hat, method, partition=partition, reference=reference,
                        n_fixed=spec.reduction.fixed_interface_modes, n_modes=n_modes,
                        backend=backend)
+    for key, value in inner.items():
+        clock.t[key] = value
     if spec.reference.mean_axis and method is not Method.CB:
         model = _drop_rigid(model)
     n_rigid = int(np.count_nonzero(rigid_mask(model))) if model.size else 0
@@ -482,5 +485,6 @@ def to_body(cm: ComponentModel) -> "FlexibleBody | None":
             "software": software_versions(),
             "timings_s": cm.timings_s,
             "rigid_modes": cm.rigid_modes,
+            "verified": all(not c.failures for c in model.checks),
         },
     )

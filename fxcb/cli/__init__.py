@@ -11,6 +11,7 @@ from typing import Sequence
 
 from fxcb import __version__
 from fxcb.cli import paper, reduce, sweep
+from fxcb.reduce.verify import EigenCheckError
 
 
 class InputError(ValueError):
@@ -54,6 +55,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fxcb: interrupted; nothing was written", file=sys.stderr)
         return 130
+    except EigenCheckError as exc:
+        if args.debug:
+            raise
+        print(f"fxcb: error: eigen check failed: {exc} (--allow-unverified to record it "
+              "and continue)", file=sys.stderr, flush=True)
+        _abort_other_ranks(3)
+        return 3
     except (ValueError, OSError, KeyError) as exc:
         if args.debug:
             raise

@@ -46,6 +46,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true",
                    help="print a JSON summary on stdout (progress still goes to stderr)")
     p.add_argument("--no-xdmf", action="store_true", help="do not write the XDMF mode shapes")
+    p.add_argument("--allow-unverified", action="store_true",
+                   help="turn a failed eigen check (residual, orthonormality, Sturm count) "
+                        "into a loud warning recorded in the file, instead of an error")
     p.add_argument("--plot", action="store_true",
                    help="also draw the first mode shapes to <FILE stem>_modes.png")
 
@@ -80,6 +83,7 @@ def summary(cm: Any, output: str | None, xdmf: str | None) -> dict[str, Any]:
         "rigid_modes": cm.rigid_modes,
         "timings_s": cm.timings_s,
         "verification": [c.as_dict() for c in cm.reduced.checks],
+        "verified": all(not c.failures for c in cm.reduced.checks),
         "output": output,
         "xdmf": xdmf,
     }
@@ -107,7 +111,10 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         if rank0:
             print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
 
-    cm = build_component(spec, comm, progress=progress)
+    from fxcb.reduce.verify import allow_unverified
+
+    with allow_unverified(args.allow_unverified):
+        cm = build_component(spec, comm, progress=progress)
     progress("write")
     t_write = time.perf_counter()
     body = to_body(cm)

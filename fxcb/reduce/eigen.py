@@ -20,7 +20,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from fxcb.reduce.verify import ModeCheck, check_modes, norm1
+from fxcb import timing
+from fxcb.reduce.verify import ModeCheck, check_modes, dense_count_below, norm1
 
 if TYPE_CHECKING:
     from fxcb.constrain import ConstraintBasis, Partition
@@ -91,6 +92,8 @@ class StaticAndFixed:
     pairs: EigenPairs
     check: ModeCheck
     row_range: tuple[int, int]
+    k_ii: Any = None
+    m_ii: Any = None
 
 
 class Backend(Protocol):
@@ -138,6 +141,10 @@ class Backend(Protocol):
     def check(self, k: Matrix, m: Matrix, vectors: np.ndarray, omega2: np.ndarray,
               stage: str) -> ModeCheck:
         """Verify eigenpairs (see :mod:`fxcb.reduce.verify`)."""
+
+    def count_below(self, k: Matrix, m: Matrix, shift: float) -> int | None:
+        """Number of eigenvalues of (K, M) below ``shift`` from the inertia of
+        K − shift·M (Sturm sequence); None when the backend cannot factor it so."""
 
 
 def eigen_scale(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray) -> float:
@@ -251,11 +258,15 @@ class ScipyBackend:
             raise ValueError(f"K {kc.shape} and M {mc.shape} differ in size")
         i, b = partition.interior, partition.boundary
         k_ii, m_ii = kc[i][:, i], mc[i][:, i]
-        factor = self.factorize(k_ii)
-        static = -factor.solve(kc[i][:, b].toarray()) if b.size else np.zeros((i.size, 0))
-        pairs = self.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
-        check = check_modes(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
-        return StaticAndFixed(static.reshape(i.size, b.size), pairs, check, (0, partition.n))
+        with timing.stage("factorise"):
+            factor = self.factorize(k_ii)
+        with timing.stage("static modes"):
+            static = -factor.solve(kc[i][:, b].toarray()) if b.size else np.zeros((i.size, 0))
+        with timing.stage("fixed-interface eigen"):
+            pairs = self.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
+        check = self.check(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
+        return StaticAndFixed(static.reshape(i.size, b.size), pairs, check, (0, partition.n),
+                              k_ii, m_ii)
 
     def ritz(self, parts: "CBParts") -> np.ndarray:
         return ritz_rows(parts)
@@ -269,7 +280,16 @@ class ScipyBackend:
 
     def check(self, k: sp.spmatrix, m: sp.spmatrix, vectors: np.ndarray, omega2: np.ndarray,
               stage: str) -> ModeCheck:
-        return check_modes(k, m, vectors, omega2, stage)
+        with timing.stage("verification"):
+            return check_modes(k, m, vectors, omega2, stage)
+
+    def count_below(self, k: sp.spmatrix, m: sp.spmatrix, shift: float) -> int | None:
+        """Dense inertia up to ``dense_limit`` DOFs; scipy has no sparse LDLᵀ, so larger
+        problems report None (use the PETSc backend for a counted Sturm check)."""
+        if k.shape[0] > self.dense_limit:
+            return None
+        with timing.stage("verification"):
+            return dense_count_below(k.toarray(), m.toarray(), shift)
 
     def lowest_modes(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
                      shift: float | None = 0.0, factor: Factor | None = None) -> EigenPairs:

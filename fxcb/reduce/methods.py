@@ -21,7 +21,14 @@ from fxcb.reduce.eigen import (
     complete_cluster,
 )
 from fxcb.reduce.model import Method, ReducedModel
-from fxcb.reduce.verify import ModeCheck, check_modes
+from fxcb import timing
+from fxcb.reduce.verify import (
+    ModeCheck,
+    check_modes,
+    dense_count_below,
+    sturm_shift,
+    with_sturm,
+)
 
 
 @dataclass(frozen=True)
@@ -70,7 +77,12 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
         raise ValueError(
             f"reduction.fixed_interface_modes: mode {n_fixed} lies in a cluster of repeated "
             f"frequencies wider than {CLUSTER_LOOKAHEAD} modes; request {ask} or more")
-    return CBParts(partition, sf.static, sf.pairs.vectors[:, :keep], lam[:keep], sf.check,
+    check = sf.check
+    if keep:
+        sigma = sturm_shift(lam, keep)
+        check = with_sturm(check, sigma, backend.count_below(sf.k_ii, sf.m_ii, sigma),
+                           int(np.count_nonzero(lam < sigma)))
+    return CBParts(partition, sf.static, sf.pairs.vectors[:, :keep], lam[:keep], check,
                    sf.row_range)
 
 
@@ -81,9 +93,14 @@ def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
     count = n if count is None else count
     if not 0 < count <= n:
         raise ValueError(f"reduction.modes: {count} requested, the reduced basis has {n}")
-    pairs = backend.dense_modes(k_hat, m_hat, n)
-    check = check_modes(k_hat, m_hat, pairs.vectors, pairs.omega2, "second-stage")
-    keep = complete_cluster(pairs.omega2, count, float(np.abs(pairs.omega2).max()))
+    with timing.stage("second stage"):
+        pairs = backend.dense_modes(k_hat, m_hat, n)
+    with timing.stage("verification"):
+        check = check_modes(k_hat, m_hat, pairs.vectors, pairs.omega2, "second-stage")
+        keep = complete_cluster(pairs.omega2, count, float(np.abs(pairs.omega2).max()))
+        sigma = sturm_shift(pairs.omega2, keep)
+        check = with_sturm(check, sigma, dense_count_below(k_hat, m_hat, sigma),
+                           int(np.count_nonzero(pairs.omega2 < sigma)))
     return pairs.omega2[:keep], pairs.vectors[:, :keep], check
 
 
@@ -103,14 +120,18 @@ def normal_modes(k: Matrix, m: Matrix, n_modes: int,
             f"{n_r} DOFs"
         )
     ask = min(n_modes + CLUSTER_LOOKAHEAD, n_r)
-    pairs = backend.lowest_modes(k_r, m_r, ask, shift=None)
+    with timing.stage("normal-mode eigen"):
+        pairs = backend.lowest_modes(k_r, m_r, ask, shift=None)
     keep = complete_cluster(pairs.omega2, n_modes, float(np.abs(pairs.omega2).max()))
     if keep == ask and ask < n_r:
         raise ValueError(f"reduction.modes: mode {n_modes} lies in a cluster of repeated "
                          f"frequencies wider than {CLUSTER_LOOKAHEAD} modes; request {ask} or more")
+    sigma = sturm_shift(pairs.omega2, keep)
+    expected = int(np.count_nonzero(pairs.omega2 < sigma))
     pairs = EigenPairs(pairs.omega2[:keep], pairs.vectors[:, :keep])
     n_modes = keep
     check = backend.check(k_r, m_r, pairs.vectors, pairs.omega2, "normal-modes")
+    check = with_sturm(check, sigma, backend.count_below(k_r, m_r, sigma), expected)
     phi = backend.expand(basis, pairs.vectors, k)
     return ReducedModel(
         method=Method.NORMAL_MODES, transform=phi, stiffness=np.diag(pairs.omega2),

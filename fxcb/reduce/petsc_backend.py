@@ -18,6 +18,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
+from fxcb import timing
 from fxcb.reduce.eigen import (
     COARSE_SHIFT_RTOL,
     EigenPairs,
@@ -232,22 +233,25 @@ class PetscBackend:
         is_b = owned_is(k, partition.boundary, columns=True)
         k_ii = k.createSubMatrix(is_i, is_i)
         m_ii = m.createSubMatrix(is_i, is_i)
-        ksp = self.factorize(k_ii, prefix="fxcb_kii_")
+        with timing.stage("factorise"):
+            ksp = self.factorize(k_ii, prefix="fxcb_kii_")
         n_i_local = k_ii.getLocalSize()[0]
         nb = partition.n_boundary
         static = np.zeros((n_i_local, nb))
-        if nb:
-            k_ib = k.createSubMatrix(is_i, is_b)
-            x, rhs = k_ii.createVecRight(), k_ii.createVecLeft()
-            col = k_ib.createVecLeft()
-            for j in range(nb):
-                k_ib.getColumnVector(j, col)
-                rhs.setArray(-col.getArray())
-                ksp.solve(rhs, x)
-                static[:, j] = x.getArray()
-        pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
+        with timing.stage("static modes"):
+            if nb:
+                k_ib = k.createSubMatrix(is_i, is_b)
+                x, rhs = k_ii.createVecRight(), k_ii.createVecLeft()
+                col = k_ib.createVecLeft()
+                for j in range(nb):
+                    k_ib.getColumnVector(j, col)
+                    rhs.setArray(-col.getArray())
+                    ksp.solve(rhs, x)
+                    static[:, j] = x.getArray()
+        with timing.stage("fixed-interface eigen"):
+            pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
         check = self.check(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
-        return StaticAndFixed(static, pairs, check, k.getOwnershipRange())
+        return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_ii, m_ii)
 
     def ritz(self, parts: "CBParts") -> np.ndarray:
         return ritz_rows(parts)
@@ -264,8 +268,39 @@ class PetscBackend:
             pairs = hybrid_dense_modes(np.asarray(k), np.asarray(m), count, _slepc_gep)
         return self.comm.bcast(pairs, root=0)
 
+    def count_below(self, k: Any, m: Any, shift: float) -> int | None:
+        """Sturm count: negative inertia of K − σM from a MUMPS LDLᵀ factorisation
+        of its own (ICNTL(13) = 1 keeps the root node out of ScaLAPACK so that MUMPS
+        can count)."""
+        with timing.stage("verification"):
+            a = _shifted(k, m, shift)
+            a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+            ksp = PETSc.KSP().create(comm=a.getComm())
+            ksp.setOptionsPrefix("fxcb_sturm_")
+            ksp.setOperators(a)
+            ksp.setType(PETSc.KSP.Type.PREONLY)
+            pc = ksp.getPC()
+            pc.setType("cholesky")
+            pc.setFactorSolverType("mumps")
+            pc.setFactorSetUpSolverType()
+            f = pc.getFactorMatrix()
+            f.setMumpsIcntl(13, 1)
+            # PETSc requires null-pivot detection before it reports MUMPS's inertia.  It
+            # is confined to this count: σ lies between eigenvalues, so K − σM is
+            # regular, and this factor serves no solve.
+            f.setMumpsIcntl(24, 1)
+            ksp.setFromOptions()
+            ksp.setUp()
+            nneg, _nzero, _npos = pc.getFactorMatrix().getInertia()
+            return int(nneg)
+
     def check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
               stage: str) -> ModeCheck:
+        with timing.stage("verification"):
+            return self._check(k, m, vectors, omega2, stage)
+
+    def _check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
+               stage: str) -> ModeCheck:
         comm = _comm(k)
         lam = np.asarray(omega2)
         kphi, mphi = matmul(k, vectors), matmul(m, vectors)

@@ -19,6 +19,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import sys
+import warnings
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import replace
+from typing import Iterator
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -35,7 +42,30 @@ ORTHONORMALITY_ATOL = 1e-10
 
 
 class EigenCheckError(RuntimeError):
-    """An eigen solve failed its residual, orthonormality or sign check."""
+    """An eigen solve failed its residual, orthonormality, sign or Sturm check."""
+
+
+_allow_unverified: ContextVar[bool] = ContextVar("fxcb_allow_unverified", default=False)
+
+
+@contextmanager
+def allow_unverified(enabled: bool = True) -> Iterator[None]:
+    """Inside this block a failed check is a loud warning recorded in the check's
+    ``failures`` instead of an :class:`EigenCheckError`."""
+    token = _allow_unverified.set(enabled)
+    try:
+        yield
+    finally:
+        _allow_unverified.reset(token)
+
+
+def _fail(stage: str, message: str, failures: list[str]) -> None:
+    text = f"{stage}: {message}"
+    if not _allow_unverified.get():
+        raise EigenCheckError(text)
+    warnings.warn(f"UNVERIFIED {text}", RuntimeWarning, stacklevel=3)
+    print(f"fxcb: WARNING: unverified: {text}", file=sys.stderr, flush=True)
+    failures.append(text)
 
 
 @dataclass(frozen=True)
@@ -49,6 +79,10 @@ class ModeCheck:
         max_mode_residual: max over elastic modes of ‖K φ − λ M φ‖ / (λ ‖M φ‖).
         max_orthonormality_error: ‖Φᵀ M Φ − I‖_max.
         min_omega2_relative: min_j λ_j / (‖K‖₁/‖M‖₁).
+        sturm_shift: σ of the Sturm-sequence check (None: not run).
+        sturm_count: eigenvalues below σ by the inertia of K − σM.
+        sturm_expected: eigenvalues below σ among those found.
+        failures: failed checks (only under :func:`allow_unverified`).
     """
 
     stage: str
@@ -57,6 +91,10 @@ class ModeCheck:
     max_mode_residual: float
     max_orthonormality_error: float
     min_omega2_relative: float
+    sturm_shift: float | None = None
+    sturm_count: int | None = None
+    sturm_expected: int | None = None
+    failures: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, float | int | str]:
         return {
@@ -66,7 +104,15 @@ class ModeCheck:
             "max_mode_residual": self.max_mode_residual,
             "max_orthonormality_error": self.max_orthonormality_error,
             "min_omega2_relative": self.min_omega2_relative,
+            "sturm_shift": self.sturm_shift,
+            "sturm_count": self.sturm_count,
+            "sturm_expected": self.sturm_expected,
+            "failures": list(self.failures),
         }
+
+    @property
+    def verified(self) -> bool:
+        return not self.failures
 
 
 def norm1(a: sp.spmatrix | np.ndarray) -> float:
@@ -122,26 +168,51 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
     check = ModeCheck(stage, int(lam.size), float(res.max()),
                       float(mode_res.max()) if mode_res.size else 0.0, orth,
                       float(lam.min() / scale))
+    failures: list[str] = []
     if check.max_residual > RESIDUAL_RTOL:
         worst = int(np.argmax(res))
-        raise EigenCheckError(
-            f"{stage}: mode {worst + 1} residual {check.max_residual:.2e} exceeds {RESIDUAL_RTOL:.0e}"
-        )
+        _fail(stage, f"mode {worst + 1} residual {check.max_residual:.2e} exceeds "
+                     f"{RESIDUAL_RTOL:.0e}", failures)
     if check.max_mode_residual > MODE_RESIDUAL_RTOL:
         worst = int(np.flatnonzero(elastic)[np.argmax(mode_res)])
-        raise EigenCheckError(
-            f"{stage}: mode {worst + 1} mode-relative residual {check.max_mode_residual:.2e} "
-            f"exceeds {MODE_RESIDUAL_RTOL:.0e}"
-        )
+        _fail(stage, f"mode {worst + 1} mode-relative residual {check.max_mode_residual:.2e} "
+                     f"exceeds {MODE_RESIDUAL_RTOL:.0e}", failures)
     if orth > ORTHONORMALITY_ATOL:
-        raise EigenCheckError(
-            f"{stage}: ‖ΦᵀMΦ − I‖_max = {orth:.2e} exceeds {ORTHONORMALITY_ATOL:.0e}"
-        )
+        _fail(stage, f"‖ΦᵀMΦ − I‖_max = {orth:.2e} exceeds {ORTHONORMALITY_ATOL:.0e}", failures)
     if check.min_omega2_relative < -RESIDUAL_RTOL:
-        raise EigenCheckError(
-            f"{stage}: negative eigenvalue {lam.min():.3e} beyond round-off (indefinite K?)"
-        )
-    return check
+        _fail(stage, f"negative eigenvalue {lam.min():.3e} beyond round-off (indefinite K?)",
+              failures)
+    return replace(check, failures=tuple(failures))
+
+
+def sturm_shift(omega2: np.ndarray, keep: int) -> float:
+    """σ for the Sturm check of the ``keep`` lowest of the computed ``omega2``: half way
+    to the next computed eigenvalue, or 1e-3 above the last one.  Rigid modes (ω² ≈ 0,
+    possibly −round-off) stay below any σ > 0."""
+    lam = np.asarray(omega2)
+    top = float(lam[keep - 1])
+    if keep < lam.size:
+        return 0.5 * (top + float(lam[keep]))
+    return top + 1e-3 * max(abs(top), 1e-300)
+
+
+def with_sturm(check: ModeCheck, shift: float, found: int | None, expected: int) -> ModeCheck:
+    """Record the Sturm-sequence count (inertia of K − σM) and require it to equal the
+    number of computed eigenvalues below σ: no mode missed, none spurious.
+    ``found=None`` records that the backend could not count (no failure)."""
+    failures = list(check.failures)
+    if found is not None and found != expected:
+        _fail(check.stage, f"Sturm count {found} eigenvalues below σ = {shift:.6g}, but "
+                           f"{expected} were found (a mode is "
+                           f"{'missing' if found > expected else 'spurious'})", failures)
+    return replace(check, sturm_shift=float(shift), sturm_count=found,
+                   sturm_expected=int(expected), failures=tuple(failures))
+
+
+def dense_count_below(k: np.ndarray, m: np.ndarray, shift: float) -> int:
+    """Eigenvalues of (K, M) below σ: negative eigenvalues of K − σM (Sylvester)."""
+    a = np.asarray(k) - shift * np.asarray(m)
+    return int(np.count_nonzero(np.linalg.eigvalsh(0.5 * (a + a.T)) < 0.0))
 
 
 def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,

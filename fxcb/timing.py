@@ -1,0 +1,33 @@
+"""Per-stage wall-clock timings, collected without threading a timer through every
+call: a caller opens :func:`collect` and the stages inside report to it."""
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Iterator
+
+_current: ContextVar[dict[str, float] | None] = ContextVar("fxcb_timings", default=None)
+
+
+@contextmanager
+def collect() -> Iterator[dict[str, float]]:
+    """Collect the stage timings [s] of everything run inside the block."""
+    table: dict[str, float] = {}
+    token = _current.set(table)
+    try:
+        yield table
+    finally:
+        _current.reset(token)
+
+
+@contextmanager
+def stage(name: str) -> Iterator[None]:
+    """Time a stage; its seconds add to ``name`` in the open collector, if any."""
+    table = _current.get()
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        if table is not None:
+            table[name] = table.get(name, 0.0) + time.perf_counter() - t0
