@@ -184,24 +184,66 @@ def _early_reference_check(spec: ComponentSpec) -> None:
         raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
 
 
-def build_component(spec: ComponentSpec, comm: Any = None,
-                    progress: Callable[[str], None] | None = None) -> ComponentModel:
-    """Run the whole pipeline for ``spec`` on ``comm`` (default: COMM_WORLD)."""
-    from mpi4py import MPI
+@dataclass(frozen=True)
+class Assembled:
+    """Geometry and assembly of a spec: mesh, K and M (stages ``mesh``, ``assemble``)."""
 
+    mesh_data: Any
+    operators: Any
+    thickness: float
+    timings_s: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Coupled:
+    """Interface nodes tied in: T, K̂ = Tᵀ K T, M̂ = Tᵀ M T and the CB partition."""
+
+    assembled: Assembled
+    coupling: Coupling
+    interfaces: tuple[InterfaceInfo, ...]
+    k_hat: Any
+    m_hat: Any
+    t_mat: Any
+    partition: Partition
+    timings_s: dict[str, float]
+
+
+def mesh_key(spec: ComponentSpec) -> str:
+    """Hash of what the mesh and the assembled operators depend on (geometry, mesh,
+    material, units and the cut positions of the interfaces)."""
+    import hashlib
+    import json
+
+    from fxcb.spec import to_dict
+
+    d = to_dict(spec)
+    cuts, _ = _cuts_and_groups(spec)
+    payload = {k: d.get(k) for k in ("geometry", "mesh", "material", "units")}
+    payload["cuts"] = cuts
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def coupling_key(spec: ComponentSpec) -> str:
+    """Hash of the mesh key plus the interfaces (what T and K̂, M̂ depend on)."""
+    import hashlib
+    import json
+
+    from fxcb.spec import to_dict
+
+    d = to_dict(spec)
+    payload = {"mesh": mesh_key(spec), "interfaces": d.get("interfaces")}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def assemble_component(spec: ComponentSpec, comm: Any,
+                       say: Callable[[str], None] = lambda _m: None) -> Assembled:
+    """Stages mesh and assemble: gmsh geometry → DOLFINx mesh → K, M (PETSc)."""
     import geometry
     from fxcb.assemble.elasticity import Material, assemble
     from fxcb.assemble.mesh import bounding_box, from_gmsh
-    from fxcb.assemble.surfaces import locate_points, point_values, surface_centroid, surface_nodes
-    from fxcb.reduce.petsc_backend import PetscBackend, couple_operators
 
-    comm = comm or MPI.COMM_WORLD
-    say = progress or (lambda _msg: None)
     clock = _Clock()
-    method = Method.parse(spec.reduction.method)
-    cuts, group_of = _cuts_and_groups(spec)
-
-    _early_reference_check(spec)
+    cuts, _ = _cuts_and_groups(spec)
     say("mesh")
     with clock.stage("mesh"):
         md = from_gmsh(lambda: geometry.build(spec.geometry.kind, _geometry_params(spec),
@@ -214,15 +256,26 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         if "thickness" not in md.geometry.parameters:
             raise ValueError("geometry.thickness: a 2D (plane-stress) body needs its thickness")
         thickness = float(md.geometry.parameters["thickness"])
-
     say("assemble")
     with clock.stage("assemble"):
         mat = Material(spec.material.youngs_modulus, spec.material.poissons_ratio,
                        spec.material.density)
         ops = assemble(md.mesh, mat, spec.mesh.order, thickness=thickness)
+    return Assembled(md, ops, thickness, dict(clock.t))
+
+
+def couple_component(assembled: Assembled, spec: ComponentSpec,
+                     say: Callable[[str], None] = lambda _m: None) -> Coupled:
+    """Stage interfaces: surfaces → interface nodes → T → K̂, M̂ (PtAP)."""
+    from fxcb.assemble.surfaces import surface_centroid, surface_nodes
+    from fxcb.reduce.petsc_backend import couple_operators
+
+    clock = _Clock()
+    md, ops = assembled.mesh_data, assembled.operators
+    gdim = md.gdim
+    _, group_of = _cuts_and_groups(spec)
     space = ops.space
     n_full = ops.stiffness.getSize()[0]
-
     say("interfaces")
     with clock.stage("interfaces"):
         surfaces, infos = [], []
@@ -241,49 +294,72 @@ def build_component(spec: ComponentSpec, comm: Any = None,
                                        area, tuple(f"{iface.name}.{c}" for c in NODE_DOFS[gdim])))
         coupling = couple(n_full, gdim, surfaces)
         k_hat, m_hat, t_mat = couple_operators(ops.stiffness, ops.mass, coupling)
-    n_red = coupling.n_reduced
     if_idx, if_labels = coupling.interface_dofs()
-    partition = Partition.from_boundary(n_red, if_idx, if_labels)
+    partition = Partition.from_boundary(coupling.n_reduced, if_idx, if_labels)
+    return Coupled(assembled, coupling, tuple(infos), k_hat, m_hat, t_mat, partition,
+                   dict(clock.t))
 
-    reference = None
-    positions = {i.name: i.position for i in infos}
+
+def reference_conditions(coupled: Coupled, spec: ComponentSpec) -> Any:
+    """The spec's reference conditions as a selection on the coupled coordinates
+    (None for mean-axis); an error names any rigid motion they leave free."""
+    method = Method.parse(spec.reduction.method)
+    gdim = coupled.assembled.mesh_data.gdim
     if spec.reference.mean_axis:
         if method in (Method.IMPROVED_CB_1, Method.IMPROVED_CB_2):
             raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
                              "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
                              "normal-modes")
-    else:
-        conds = list(spec.reference.conditions)
-        free = unconstrained_rigid_motions(positions, conds, gdim)
-        if free:
-            raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
-        reference = fixed_dofs(n_red, [coupling.label_index(c) for c in conds], conds,
-                               name="reference")
+        return None
+    conds = list(spec.reference.conditions)
+    positions = {i.name: i.position for i in coupled.interfaces}
+    free = unconstrained_rigid_motions(positions, conds, gdim)
+    if free:
+        raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
+    return fixed_dofs(coupled.coupling.n_reduced,
+                      [coupled.coupling.label_index(c) for c in conds], conds, name="reference")
 
-    n_rigid_expected = 0 if reference is not None else (3 if gdim == 2 else 6)
+
+def reduce_component(coupled: Coupled, spec: ComponentSpec, comm: Any,
+                     say: Callable[[str], None] = lambda _m: None) -> tuple[ReducedModel, dict]:
+    """Stage reduce: the spec's method on (K̂, M̂) with the PETSc/SLEPc backend;
+    returns the model and the timings of its sub-stages."""
+    from fxcb.reduce.petsc_backend import PetscBackend
+
+    method = Method.parse(spec.reduction.method)
+    reference = reference_conditions(coupled, spec)
+    gdim = coupled.assembled.mesh_data.gdim
     n_modes = spec.reduction.retained_modes
     if n_modes is not None and spec.reference.mean_axis and method is not Method.CB:
-        n_modes += n_rigid_expected
+        n_modes += 3 if gdim == 2 else 6
     backend = PetscBackend(spec.reduction.solver, comm=comm)
     say(f"reduce ({method.value})")
+    clock = _Clock()
     with clock.stage("reduce"), timing.collect() as inner:
-        model = reduce(k_hat, m_hat, method, partition=partition, reference=reference,
-                       n_fixed=spec.reduction.fixed_interface_modes, n_modes=n_modes,
-                       backend=backend)
-    for key, value in inner.items():
-        clock.t[key] = value
+        model = reduce(coupled.k_hat, coupled.m_hat, method, partition=coupled.partition,
+                       reference=reference, n_fixed=spec.reduction.fixed_interface_modes,
+                       n_modes=n_modes, backend=backend)
     if spec.reference.mean_axis and method is not Method.CB:
         model = _drop_rigid(model)
-    n_rigid = int(np.count_nonzero(rigid_mask(model))) if model.size else 0
+    return model, {**clock.t, **inner}
 
+
+def finish_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec, comm: Any,
+                     timings: dict[str, float],
+                     say: Callable[[str], None] = lambda _m: None) -> ComponentModel:
+    """Stage outputs: full mode shapes, interface and point bases, inertia invariants."""
+    from fxcb.assemble.surfaces import locate_points, point_values
+
+    md, ops = coupled.assembled.mesh_data, coupled.assembled.operators
+    gdim, space = md.gdim, ops.space
+    clock = _Clock()
     say("outputs")
     with clock.stage("outputs"):
-        full_local = _apply(t_mat, model.transform)
+        full_local = _apply(coupled.t_mat, model.transform)
+        if_idx, _ = coupled.coupling.interface_dofs()
         last = comm.size - 1
-        q_lo = k_hat.getOwnershipRange()[0]
-        rows = None
-        if comm.rank == last:
-            rows = model.transform[if_idx - q_lo]
+        q_lo = coupled.k_hat.getOwnershipRange()[0]
+        rows = model.transform[if_idx - q_lo] if comm.rank == last else None
         interface_modes = comm.bcast(rows, root=last)
         pts = np.asarray(spec.output.points, float).reshape(-1, gdim) if spec.output.points \
             else np.zeros((0, gdim))
@@ -294,14 +370,58 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         point_modes = point_values(space, full_local, pts, located) if pts.size \
             else np.zeros((0, gdim, model.size))
         inv = invariants(space, ops.mass, full_local)
+    n_rigid = int(np.count_nonzero(rigid_mask(model))) if model.size else 0
     return ComponentModel(
-        spec=spec, gdim=gdim, order=spec.mesh.order, reduced=model, coupling=coupling,
-        interfaces=tuple(infos), interface_modes=interface_modes, points=pts,
-        point_modes=point_modes, invariants=inv, full_dofs=int(n_full), coupled_dofs=int(n_red),
-        mesh_statistics=md.statistics(), timings_s=dict(clock.t), rigid_modes=n_rigid,
+        spec=spec, gdim=gdim, order=spec.mesh.order, reduced=model, coupling=coupled.coupling,
+        interfaces=coupled.interfaces, interface_modes=interface_modes, points=pts,
+        point_modes=point_modes, invariants=inv, full_dofs=int(ops.stiffness.getSize()[0]),
+        coupled_dofs=int(coupled.coupling.n_reduced), mesh_statistics=md.statistics(),
+        timings_s={**timings, **clock.t}, rigid_modes=n_rigid,
         handles={"space": space, "mesh_data": md, "full_modes": full_local,
-                 "stiffness": ops.stiffness, "mass": ops.mass, "T": t_mat},
+                 "stiffness": ops.stiffness, "mass": ops.mass, "T": coupled.t_mat,
+                 "coupled": coupled},
     )
+
+
+def build_component(spec: ComponentSpec, comm: Any = None,
+                    progress: Callable[[str], None] | None = None,
+                    cache: dict[str, Any] | None = None) -> ComponentModel:
+    """Run the whole pipeline for ``spec`` on ``comm`` (default: COMM_WORLD).
+
+    ``cache`` (a dict owned by the caller, e.g. a parametric sweep) reuses the mesh and
+    the assembled operators of an earlier call whose :func:`mesh_key` matches, and the
+    coupled operators when :func:`coupling_key` matches too; reused stages report
+    0 s and ``cache_hits`` lists them.
+    """
+    from mpi4py import MPI
+
+    comm = comm or MPI.COMM_WORLD
+    say = progress or (lambda _msg: None)
+    Method.parse(spec.reduction.method)
+    _early_reference_check(spec)
+    hits: list[str] = []
+    cache = {} if cache is None else cache
+    mkey, ckey = "assembled:" + mesh_key(spec), "coupled:" + coupling_key(spec)
+    if ckey in cache:
+        coupled = cache[ckey]
+        hits += ["mesh", "assemble", "interfaces"]
+    else:
+        if mkey in cache:
+            assembled = cache[mkey]
+            hits += ["mesh", "assemble"]
+        else:
+            assembled = cache[mkey] = assemble_component(spec, comm, say)
+        coupled = cache[ckey] = couple_component(assembled, spec, say)
+    timings = {"mesh": 0.0, "assemble": 0.0, "interfaces": 0.0}
+    if "mesh" not in hits:
+        timings.update(coupled.assembled.timings_s)
+    if "interfaces" not in hits:
+        timings.update(coupled.timings_s)
+    model, t_reduce = reduce_component(coupled, spec, comm, say)
+    cm = finish_component(coupled, model, spec, comm, {**timings, **t_reduce}, say)
+    if hits:
+        cm.handles["cache_hits"] = hits
+    return cm
 
 
 def _drop_rigid(model: ReducedModel) -> ReducedModel:

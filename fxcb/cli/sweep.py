@@ -70,12 +70,13 @@ def run(args: argparse.Namespace) -> int:
              for v in values]                      # validate every point before any work
     out = ensure_dir(args.out)
     rows = []
+    cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
     t0 = time.perf_counter()
     for j, (v, s) in enumerate(zip(values, specs)):
         print(f"[fxcb {time.perf_counter() - t0:6.1f} s] point {j + 1}/{len(values)}: "
               f"{key} = {v:g}", file=sys.stderr, flush=True)
         t = time.perf_counter()
-        cm = build_component(s)
+        cm = build_component(s, cache=cache)
         f = cm.frequencies_hz
         row: dict[str, Any] = {key: float(v), "dofs": cm.full_dofs,
                                "t_total_s": time.perf_counter() - t}
