@@ -21,8 +21,10 @@ from fxcb.spec import ComponentSpec
 _COMPONENT = {"ux": "u", "uy": "v", "rz": "theta"}
 MAX_ELEMENTS = 240
 # Modes whose frequencies differ by less than this (relative) are treated as one
-# repeated pair when they are rotated onto the y and z directions.
-PAIR_RTOL = 1e-3
+# repeated pair when they are rotated onto the y and z directions.  A circular rod's
+# bending pairs split by the mesh's asymmetry (1e-4 at h = r, up to ~1e-2 on coarse
+# meshes) and lie far (> 50 %) from the neighbouring pairs.
+PAIR_RTOL = 2e-2
 
 
 @dataclass(frozen=True)

@@ -222,10 +222,23 @@ class PetscBackend:
         n = self.size(k)
         _check_count(count, n)
         if shift is None:
-            scale = k.norm(PETSc.NormType.NORM_1) / m.norm(PETSc.NormType.NORM_1)
-            coarse = self._eps(k, m, count, -COARSE_SHIFT_RTOL * scale, None, tol=1e-6)
-            shift, factor = free_free_shift(coarse.omega2, scale), None
+            if self._positive_definite(k):
+                shift = 0.0                     # no rigid motion: plain shift-invert
+            else:
+                # Free-free: a coarse pass at σ₀ locates λ_e, then the accurate pass.
+                scale = k.norm(PETSc.NormType.NORM_1) / m.norm(PETSc.NormType.NORM_1)
+                coarse = self._eps(k, m, count, -COARSE_SHIFT_RTOL * scale, None, tol=1e-6)
+                shift, factor = free_free_shift(coarse.omega2, scale), None
         return self._eps(k, m, count, shift, factor)
+
+    def _positive_definite(self, k: Any) -> bool:
+        """Inertia of K (MUMPS LDLᵀ with null-pivot detection, used only to decide):
+        no negative and no null pivot means K is SPD and σ = 0 is safe.  A shift
+        relative to ‖K‖ would sit far below the wanted eigenvalues of a body with a
+        large stiffness contrast, and Krylov–Schur would stall there."""
+        with timing.stage("verification"):
+            nneg, nzero, _ = self._inertia(k)
+        return nneg == 0 and nzero == 0
 
     def static_and_fixed_modes(self, k: Any, m: Any, partition: "Partition",
                                n_fixed: int) -> StaticAndFixed:
@@ -273,26 +286,29 @@ class PetscBackend:
         of its own (ICNTL(13) = 1 keeps the root node out of ScaLAPACK so that MUMPS
         can count)."""
         with timing.stage("verification"):
-            a = _shifted(k, m, shift)
-            a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-            ksp = PETSc.KSP().create(comm=a.getComm())
-            ksp.setOptionsPrefix("fxcb_sturm_")
-            ksp.setOperators(a)
-            ksp.setType(PETSc.KSP.Type.PREONLY)
-            pc = ksp.getPC()
-            pc.setType("cholesky")
-            pc.setFactorSolverType("mumps")
-            pc.setFactorSetUpSolverType()
-            f = pc.getFactorMatrix()
-            f.setMumpsIcntl(13, 1)
-            # PETSc requires null-pivot detection before it reports MUMPS's inertia.  It
-            # is confined to this count: σ lies between eigenvalues, so K − σM is
-            # regular, and this factor serves no solve.
-            f.setMumpsIcntl(24, 1)
-            ksp.setFromOptions()
-            ksp.setUp()
-            nneg, _nzero, _npos = pc.getFactorMatrix().getInertia()
-            return int(nneg)
+            return self._inertia(_shifted(k, m, shift))[0]
+
+    def _inertia(self, a: Any) -> tuple[int, int, int]:
+        """(negative, null, positive) pivots of a MUMPS LDLᵀ factorisation of ``a``."""
+        a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        ksp = PETSc.KSP().create(comm=a.getComm())
+        ksp.setOptionsPrefix("fxcb_sturm_")
+        ksp.setOperators(a)
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        pc = ksp.getPC()
+        pc.setType("cholesky")
+        pc.setFactorSolverType("mumps")
+        pc.setFactorSetUpSolverType()
+        f = pc.getFactorMatrix()
+        f.setMumpsIcntl(13, 1)
+        # PETSc requires null-pivot detection before it reports MUMPS's inertia.  It
+        # is confined to these counts (Sturm: σ lies between eigenvalues, so K − σM is
+        # regular; definiteness test): this factor serves no solve.
+        f.setMumpsIcntl(24, 1)
+        ksp.setFromOptions()
+        ksp.setUp()
+        nneg, nzero, npos = pc.getFactorMatrix().getInertia()
+        return int(nneg), int(nzero), int(npos)
 
     def check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
               stage: str) -> ModeCheck:

@@ -1,0 +1,77 @@
+"""Property-based invariants of the engine on random 1D beams (hypothesis).
+
+For random section properties, lengths, meshes, interface nodes, nodal reference
+conditions that remove the planar rigid motion, and fixed-interface mode counts:
+
+* Rayleigh–Ritz: a CB basis is a subspace of the admissible space, so its i-th
+  frequency is never below the i-th normal-mode frequency;
+* every basis is M-orthonormal (the verification figures say so, and we recompute);
+* improved CB methods 1 and 2 span the same space (paper Section 5): equal
+  frequencies;
+* every Sturm-sequence count equals the number of eigenvalues found below its shift.
+"""
+import numpy as np
+import pytest
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from fxcb.beam1d import BeamSection, assemble, dof, node_dofs  # noqa: E402
+from fxcb.constrain import Partition, fixed_dofs  # noqa: E402
+from fxcb.reduce import improved_cb_1, improved_cb_2, normal_modes  # noqa: E402
+
+
+@st.composite
+def problems(draw):
+    elements = draw(st.integers(4, 18))
+    section = BeamSection(
+        length=draw(st.floats(0.05, 5.0)),
+        density=draw(st.floats(500.0, 20000.0)),
+        youngs_modulus=draw(st.floats(1e9, 4e11)),
+        area=draw(st.floats(1e-6, 1e-2)),
+        second_moment=draw(st.floats(1e-12, 1e-5)),
+        elements=elements,
+    )
+    nodes = sorted(draw(st.sets(st.integers(1, elements + 1), min_size=2, max_size=3)))
+    layout = draw(st.sampled_from(["pinned-pinned", "clamped", "pinned-roller-theta"]))
+    a, b = nodes[0], nodes[-1]
+    if layout == "pinned-pinned":       # u_a, v_a, v_b: simply supported span
+        fixed = [dof(a, "u"), dof(a, "v"), dof(b, "v")]
+    elif layout == "clamped":           # u_a, v_a, θ_a: cantilever from node a
+        fixed = [dof(a, "u"), dof(a, "v"), dof(a, "theta")]
+    else:                               # u_b, v_a, v_b plus a rotation at a third node
+        fixed = [dof(b, "u"), dof(a, "v"), dof(b, "v")]
+        if len(nodes) == 3:
+            fixed.append(dof(nodes[1], "theta"))
+    boundary = [d for n in nodes for d in node_dofs(n)]
+    n_interior = section.dofs - len(boundary)
+    k = draw(st.integers(0, min(n_interior, 12)))
+    return section, boundary, fixed, k
+
+
+@settings(max_examples=40, deadline=None)
+@given(problems())
+def test_engine_invariants(problem):
+    section, boundary, fixed, n_fixed = problem
+    beam = assemble(section)
+    kmat, mmat, n = beam.stiffness, beam.mass, section.dofs
+    part = Partition.from_boundary(n, boundary)
+    ref = fixed_dofs(n, fixed)
+    one = improved_cb_1(kmat, mmat, part, n_fixed, ref)
+    two = improved_cb_2(kmat, mmat, part, n_fixed, ref)
+    m = min(one.omega2.size, 6)
+    exact = normal_modes(kmat, mmat, m, ref)
+    # Rayleigh–Ritz bound, up to the round-off of the eigen solves (1e-9 relative).
+    assert np.all(two.omega2[:m] >= exact.omega2[:m] * (1 - 1e-9))
+    # Methods 1 and 2: the same trial space.
+    np.testing.assert_allclose(one.omega2, two.omega2, rtol=1e-8)
+    for model in (one, two, exact):
+        gram = model.modes.T @ (mmat @ model.modes)
+        assert np.abs(gram - np.eye(gram.shape[0])).max() < 1e-10
+        for check in model.checks:
+            assert check.max_orthonormality_error < 1e-10
+            if check.count == 0:       # k = 0 (Guyan): no fixed-interface pairs to count
+                continue
+            assert check.sturm_count is not None
+            assert check.sturm_count == check.sturm_expected
