@@ -168,9 +168,37 @@ def _check_at_inside(spec: ComponentSpec, lo: np.ndarray, hi: np.ndarray, gdim: 
                                  f"the body (bounding box {tuple(lo)} – {tuple(hi)})")
 
 
+def _x_extent(spec: ComponentSpec) -> tuple[float, float] | None:
+    """The body's x-extent from the spec's parameters (None for files)."""
+    import geometry
+
+    kind = spec.geometry.kind
+    if kind == "file":
+        return None
+    p = {**{k: v * LENGTH_SCALE[spec.units.system] for k, v in geometry.DEFAULTS[kind].items()},
+         **spec.geometry.as_dict()}
+    if kind.startswith("rod"):
+        return 0.0, float(p["length"])
+    return -float(p["small_boss_radius"]), float(p["centre_distance"]) + float(p["big_boss_radius"])
+
+
 def _early_reference_check(spec: ComponentSpec) -> None:
-    """Reject conditions that leave rigid motion before any meshing, when every
-    interface position is known from the spec (``node`` or ``at``)."""
+    """Checks that need no mesh, done before meshing: interface cuts inside the body,
+    reference conditions that fit the method, and (when every interface position is
+    known from the spec, ``node`` or ``at``) conditions that leave rigid motion."""
+    extent = _x_extent(spec)
+    if extent is not None:
+        lo, hi = extent
+        tol = 1e-9 * (hi - lo)
+        for iface in spec.interfaces:
+            if iface.at is not None and not lo - tol <= iface.at[0] <= hi + tol:
+                raise ValueError(f"interfaces.{iface.name}.at: x = {iface.at[0]:g} lies outside "
+                                 f"the body (x from {lo:g} to {hi:g})")
+    method = Method.parse(spec.reduction.method)
+    if spec.reference.mean_axis and method in (Method.IMPROVED_CB_1, Method.IMPROVED_CB_2):
+        raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
+                         "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
+                         "normal-modes")
     if spec.reference.mean_axis or spec.dim is None:
         return
     pos = {}

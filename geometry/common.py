@@ -19,6 +19,16 @@ from dataclasses import dataclass, field
 import gmsh
 import numpy as np
 
+def _restore_sigint_at_import() -> None:
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+_restore_sigint_at_import()   # importing gmsh resets SIGINT to the OS default
+
 CELL_GROUP = "body"
 """Name of the physical group that holds every cell."""
 

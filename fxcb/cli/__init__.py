@@ -41,6 +41,9 @@ def _quiet_logging() -> None:
 
     logging.basicConfig(level=logging.WARNING)
     logging.getLogger().setLevel(logging.WARNING)
+    # setuptools re-configures the root logger to INFO at each JIT build, so a level
+    # is not enough: drop INFO and below at the source.
+    logging.disable(logging.INFO)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -103,8 +103,13 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
     out = Path(args.out) if args.out else Path(spec.output.file)
     if out.suffix not in (".h5", ".hdf5"):
         raise ValueError(f"--out: {out}: the reduced-model file must end in .h5")
+    if out.is_dir():
+        raise ValueError(f"--out: {out} is a directory; give the model file's name")
     if rank0:
-        ensure_dir(out.parent.resolve())
+        try:
+            ensure_dir(out.parent.resolve())
+        except OSError as exc:
+            raise OSError(f"--out: {out}: {exc}") from None
     t0 = time.perf_counter()
 
     def progress(stage: str) -> None:
