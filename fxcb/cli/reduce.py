@@ -60,13 +60,19 @@ def _load(path: Path | None) -> Any:
 
 
 def run_reduce(args: argparse.Namespace) -> int:
-    return _run(args, _load(args.spec))
+    from fxcb.reduce.verify import allow_unverified
+
+    with allow_unverified(args.allow_unverified):
+        return _run(args, _load(args.spec))
 
 
 def run_modes(args: argparse.Namespace) -> int:
     s = _load(args.spec)
     red = replace(s.reduction, method="normal-modes")
-    return _run(args, replace(s, reduction=red))
+    from fxcb.reduce.verify import allow_unverified
+
+    with allow_unverified(args.allow_unverified):
+        return _run(args, replace(s, reduction=red))
 
 
 def summary(cm: Any, output: str | None, xdmf: str | None) -> dict[str, Any]:
@@ -116,10 +122,7 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         if rank0:
             print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
 
-    from fxcb.reduce.verify import allow_unverified
-
-    with allow_unverified(args.allow_unverified):
-        cm = build_component(spec, comm, progress=progress)
+    cm = build_component(spec, comm, progress=progress)
     progress("write")
     t_write = time.perf_counter()
     body = to_body(cm)
