@@ -34,3 +34,10 @@ if [ ! -f "$STAMP" ] || [ pyproject.toml -nt "$STAMP" ]; then
   "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e .
   touch "$STAMP"
 fi
+# Optional: Exudyn from PyPI, the live client of `fxcb export --to exudyn`
+# (tests/test_exudyn.py, marker exudyn; under CI=true that test fails if it is missing).
+if ! "$VENV/bin/python" -c "import importlib.util as u, sys; sys.exit(u.find_spec('exudyn') is None)"; then
+  echo "setup: installing exudyn (optional) into $VENV"
+  "$VENV/bin/python" -m pip install --quiet --no-deps exudyn \
+    || echo "setup: exudyn could not be installed; the exudyn-marked test will fail under CI=true"
+fi

@@ -569,6 +569,8 @@ def to_body(cm: ComponentModel) -> "FlexibleBody | None":
     cells_global = np.asarray(imap.local_to_global(cells_local.ravel().astype(np.int32)),
                               dtype=np.int64).reshape(cells_local.shape)
     full = cm.handles["full_modes"]
+    from fxcb.assemble.geometric import geometric_stiffness, with_signs  # collective
+    geometric = geometric_stiffness(cm)
     parts = comm.gather((owned_global, xyz, full, cells_global), root=0)
     if comm.rank != 0:
         return None
@@ -635,4 +637,5 @@ def to_body(cm: ComponentModel) -> "FlexibleBody | None":
             "rigid_modes": cm.rigid_modes,
             "verified": all(not c.failures for c in model.checks),
         },
+        geometric_stiffness=with_signs(geometric, sign),
     )

@@ -14,7 +14,9 @@ import pytest
 from fxcb import spec
 from fxcb.spec import SpecError
 
-EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+# Component specs only: scene files (fxcb simulate) have a [model] table.
+EXAMPLES = sorted(p for p in (Path(__file__).resolve().parents[1] / "examples").glob("*.toml")
+                  if "\n[model]" not in "\n" + p.read_text())
 
 
 def base() -> dict:

@@ -117,5 +117,6 @@ def point_values(space: Any, fields_local: np.ndarray, points: np.ndarray,
         u.x.scatter_forward()
         for i, (owner, cell) in enumerate(located):
             if owner == comm.rank and cell >= 0:
-                out[i, :, j] = u.eval(pts[i:i + 1], np.array([cell], dtype=np.int32))[0]
+                value = u.eval(pts[i:i + 1], np.array([cell], dtype=np.int32))
+                out[i, :, j] = np.asarray(value).reshape(-1, gdim)[0]
     return comm.allreduce(out, op=MPI.SUM)

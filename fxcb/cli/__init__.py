@@ -10,7 +10,7 @@ import sys
 from typing import Sequence
 
 from fxcb import __version__
-from fxcb.cli import paper, reduce, sweep
+from fxcb.cli import export, paper, reduce, simulate, sweep
 from fxcb.reduce.verify import EigenCheckError
 
 
@@ -32,6 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
     reduce.add_parsers(sub)
     sweep.add_parser(sub)
     paper.add_parser(sub)
+    simulate.add_parser(sub)
+    export.add_parser(sub)
     return parser
 
 

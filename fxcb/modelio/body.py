@@ -53,6 +53,10 @@ class FlexibleBody:
         verification: figures of each eigen solve (stage → measures).
         provenance: spec, mesh statistics, element order, solver settings, software
             versions and timings (JSON-compatible).
+        geometric_stiffness: optional (empty in files without it) projected geometric
+            stiffness K̄_G (r × r) of unit body-force prestress states, keys
+            'rotation_ab' (body force per unit mass E_ab x) and 'acceleration_d'
+            (e_d) [N/m per (rad/s)², resp. per m/s²]; see :mod:`fxcb.assemble.geometric`.
     """
 
     schema_version: int
@@ -79,6 +83,7 @@ class FlexibleBody:
     inertia: dict[str, Any] = field(default_factory=dict)
     verification: tuple[dict[str, Any], ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
+    geometric_stiffness: dict[str, np.ndarray] = field(default_factory=dict)
 
     def equals(self, other: "FlexibleBody") -> bool:
         """Exact equality of every field (arrays elementwise)."""

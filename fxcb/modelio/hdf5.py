@@ -13,6 +13,8 @@ Layout (``schema_version`` = 1)::
     /inertia/<invariant>               arrays, attrs units
     /verification           attr 'json'
     /provenance             attr 'json'
+    /geometric_stiffness/<state>  (r, r)   optional: K̄_G of unit prestress states
+                                  (rotation_ab, acceleration_d; fxcb.assemble.geometric)
 """
 from __future__ import annotations
 
@@ -77,6 +79,12 @@ def write(body: FlexibleBody, path: str | Path) -> Path:
                 g[key] = np.asarray(value)
             f.create_group("verification").attrs["json"] = json.dumps(list(body.verification))
             f.create_group("provenance").attrs["json"] = json.dumps(body.provenance)
+            if body.geometric_stiffness:
+                g = f.create_group("geometric_stiffness")
+                g.attrs["units"] = "force/length per (rad/s)^2 (rotation_*) or per " \
+                                   "length/s^2 (acceleration_*)"
+                for key, value in body.geometric_stiffness.items():
+                    g[key] = np.asarray(value)
 
     return atomic_write(target, _write)
 
@@ -130,4 +138,7 @@ def load(path: str | Path) -> FlexibleBody:
             inertia=inertia,
             verification=tuple(json.loads(f["verification"].attrs["json"])),
             provenance=json.loads(f["provenance"].attrs["json"]),
+            geometric_stiffness={k: f["geometric_stiffness"][k][()]
+                                 for k in f["geometric_stiffness"]}
+            if "geometric_stiffness" in f else {},
         )

@@ -1,0 +1,197 @@
+"""Geometric (stress) stiffness of body-force prestress, for centrifugal stiffening.
+
+A body rotating with angular velocity ω about an axis through c carries, in its
+rotating frame, the centrifugal body force per unit mass
+
+    b(x) = −ω × (ω × (x − c)) = B (x − c),      B = |ω|² I − ω ωᵀ  (symmetric).
+
+Linear in B and in c, so every prestress state follows from a few unit states:
+
+* ``rotation_ab``: body force per unit mass b = E_ab x with E_aa = e_a e_aᵀ and
+  E_ab = e_a e_bᵀ + e_b e_aᵀ (a < b), i.e. b = e_a x_a, resp. e_a x_b + e_b x_a;
+* ``acceleration_d``: uniform body force per unit mass b = e_d (a unit gravity).
+
+For each, the static problem K u = f_b is solved with the model's reference
+conditions as supports (they remove all rigid motion, so K_r is positive definite),
+the Cauchy stress σ⁰ = λ tr ε(u) I + 2 μ ε(u) is formed, and the geometric stiffness
+
+    k_G(w, v) = ∫ σ⁰_ij ∂_i w_k ∂_j v_k t dx     (t = thickness in 2D, 1 in 3D)
+
+is assembled with DOLFINx and projected onto the basis, K̄_G = Φᵀ K_G Φ (r × r,
+[N/m per unit of the load], i.e. per (rad/s)² or per m/s²).
+:func:`combine` rebuilds K̄_G for any rotation and gravity.  In 2D (plane stress)
+only the in-plane components exist (rotation about z).
+
+The stored keys and their meaning are the contract of the model file's optional
+``/geometric_stiffness`` group (:mod:`fxcb.modelio.hdf5`).
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from fxcb.component import ComponentModel
+
+AXES = "xyz"
+
+
+def keys(gdim: int) -> tuple[str, ...]:
+    """The unit load states stored for a ``gdim``-dimensional body."""
+    rot = [f"rotation_{AXES[a]}{AXES[b]}" for a in range(gdim) for b in range(a, gdim)]
+    return tuple(rot) + tuple(f"acceleration_{AXES[d]}" for d in range(gdim))
+
+
+def unit_load(key: str, gdim: int) -> tuple[np.ndarray, np.ndarray]:
+    """(E, c) of the body force per unit mass b(x) = E x + c of a stored key."""
+    e = np.zeros((gdim, gdim))
+    c = np.zeros(gdim)
+    kind, axes = key.split("_")
+    idx = [AXES.index(ch) for ch in axes]
+    if kind == "rotation":
+        a, b = idx
+        e[a, b] = 1.0
+        e[b, a] = 1.0
+    elif kind == "acceleration":
+        c[idx[0]] = 1.0
+    else:
+        raise ValueError(f"geometric_stiffness: unknown key {key!r}")
+    return e, c
+
+
+def combine(geometric: dict[str, np.ndarray], gdim: int, omega: np.ndarray | None = None,
+            centre: np.ndarray | None = None, gravity: np.ndarray | None = None) -> np.ndarray:
+    """K̄_G for a rotation ω about an axis through ``centre`` plus a uniform body
+    force per unit mass ``gravity`` (both in the body frame).
+
+    Args:
+        geometric: the stored unit states (:func:`keys`), each (r, r).
+        gdim: 2 or 3.
+        omega: angular velocity (3,) [rad/s]; in 2D only ω_z may be non-zero.
+        centre: a point of the axis (gdim,) [length].
+        gravity: body force per unit mass (gdim,) [m/s²].
+
+    Returns:
+        K̄_G (r, r): the geometric stiffness of that prestress.
+
+    Raises:
+        ValueError: a needed state is missing from the model, or a 2D body is given a
+            rotation about an in-plane axis.
+    """
+    missing = [k for k in keys(gdim) if k not in geometric]
+    if missing:
+        raise ValueError(f"geometric_stiffness: the model file has no {', '.join(missing)}")
+    r = next(iter(geometric.values())).shape[0]
+    out = np.zeros((r, r))
+    body = np.zeros(gdim)
+    if omega is not None:
+        w = np.asarray(omega, float).reshape(3)
+        if gdim == 2 and np.any(w[:2] != 0.0):
+            raise ValueError("motion.axis: a 2D (in-plane) model can only rotate about z")
+        bmat = (w @ w) * np.eye(3) - np.outer(w, w)
+        bmat = bmat[:gdim, :gdim]
+        for a in range(gdim):
+            for b in range(a, gdim):
+                out += bmat[a, b] * geometric[f"rotation_{AXES[a]}{AXES[b]}"]
+        c = np.zeros(gdim) if centre is None else np.asarray(centre, float).reshape(gdim)
+        body -= bmat @ c
+    if gravity is not None:
+        body += np.asarray(gravity, float).reshape(gdim)
+    for d in range(gdim):
+        if body[d] != 0.0:
+            out += body[d] * geometric[f"acceleration_{AXES[d]}"]
+    return out
+
+
+def with_signs(geometric: dict[str, np.ndarray], sign: np.ndarray) -> dict[str, np.ndarray]:
+    """The states for modes whose signs were flipped by ``sign`` (r,): S K̄_G S."""
+    s = np.multiply.outer(sign, sign)
+    return {k: v * s for k, v in geometric.items()}
+
+
+def geometric_stiffness(cm: "ComponentModel") -> dict[str, np.ndarray]:
+    """Assemble and project the unit prestress states of :func:`keys` for a
+    component (collective under MPI; every process returns the same arrays).
+
+    Returns an empty dict for a free-free (mean-axis) model, whose static
+    centrifugal problem has no supports.
+    """
+    import ufl
+    from dolfinx import fem
+    from dolfinx.fem.petsc import assemble_matrix, assemble_vector
+    from petsc4py import PETSc
+
+    from fxcb.assemble.elasticity import Material
+    from fxcb.component import reference_conditions
+    from fxcb.reduce.petsc_backend import PetscBackend, allsum, matmul, owned_is
+
+    spec = cm.spec
+    coupled = cm.handles["coupled"]
+    ref = reference_conditions(coupled, spec)
+    if ref is None:
+        return {}
+    space = cm.handles["space"]
+    mesh = space.mesh
+    gdim = cm.gdim
+    t = coupled.assembled.thickness if gdim == 2 else 1.0
+    mat = Material(spec.material.youngs_modulus, spec.material.poissons_ratio,
+                   spec.material.density)
+    lam, mu = mat.lame
+    if gdim == 2:
+        lam = 2 * lam * mu / (lam + 2 * mu)
+
+    # Static solves on the coupled operator with the reference DOFs removed.
+    k_hat, t_mat = coupled.k_hat, cm.handles["T"]
+    kept = ref.basis().kept
+    iset = owned_is(k_hat, kept)
+    k_r = k_hat.createSubMatrix(iset, iset)
+    ksp = PetscBackend(spec.reduction.solver, comm=mesh.comm).factorize(k_r, prefix="fxcb_kg_")
+
+    e_c = fem.Constant(mesh, np.zeros((gdim, gdim)))
+    c_c = fem.Constant(mesh, np.zeros(gdim))
+    x = ufl.SpatialCoordinate(mesh)
+    v = ufl.TestFunction(space)
+    load_form = fem.form(mat.density * t * ufl.inner(ufl.dot(e_c, x) + c_c, v) * ufl.dx)
+    u0 = fem.Function(space)
+
+    def eps(w: Any) -> Any:
+        return ufl.sym(ufl.grad(w))
+
+    sigma0 = lam * ufl.tr(eps(u0)) * ufl.Identity(gdim) + 2 * mu * eps(u0)
+    w = ufl.TrialFunction(space)
+    kg_form = fem.form(t * ufl.inner(ufl.dot(ufl.grad(w), sigma0), ufl.grad(v)) * ufl.dx)
+
+    phi = cm.handles["full_modes"]
+    out: dict[str, np.ndarray] = {}
+    rhs_hat = t_mat.createVecRight()
+    u_hat = t_mat.createVecRight()
+    u_full = t_mat.createVecLeft()
+    x_r, b_r = k_r.createVecs()
+    for key in keys(gdim):
+        e, c = unit_load(key, gdim)
+        e_c.value[...] = e
+        c_c.value[...] = c
+        b = assemble_vector(load_form)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        t_mat.multTranspose(b, rhs_hat)
+        sub = rhs_hat.getSubVector(iset)
+        sub.copy(b_r)
+        rhs_hat.restoreSubVector(iset, sub)
+        ksp.solve(b_r, x_r)
+        u_hat.set(0.0)
+        sub = u_hat.getSubVector(iset)
+        x_r.copy(sub)
+        u_hat.restoreSubVector(iset, sub)
+        t_mat.mult(u_hat, u_full)
+        n_own = u_full.getLocalSize()
+        u0.x.array[:n_own] = u_full.getArray()
+        u0.x.scatter_forward()
+        kg = assemble_matrix(kg_form)
+        kg.assemble()
+        out[key] = allsum(mesh.comm, phi.T @ matmul(kg, phi))   # symmetric: σ⁰ is
+        b.destroy()
+        kg.destroy()
+    ksp.destroy()
+    k_r.destroy()
+    return out

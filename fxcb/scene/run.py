@@ -1,0 +1,349 @@
+"""Run a scene: choose the effects it calls for, integrate, and record the outputs.
+
+Effects, each recorded with the reason it was included or left out:
+
+* fixed frame (or a translating base): the linear modal equations decouple in the
+  eigenbasis of (K̄, M̄) and are integrated piecewise-exactly
+  (:mod:`fxcb.scene.modal`); no coupling term is computed and the rotating-frame
+  module is not even imported;
+* base acceleration a₀(t): the inertial load −S_tᵀ a₀(t) (still decoupled);
+* gravity: only when the scene gives it, as the load S_tᵀ g;
+* rotation: the floating-frame terms of :mod:`fxcb.scene.rotating` (Coriolis, spin
+  softening, centrifugal and Euler loads, geometric stiffening), integrated by
+  Newmark average acceleration (:mod:`fxcb.scene.newmark`);
+* joint reactions (``interface_forces``): the forces the reference conditions exert,
+  from the body's rigid-body equilibrium Ψ_cᵀ R = A_rig (p̈ + M̄⁻¹ C̄ ṗ) − Ψᵀ f_ext
+  with A_rig = Ψᵀ M Φ = [S_t; S_r] and p̈ + M̄⁻¹C̄ṗ = M̄⁻¹(Φᵀ f − K̄ p) (fixed frames,
+  statically determinate conditions).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from fxcb.modelio import FlexibleBody
+from fxcb.scene import system as sysmod
+from fxcb.scene.spec import Scene
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One term of the equations: whether the run included it, and why."""
+
+    name: str
+    included: bool
+    reason: str
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "included": self.included, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class SceneResult:
+    """The recorded histories of a run.
+
+    Attributes:
+        scene: the scene.
+        model: the body's name and method.
+        time: (n_out,) [s].
+        columns: output names, in order.
+        values: (n_out, n_columns) histories.
+        effects: every effect considered, included or not.
+        integrator: 'exact-modal' or 'newmark'.
+        timings_s: per-stage seconds.
+        frequencies_hz: of the decoupled (non-rotating) basis.
+    """
+
+    scene: Scene
+    model: dict
+    time: np.ndarray
+    columns: tuple[str, ...]
+    values: np.ndarray
+    effects: tuple[Effect, ...]
+    integrator: str
+    timings_s: dict[str, float]
+    frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.values[:, self.columns.index(name)]
+
+    def final(self) -> dict[str, float]:
+        return {c: float(v) for c, v in zip(self.columns, self.values[-1])}
+
+    def included(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.effects if e.included)
+
+
+def _switch(scene: Scene, name: str, auto: bool, why: str) -> tuple[bool, str]:
+    forced = scene.effects.get(name)
+    if forced is None:
+        return auto, why
+    return forced, f"forced {'on' if forced else 'off'} by effects.{name}" + \
+        ("" if forced == auto else f" (automatic choice: {'on' if auto else 'off'}: {why})")
+
+
+def resolve_body(scene: Scene, load_spec_model: Callable | None = None) -> FlexibleBody:
+    """The scene's model as a :class:`FlexibleBody` (file, beam, or a spec through the
+    caller's ``load_spec_model(spec, method)``, which reduces/caches it)."""
+    src = scene.model
+    if src.file is not None:
+        from fxcb import modelio
+
+        return modelio.load(src.file)
+    if src.beam is not None:
+        from fxcb.scene.beam import beam_body
+
+        return beam_body(src.beam, src.method or "improved-cb-2", src.modes,
+                         src.fixed_interface_modes)
+    if load_spec_model is None:
+        from fxcb import spec as specmod
+
+        return reduce_spec(specmod.load(src.spec), src.method)
+    return load_spec_model(src.spec, src.method)
+
+
+def reduce_spec(spec, method: str | None = None) -> FlexibleBody:
+    """Reduce a component spec in memory (no cache)."""
+    from dataclasses import replace
+
+    from fxcb.component import build_component, to_body
+
+    if method is not None:
+        spec = replace(spec, reduction=replace(spec.reduction, method=method))
+    return to_body(build_component(spec))
+
+
+def run(scene: Scene, body: FlexibleBody | None = None,
+        progress: Callable[[str], None] | None = None,
+        load_spec_model: Callable | None = None) -> SceneResult:
+    """Simulate ``scene`` (with ``body`` if given, else its model source)."""
+    say = progress or (lambda _m: None)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    if body is None:
+        say("model")
+        body = resolve_body(scene, load_spec_model)
+    timings["model"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    system = sysmod.build(body, scene.damping.modal_ratio, scene.damping.rayleigh,
+                          scene.model.joints)
+    gdim = system.gdim
+    effects: list[Effect] = [Effect(n, True, r) for n, r in system.notes]
+    if scene.damping.modal_ratio is None and scene.damping.rayleigh is None:
+        effects.append(Effect("damping", False, "no [damping] in the scene: undamped"))
+
+    n = scene.steps
+    h = scene.step
+    t = np.arange(n + 1) * h
+    r = system.size
+    g_modal = np.zeros((n + 1, r))          # η-forcing
+    rig_load = np.zeros((n + 1, 3 if gdim == 2 else 6))   # Ψᵀ f_ext(t)
+    for i, load in enumerate(scene.loads):
+        key = f"loads[{i}]"
+        loc = system.location(load.at, f"{key}.at")
+        g = system.to_modal(system.force_vector(loc, load.force, load.moment, key))
+        s = load.profile(t)
+        g_modal += np.outer(s, g)
+        rig_load += np.outer(s, sysmod.resultant(system, np.array(load.force),
+                                                 None if load.moment is None
+                                                 else np.array(load.moment), loc.position))
+        effects.append(Effect(f"point load at {load.at}", True,
+                              f"{key}: {load.profile.kind} force {list(load.force)} N"))
+
+    motion = scene.motion
+    rotating = motion.kind == "rotation"
+    grav = None
+    if scene.gravity is not None:
+        grav = np.asarray(scene.gravity, float)
+        if grav.size == 3 and gdim == 2:
+            if grav[2] != 0.0:
+                raise ValueError("loads.gravity.acceleration: a 2D model has no z direction")
+            grav = grav[:2]
+        if grav.size != gdim:
+            raise ValueError(f"loads.gravity.acceleration: {grav.size} components for a "
+                             f"{gdim}D model")
+    if grav is not None and not rotating:
+        g_modal += system.to_modal(system.body_force_vector(grav))[None, :]
+        rig_load += sysmod.body_resultant(system, grav)[None, :]
+        effects.append(Effect("gravity", True, f"loads: gravity {list(grav)} m/s² "
+                              "(constant body force S_tᵀ g)"))
+    elif grav is None:
+        effects.append(Effect("gravity", False, "the scene gives no gravity"))
+
+    if motion.kind == "base-acceleration":
+        a0 = np.asarray(motion.acceleration, float)
+        if a0.size != gdim:
+            raise ValueError(f"motion.acceleration: {a0.size} components for a {gdim}D model")
+        s = motion.profile(t)
+        g_modal += np.outer(s, system.to_modal(system.body_force_vector(-a0)))
+        rig_load += np.outer(s, sysmod.body_resultant(system, -a0))
+        effects.append(Effect("base acceleration", True,
+                              f"motion.kind = base-acceleration: inertial load −S_tᵀ a₀(t), "
+                              f"a₀ = {list(a0)} m/s² × {motion.profile.kind}"))
+
+    integrator = scene.effects.integrator
+    if integrator == "auto":
+        integrator = "newmark" if rotating else "exact-modal"
+    if rotating and integrator == "exact-modal":
+        raise ValueError("effects.integrator: exact-modal integration needs a fixed frame; a "
+                         "rotating frame couples the modes (use auto or newmark)")
+    timings["set-up"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    if not rotating:
+        effects.append(Effect("rotating-frame terms", False,
+                              f"motion.kind = {motion.kind}: the frame does not rotate, so no "
+                              "Coriolis, centrifugal, Euler or stiffening term is computed"))
+        if integrator == "exact-modal":
+            from fxcb.scene import modal
+
+            say(f"integrate {n} steps (piecewise-exact, {r} modes)")
+            effects.append(Effect("decoupled modal integration", True,
+                                  "fixed frame: the modal equations decouple; integrated "
+                                  "piecewise-exactly for piecewise-linear forcing"))
+            eta, eta_t = modal.integrate(system.omega2, system.damping, h, g_modal)
+        else:
+            from fxcb.scene import newmark
+
+            effects.append(Effect("Newmark integration", True,
+                                  "effects.integrator = newmark (average acceleration)"))
+            eta, eta_t, _ = newmark.integrate(np.eye(r), np.diag(system.damping),
+                                              np.diag(system.omega2), [], [], g_modal, h,
+                                              progress=_fraction(say, n))
+    else:
+        eta, eta_t = _run_rotating(scene, system, t, g_modal, grav, effects, say)
+    timings["integrate"] = time.perf_counter() - t2
+
+    t3 = time.perf_counter()
+    columns, values = _outputs(scene, system, t, eta, eta_t, g_modal, rig_load, rotating)
+    timings["outputs"] = time.perf_counter() - t3
+    every = scene.output.every
+    sel = np.arange(0, n + 1, every)
+    if sel[-1] != n:
+        sel = np.append(sel, n)
+    return SceneResult(
+        scene=scene, model={"name": body.name, "method": body.method, "gdim": gdim,
+                            "coordinates": int(body.stiffness.shape[0]), "modes": r},
+        time=t[sel], columns=columns, values=values[sel], effects=tuple(effects),
+        integrator=integrator, timings_s=timings,
+        frequencies_hz=np.sqrt(system.omega2) / (2 * np.pi))
+
+
+def _fraction(say: Callable[[str], None], n: int) -> Callable[[float], None] | None:
+    if n < 20000:
+        return None
+    return lambda f: say(f"integrate: {100 * f:3.0f} %")
+
+
+def _run_rotating(scene: Scene, system, t: np.ndarray, g_modal: np.ndarray,
+                  grav: np.ndarray | None, effects: list, say) -> tuple[np.ndarray, np.ndarray]:
+    from fxcb.scene import newmark
+    from fxcb.scene.rotating import RotatingTerms, rotation_matrix
+
+    motion = scene.motion
+    rate = motion.rate
+    body = system.body
+    loc = system.location(motion.joint, "motion.joint")
+    if not loc.interface:
+        raise ValueError(f"motion.joint: {motion.joint!r} is an output point; the axis passes "
+                         "through an interface node")
+    axis = np.asarray(motion.axis, float)
+    w_max = rate.max_rate(scene.end)
+    accel = rate.accelerates(scene.end)
+    where = f"about {list(np.round(axis, 6))} through {motion.joint}, |Ω| ≤ {w_max:.6g} rad/s"
+    on_stiff, why_stiff = _switch(scene, "geometric_stiffening", True,
+                                  f"the frame rotates {where}: centrifugal prestress stiffens "
+                                  "the body (geometric stiffness from the model file)")
+    terms = RotatingTerms.build(system, axis, loc.position, on_stiff)
+    omega, omega_dot = rate.omega(t), rate.omega_dot(t)
+    on_cor, why_cor = _switch(scene, "coriolis", True, f"the frame rotates {where}")
+    on_soft, why_soft = _switch(scene, "spin_softening", True, f"the frame rotates {where}")
+    on_cf, why_cf = _switch(scene, "centrifugal_load", True, f"the frame rotates {where}")
+    on_eul, why_eul = _switch(scene, "euler", accel,
+                              f"ω(t) changes ({rate.kind} profile)" if accel
+                              else "ω is constant: no angular acceleration")
+    effects += [Effect("Coriolis (gyroscopic) coupling", on_cor, why_cor),
+                Effect("spin softening", on_soft, why_soft),
+                Effect("centrifugal load", on_cf, why_cf),
+                Effect("Euler (angular-acceleration) coupling", on_eul, why_eul),
+                Effect("geometric (centrifugal) stiffening", on_stiff, why_stiff)]
+    r = system.size
+    f = g_modal.copy()
+    c_terms, k_terms = [], []
+    if on_cor:
+        c_terms.append((omega, terms.coriolis))
+    w2 = omega**2
+    if on_soft:
+        k_terms.append((w2, terms.softening))
+    if on_stiff:
+        k_terms.append((w2, terms.stiffening))
+    if on_eul:
+        k_terms.append((omega_dot, terms.euler))
+        f += np.outer(omega_dot, terms.euler_load)
+    if on_cf:
+        f += np.outer(w2, terms.centrifugal_load)
+    if grav is not None:
+        theta = rate.angle(t)
+        g3 = np.zeros(3)
+        g3[:grav.size] = grav
+        gb = np.array([rotation_matrix(axis, th).T @ g3 for th in theta])[:, :system.gdim]
+        f += system.to_modal(gb @ np.asarray(body.inertia["modal_translation"]))
+        effects.append(Effect("gravity", True, "loads: gravity, turned into the rotating "
+                              "body frame by θ(t)"))
+    effects.append(Effect("Newmark integration", True,
+                          "rotating frame: time-varying coupled coefficients (average "
+                          "acceleration, unconditionally stable)"))
+    say(f"integrate {t.size - 1} steps (Newmark, {r} coupled modes)")
+    eta, eta_t, _ = newmark.integrate(np.eye(r), np.diag(system.damping), np.diag(system.omega2),
+                                      c_terms, k_terms, f, t[1] - t[0],
+                                      progress=_fraction(say, t.size - 1))
+    return eta, eta_t
+
+
+def _outputs(scene: Scene, system, t: np.ndarray, eta: np.ndarray, eta_t: np.ndarray,
+             g_modal: np.ndarray, rig_load: np.ndarray, rotating: bool
+             ) -> tuple[tuple[str, ...], np.ndarray]:
+    cols: list[str] = []
+    vals: list[np.ndarray] = []
+    qs = scene.output.quantities
+    tm = system.transform
+    for name in scene.output.points:
+        loc = system.location(name, "output.points")
+        rows = system.rows_modal(loc.rows)
+        if "displacement" in qs:
+            cols += [f"{name}.{d}" for d in loc.dofs]
+            vals.append(eta @ rows.T)
+        if "velocity" in qs:
+            cols += [f"{name}.{d}_t" for d in loc.dofs]
+            vals.append(eta_t @ rows.T)
+    if "modal" in qs:
+        labels = system.body.coordinate_labels
+        cols += [f"p{k + 1}" for k in range(len(labels))]
+        vals.append(eta @ tm.T)
+    if "strain_energy" in qs:
+        cols.append("strain_energy")
+        vals.append((0.5 * np.sum(system.omega2 * eta**2, axis=1))[:, None])
+    if "interface_forces" in qs:
+        if rotating:
+            raise ValueError("output.quantities: interface_forces are computed for fixed or "
+                             "translating frames only")
+        conds = tuple(c for c in system.body.reference_conditions
+                      if c in system.body.interface_dof_labels)
+        n_rig = 3 if system.gdim == 2 else 6
+        if len(conds) != n_rig:
+            raise ValueError(f"output.quantities: interface_forces need {n_rig} nodal reference "
+                             f"conditions (statically determinate); model "
+                             f"{system.body.name} has {len(conds) or 'none'}")
+        psi_c = sysmod.rigid_rows(system, conds)
+        a_eta = sysmod.rigid_inertia(system) @ tm                  # (n_rig, r')
+        rhs = (g_modal - eta * system.omega2) @ a_eta.T - rig_load  # (n, n_rig)
+        react = np.linalg.solve(psi_c.T, rhs.T).T
+        cols += [f"{c.split('.')[0]}.{'F' if c.split('.')[1][0] == 'u' else 'M'}"
+                 f"{c.split('.')[1][1]}" for c in conds]
+        vals.append(react)
+    if not vals:
+        return (), np.zeros((t.size, 0))
+    return tuple(cols), np.hstack(vals)

@@ -1,0 +1,116 @@
+"""Scenes on the FEniCSx rods and the generator's geometric stiffness.
+
+Reference numbers: the paper's converged displacements (fxcb/data/paper_beam.json,
+"statics"); the 1D Euler–Bernoulli beam's geometric stiffness for the axial forces
+of a unit rotation, N(x) = ρA(L² − x²)/2 about O, and of a unit axial acceleration,
+N(x) = ρA(L − x) (statically determinate bar held at O), as the closed-form
+counterpart of the 3D prestress (the solid rod and the beam differ by shear, the
+section and the rigid joint sections: a few 1e-3 in the frequencies, README).
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dolfinx")
+
+from fxcb import modelio  # noqa: E402
+from fxcb import spec as S  # noqa: E402
+from fxcb.assemble.geometric import combine, keys  # noqa: E402
+from fxcb.component import build_component, to_body  # noqa: E402
+from fxcb.scene.beam import beam_body  # noqa: E402
+from fxcb.scene.paper import step_scene  # noqa: E402
+from fxcb.scene.run import run  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _body(name: str, overrides: dict | None = None):
+    data = tomllib.loads((EXAMPLES / name).read_text())
+    return to_body(build_component(S.parse(S.with_overrides(data, overrides or {}))))
+
+
+@pytest.fixture(scope="module")
+def extended():
+    # 24 modes: the free end then lies within 0.05 % of the rod's all-modes value
+    # (12 modes: −3.2032e-2, 24: −3.2048e-2); the 3D rod itself is 0.47 % stiffer at
+    # the tip than the Euler–Bernoulli beam.
+    return _body("extended_rod3d.toml", {"reduction.modes": 24,
+                                         "reduction.fixed_interface_modes": 40})
+
+
+@pytest.fixture(scope="module")
+def simply_supported():
+    return _body("simply_supported_rod3d.toml")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("point,key", [("point0", "extended_node5_v_ansys_and_improved_cb"),
+                                       ("point1", "extended_free_end_v_ansys_and_improved_cb")])
+def test_extended_rod_step_converges_to_the_paper_values(extended, point, key, paper_ref):
+    """600 N step at node 5, ζ = 3 %, 1 s: within 0.5 % of the paper's value, and at the
+    rod's own static solution K̄⁻¹Φᵀf (residual dynamics < exp(−ζω₁t) ≈ 1e-7)."""
+    res = run(step_scene("point0", point, 3, end=1.0, step=2e-5, every=50), extended)
+    v = res.column(f"{point}.uy")
+    target = paper_ref["statics"][key]
+    assert abs(v[-1] - target) / abs(target) < 5e-3
+    from fxcb.scene import system
+
+    sy = system.build(extended)
+    g = sy.force_vector(sy.location("point0"), (0.0, -600.0, 0.0), None, "f")
+    static = (sy.location(point).rows @ np.linalg.solve(extended.stiffness, g))[1]
+    assert abs(v[-1] - static) < 1e-5 * abs(static)
+
+
+@pytest.mark.slow
+def test_simply_supported_rod_step_converges_to_the_paper_value(simply_supported, paper_ref):
+    res = run(step_scene("point0", "point0", 3, end=1.0, step=2e-5, every=50), simply_supported)
+    v = res.column("point0.uy")[-1]
+    target = paper_ref["statics"]["simply_supported_mid_node_v"]
+    assert abs(v - target) / abs(target) < 5e-3
+
+
+def _in_plane(body, count: int) -> list[int]:
+    """Indices of the first in-plane (x-y) bending modes: |uy| ≫ |uz| at the nodes."""
+    uy = np.abs(body.node_basis[:, 1, :]).max(axis=0)
+    uz = np.abs(body.node_basis[:, 2, :]).max(axis=0)
+    return [j for j in range(uy.size) if uy[j] > 10 * uz[j]][:count]
+
+
+@pytest.mark.slow
+def test_geometric_stiffness_is_stored_symmetric_and_complete(extended, tmp_path):
+    """Nine unit states in 3D, each r × r and symmetric to round-off (σ⁰ symmetric);
+    the file round trip keeps them exactly, and a file without them still loads."""
+    geo = extended.geometric_stiffness
+    assert set(geo) == set(keys(3))
+    r = extended.stiffness.shape[0]
+    for k, v in geo.items():
+        assert v.shape == (r, r)
+        assert np.max(np.abs(v - v.T)) <= 1e-10 * np.max(np.abs(v)), k
+    back = modelio.load(modelio.write(extended, tmp_path / "m.h5"))
+    assert back.equals(extended)
+    from dataclasses import replace
+
+    old = replace(extended, geometric_stiffness={})
+    assert modelio.load(modelio.write(old, tmp_path / "old.h5")).geometric_stiffness == {}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("centre_at", ["O", "A"])
+def test_rotation_prestress_matches_the_1d_beam(extended, centre_at):
+    """Rayleigh coefficients φᵀ K̄_G φ / φᵀ M̄ φ of the first two in-plane bending modes
+    for a unit rotation about z through O (N = ρA(L² − x²)/2) or through A (adds the
+    uniform-acceleration state, N = −ρA x_A (L − x)): 3D rod vs 1D beam within 1 %."""
+    beam = beam_body("extended", "normal-modes", modes=6)
+    c3 = extended.interface_positions[extended.interface_names.index(centre_at)]
+    c1 = beam.interface_positions[beam.interface_names.index(centre_at)]
+    kg3 = combine(extended.geometric_stiffness, 3, omega=[0, 0, 1.0], centre=c3)
+    kg1 = combine(beam.geometric_stiffness, 2, omega=[0, 0, 1.0], centre=c1)
+    idx = _in_plane(extended, 2)
+    ratio3 = [kg3[j, j] / extended.mass[j, j] for j in idx]
+    ratio1 = [kg1[j, j] / beam.mass[j, j] for j in range(2)]
+    for a, b in zip(ratio3, ratio1):
+        assert abs(a - b) / abs(b) < 1e-2, (ratio3, ratio1)
