@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from fxcb.beam1d import BeamSection, assemble, dof, node_dofs  # noqa: E402
 from fxcb.constrain import Partition, fixed_dofs  # noqa: E402
-from fxcb.reduce import improved_cb_1, improved_cb_2, normal_modes  # noqa: E402
+from fxcb.reduce import improved_cb_1, improved_cb_2, normal_modes, verify  # noqa: E402
 
 
 @st.composite
@@ -52,6 +52,11 @@ def problems(draw):
 
 @settings(max_examples=40, deadline=None)
 @given(problems())
+# Found by hypothesis: a thin, wide beam (λ_max/λ₁ ≈ 1.5e10) where methods 1 and 2
+# differed by 7e-8 in λ₁, i.e. at round-off — kept as a regression case.
+@example((BeamSection(length=3.0, density=500.0, youngs_modulus=1207959552.0,
+                      area=0.009780943393707284, second_moment=1.3660184094987928e-12,
+                      elements=5), [0, 1, 2, 15, 16, 17], [0, 1, 2], 0))
 def test_engine_invariants(problem):
     section, boundary, fixed, n_fixed = problem
     beam = assemble(section)
@@ -62,10 +67,18 @@ def test_engine_invariants(problem):
     two = improved_cb_2(kmat, mmat, part, n_fixed, ref)
     m = min(one.omega2.size, 6)
     exact = normal_modes(kmat, mmat, m, ref)
-    # Rayleigh–Ritz bound, up to the round-off of the eigen solves (1e-9 relative).
-    assert np.all(two.omega2[:m] >= exact.omega2[:m] * (1 - 1e-9))
+    # Round-off of a symmetric eigen solve is ~ε λ_max in absolute terms, so the
+    # attainable relative accuracy of λ_j is ~ε λ_max/λ_j; random sections reach
+    # λ_max/λ₁ ~ 1e10 (thin, wide beams), where 1e-8 is below round-off.
+    scale = verify.norm1(kmat) / verify.norm1(mmat)
+
+    def rtol(lam):
+        return 1e-8 + 1e3 * np.finfo(float).eps * scale / np.abs(lam)
+
+    # Rayleigh–Ritz bound, up to that round-off.
+    assert np.all(two.omega2[:m] >= exact.omega2[:m] * (1 - rtol(exact.omega2[:m])))
     # Methods 1 and 2: the same trial space.
-    np.testing.assert_allclose(one.omega2, two.omega2, rtol=1e-8)
+    assert np.all(np.abs(one.omega2 - two.omega2) <= rtol(two.omega2) * np.abs(two.omega2))
     for model in (one, two, exact):
         gram = model.modes.T @ (mmat @ model.modes)
         assert np.abs(gram - np.eye(gram.shape[0])).max() < 1e-10
