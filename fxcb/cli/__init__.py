@@ -10,7 +10,7 @@ import sys
 from typing import Sequence
 
 from fxcb import __version__
-from fxcb.cli import export, paper, reduce, simulate, sweep
+from fxcb.cli import export, paper, reduce, simulate, study, sweep
 from fxcb.reduce.verify import EigenCheckError
 
 
@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     reduce.add_parsers(sub)
     sweep.add_parser(sub)
+    study.add_parser(sub)
     paper.add_parser(sub)
     simulate.add_parser(sub)
     export.add_parser(sub)

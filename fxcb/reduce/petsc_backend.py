@@ -7,11 +7,19 @@
   small negative shift (never MUMPS null-pivot detection);
 * second stage: SLEPc's LAPACK solver on the replicated reduced pencil;
 * index sets hold owned indices only (ghost indices would enlarge submatrices);
-* dense blocks are numpy arrays of the locally owned rows.
+* dense blocks are numpy arrays of the locally owned rows;
+* products with several columns are one MatMatMult (the sparse matrix is streamed once,
+  not once per column), static modes one blocked MatMatSolve;
+* :func:`reuse_factorisations` lets a sweep over the mode count alone factorise K_ii
+  (and solve the static modes) once; :data:`FACTORISATIONS` counts factorisations.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Sequence
+import hashlib
+from collections import Counter
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 from mpi4py import MPI
@@ -39,6 +47,38 @@ SOLVERS = {"mumps-cholesky": "cholesky", "mumps-lu": "lu"}
 # Krylov–Schur convergence tolerance (relative to |θ|, SLEPc's default measure); the
 # residual checks of verify.py judge the result independently.
 EPS_TOL = 1e-12
+
+#: Numeric factorisations done in this process, by kind ("kii" for the K_ii of the CB
+#: methods, "shift" for a shifted operator of an eigen solve, "sturm" for the LDLᵀ of a
+#: Sturm count, or the options prefix of another caller); read by sweeps and tests.
+FACTORISATIONS: Counter = Counter()
+_KINDS = {"fxcb_kii_": "kii", "fxcb_shift_": "shift", "fxcb_sturm_": "sturm"}
+
+_reuse: ContextVar[dict | None] = ContextVar("fxcb_reuse_factorisations", default=None)
+
+
+@contextmanager
+def reuse_factorisations() -> Iterator[dict]:
+    """Inside this block, reductions of the *same* K and M objects (e.g. the cached
+    coupled operators of a sweep over the mode count) reuse the constrained
+    submatrices, the K_ii factorisation and the static constraint modes of the first
+    one; each point still runs and verifies its own fixed-interface eigen solve.  The
+    factorisations are released when the block ends."""
+    table: dict = {}
+    token = _reuse.set(table)
+    try:
+        yield table
+    finally:
+        _reuse.reset(token)
+        table.clear()
+
+
+def _index_key(*arrays: np.ndarray) -> str:
+    h = hashlib.sha1()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a, dtype=np.int64).tobytes())
+        h.update(b"|")
+    return h.hexdigest()
 
 
 def _comm(a: Any) -> MPI.Comm:
@@ -105,7 +145,17 @@ def coupling_matrix(coupling: "Coupling", like: Any) -> Any:
 def couple_operators(k: Any, m: Any, coupling: "Coupling") -> tuple[Any, Any, Any]:
     """K̂ = Tᵀ K T and M̂ = Tᵀ M T by PtAP; returns (K̂, M̂, T)."""
     t = coupling_matrix(coupling, k)
-    return k.PtAP(t), m.PtAP(t), t
+    return _ptap(k, t), _ptap(m, t), t
+
+
+def _ptap(a: Any, t: Any) -> Any:
+    """Tᵀ A T as Tᵀ (A T) (MatMatMult, then MatTransposeMatMult): the same matrix as
+    MatPtAP, ~6× faster for this T (identity rows plus a few dense columns) than
+    PETSc 3.18's default PtAP algorithm (116k DOFs: 0.32 s against 1.83 s)."""
+    at = a.matMult(t)
+    out = t.transposeMatMult(at)
+    at.destroy()
+    return out
 
 
 def _abs_copy(a: Any) -> Any:
@@ -115,6 +165,20 @@ def _abs_copy(a: Any) -> Any:
     return b
 
 
+def _abs_product(a: Any, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """(|A| X for local rows X, the largest number of nonzeros in a local row of A);
+    the |A| copy lives only for the product."""
+    ai, aj, av = a.getValuesCSR()
+    np.abs(av, out=av)
+    b = PETSc.Mat().createAIJ(size=a.getSizes(), csr=(ai, aj, av), comm=a.getComm())
+    b.assemble()
+    row_nnz = int(np.diff(ai).max()) if ai.size > 1 else 1
+    del ai, aj, av
+    out = matmul(b, x)
+    b.destroy()
+    return out, row_nnz
+
+
 def _vec(a: Any, local: np.ndarray) -> Any:
     v = a.createVecRight()
     v.setArray(np.ascontiguousarray(local))
@@ -122,14 +186,33 @@ def _vec(a: Any, local: np.ndarray) -> Any:
 
 
 def matmul(a: Any, x: np.ndarray) -> np.ndarray:
-    """A X for local rows X (n_local × m) → local rows of A X."""
-    xv, yv = a.createVecRight(), a.createVecLeft()
-    out = np.empty((yv.getLocalSize(), x.shape[1]))
-    for j in range(x.shape[1]):
-        xv.setArray(np.ascontiguousarray(x[:, j]))
-        a.mult(xv, yv)
-        out[:, j] = yv.getArray()
+    """A X for local rows X (n_local × m) → local rows of A X.  Several columns are one
+    MatMatMult with a dense matrix (A is read once for all of them)."""
+    x = np.asarray(x, dtype=float)
+    rows, cols = a.getLocalSize()
+    m = x.shape[1]
+    if m <= 1:
+        xv, yv = a.createVecRight(), a.createVecLeft()
+        out = np.empty((rows, m))
+        for j in range(m):
+            xv.setArray(np.ascontiguousarray(x[:, j]))
+            a.mult(xv, yv)
+            out[:, j] = yv.getArray()
+        return out
+    xd = _dense(a.getComm(), x, (cols, a.getSize()[1]))
+    yd = a.matMult(xd)
+    out = np.array(yd.getDenseArray(), copy=True)
+    xd.destroy()
+    yd.destroy()
     return out
+
+
+def _dense(comm: Any, x: np.ndarray, rows: tuple[int, int]) -> Any:
+    """A dense PETSc matrix over the local rows ``x`` (rows = (local, global))."""
+    arr = np.asfortranarray(x, dtype=float)
+    d = PETSc.Mat().createDense((rows, (PETSc.DECIDE, arr.shape[1])), array=arr, comm=comm)
+    d.assemble()
+    return d
 
 
 class PetscBackend:
@@ -154,8 +237,15 @@ class PetscBackend:
         if not basis.is_selection:
             raise ValueError("reference: general linear conditions are not supported by the "
                              "PETSc backend; use named interface DOFs or mean-axis")
+        table = _reuse.get()
+        key = ("project", id(a), _index_key(basis.kept))
+        if table is not None and key in table:
+            return table[key][1]
         iset = owned_is(a, basis.kept)
-        return a.createSubMatrix(iset, iset)
+        sub = a.createSubMatrix(iset, iset)
+        if table is not None:
+            table[key] = (a, sub)       # holding ``a`` keeps its id unique
+        return sub
 
     def expand(self, basis: "ConstraintBasis", x: np.ndarray, full: Any) -> np.ndarray:
         lo, hi = full.getOwnershipRange()
@@ -177,6 +267,7 @@ class PetscBackend:
         pc.setFactorSolverType("mumps")
         ksp.setFromOptions()
         ksp.setUp()
+        FACTORISATIONS[_KINDS.get(prefix, prefix)] += 1
         return ksp
 
     def _eps(self, k: Any, m: Any, count: int, shift: float, ksp: Any | None,
@@ -192,6 +283,9 @@ class PetscBackend:
         eps.setTarget(shift)
         eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
         eps.setTolerances(tol, 2000)
+        # M is SPD: purification (one more operator application per converged vector,
+        # meant for singular M) is not needed; the checks judge the vectors.
+        eps.setPurify(False)
         st = eps.getST()
         st.setType(SLEPc.ST.Type.SINVERT)
         st.setShift(shift)
@@ -242,29 +336,49 @@ class PetscBackend:
 
     def static_and_fixed_modes(self, k: Any, m: Any, partition: "Partition",
                                n_fixed: int) -> StaticAndFixed:
-        is_i = owned_is(k, partition.interior)
-        is_b = owned_is(k, partition.boundary, columns=True)
-        k_ii = k.createSubMatrix(is_i, is_i)
-        m_ii = m.createSubMatrix(is_i, is_i)
-        with timing.stage("factorise"):
-            ksp = self.factorize(k_ii, prefix="fxcb_kii_")
-        n_i_local = k_ii.getLocalSize()[0]
-        nb = partition.n_boundary
-        static = np.zeros((n_i_local, nb))
-        with timing.stage("static modes"):
-            if nb:
-                k_ib = k.createSubMatrix(is_i, is_b)
-                x, rhs = k_ii.createVecRight(), k_ii.createVecLeft()
-                col = k_ib.createVecLeft()
-                for j in range(nb):
-                    k_ib.getColumnVector(j, col)
-                    rhs.setArray(-col.getArray())
-                    ksp.solve(rhs, x)
-                    static[:, j] = x.getArray()
+        table = _reuse.get()
+        key = ("cb", id(k), id(m), self.solver,
+               _index_key(partition.interior, partition.boundary))
+        if table is not None and key in table:
+            _k, _m, k_ii, m_ii, ksp, static = table[key]
+        else:
+            is_i = owned_is(k, partition.interior)
+            is_b = owned_is(k, partition.boundary, columns=True)
+            k_ii = k.createSubMatrix(is_i, is_i)
+            m_ii = m.createSubMatrix(is_i, is_i)
+            with timing.stage("factorise"):
+                ksp = self.factorize(k_ii, prefix="fxcb_kii_")
+            with timing.stage("static modes"):
+                static = self._static_modes(k, k_ii, ksp, is_i, is_b, partition.n_boundary)
+            if table is not None:
+                table[key] = (k, m, k_ii, m_ii, ksp, static)
         with timing.stage("fixed-interface eigen"):
             pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
         check = self.check(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_ii, m_ii)
+
+    def _static_modes(self, k: Any, k_ii: Any, ksp: Any, is_i: Any, is_b: Any,
+                      nb: int) -> np.ndarray:
+        """Φ_c = −K_ii⁻¹ K_ib: the n_b right-hand sides in one blocked MUMPS solve
+        (MatMatSolve on the factor); n_i_local × n_b."""
+        n_i_local = k_ii.getLocalSize()[0]
+        if not nb:
+            return np.zeros((n_i_local, 0))
+        import scipy.sparse as sp
+
+        k_ib = k.createSubMatrix(is_i, is_b)
+        ai, aj, av = k_ib.getValuesCSR()          # local rows, global columns 0..nb-1
+        rhs = -sp.csr_matrix((av, aj, ai), shape=(n_i_local, nb)).toarray()
+        k_ib.destroy()
+        comm = k_ii.getComm()
+        size = (n_i_local, k_ii.getSize()[0])
+        b = _dense(comm, rhs, size)
+        x = _dense(comm, np.zeros_like(rhs), size)
+        ksp.getPC().getFactorMatrix().matSolve(b, x)
+        static = np.array(x.getDenseArray(), copy=True)
+        b.destroy()
+        x.destroy()
+        return static
 
     def ritz(self, parts: "CBParts") -> np.ndarray:
         return ritz_rows(parts)
@@ -307,6 +421,7 @@ class PetscBackend:
         f.setMumpsIcntl(24, 1)
         ksp.setFromOptions()
         ksp.setUp()
+        FACTORISATIONS["sturm"] += 1
         nneg, nzero, npos = pc.getFactorMatrix().getInertia()
         return int(nneg), int(nzero), int(npos)
 
@@ -320,16 +435,17 @@ class PetscBackend:
         comm = _comm(k)
         lam = np.asarray(omega2)
         kphi, mphi = matmul(k, vectors), matmul(m, vectors)
-        ak, am = _abs_copy(k), _abs_copy(m)
         aphi = np.abs(vectors)
-        ai = k.getValuesCSR()[0]
-        row_nnz = comm.allreduce(int(np.diff(ai).max()) if ai.size > 1 else 1, op=MPI.MAX)
+        # |K||φ| and |M||φ| one at a time, each |A| copy released at once (memory)
+        akphi, k_row_nnz = _abs_product(k, aphi)
+        amphi, _ = _abs_product(m, aphi)
+        row_nnz = comm.allreduce(k_row_nnz, op=MPI.MAX)
         gamma = row_nnz * np.finfo(float).eps
         sq = np.vstack([
             ((kphi - mphi * lam) ** 2).sum(axis=0),
             (vectors**2).sum(axis=0),
             (mphi**2).sum(axis=0),
-            ((matmul(ak, aphi) + matmul(am, aphi) * lam) ** 2).sum(axis=0),
+            ((akphi + amphi * lam) ** 2).sum(axis=0),
         ])
         sq = np.sqrt(allsum(comm, sq))
         gram = allsum(comm, vectors.T @ mphi)
@@ -343,7 +459,9 @@ class PetscBackend:
 def _shifted(k: Any, m: Any, shift: float) -> Any:
     a = k.duplicate(copy=True)
     if shift != 0.0:
-        a.axpy(-shift, m, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        # UNKNOWN: PETSc compares the patterns and takes the fast path when they are
+        # the same (K and M of one FE space); otherwise it merges them as DIFFERENT.
+        a.axpy(-shift, m, structure=PETSc.Mat.Structure.UNKNOWN_NONZERO_PATTERN)
     return a
 
 

@@ -1,0 +1,400 @@
+"""The performance levers of fxcb's reduction, each measured on the same K, M.
+
+    benchmarks/levers.py [--spec SPEC.toml] [--dofs N] [--k K] [--only NAME ...]
+                         [--json] [--save DIR]
+
+One problem (default: the P2 connecting rod at ~200k DOFs, both bores rigid, the big
+end clamped, the small end the boundary; as in peers.py) is assembled once and saved
+as PETSc binary matrices; every configuration then runs ``improved_cb_2`` with the
+PETSc/SLEPc backend in a fresh process (or two, under mpirun), from the coupled
+operators K̂, M̂ to the verified reduced model.  Measured per run: wall time, the
+backend's stage times, PETSc's log events (factorisations, MatSolve, MatMatSolve),
+the MUMPS factor (INFOG(29) entries, INFOG(22) MB) and the peak RSS of the reduction
+(VmHWM reset just before it, minus the process's RSS before K̂, M̂ existed).
+
+Configurations (``--only`` selects):
+  baseline      MUMPS Cholesky, one K_ii factorisation for the static modes and the
+                shift-invert, OpenBLAS (2 threads), 1 process;
+  before        the same with fxcb/reduce/petsc_backend.py of commit BEFORE_REV (before
+                the blocked products/static solves, no-purification and AXPY levers);
+  two-factors   the eigen solve factorises K_ii − 0·M_ii again (no reuse);
+  lu            MUMPS LU instead of Cholesky;
+  refblas       reference BLAS (LD_PRELOAD of Debian's libblas.so.3 for this process
+                only; the system's libblas.so.3 alternative is not touched);
+  1thread       OPENBLAS_NUM_THREADS=1, 1 process;
+  2ranks        mpirun -n 2, OPENBLAS_NUM_THREADS=1;
+  blocked       not a reduction: single-RHS solves against MatMatSolve blocks of 6, 24,
+                48 right-hand sides on the K_ii factor, and the static modes as the old
+                column loop against one blocked solve.
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "examples" / "conrod3d.toml"
+H0, N0, P = 0.004, 54150, 2.7       # as in peers.py: DOFs ≈ N0 (H0 / h)^P
+REF_BLAS = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3"
+CONFIGS = ("baseline", "before", "two-factors", "lu", "refblas", "1thread", "2ranks",
+           "blocked")
+#: the backend before the levers of this benchmark (blocked products and static solves,
+#: no purification, UNKNOWN-pattern AXPY): the parent commit of that change.
+BEFORE_REV = "39f7c2c"
+
+
+def _status(key: str) -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def _reset_hwm() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
+# -- problem -----------------------------------------------------------------------
+def build(spec_path: Path, h: float, folder: Path) -> dict:
+    import logging
+
+    logging.disable(logging.INFO)
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from fxcb import spec as specmod
+    from fxcb.component import assemble_component, couple_component
+
+    data = tomllib.loads(spec_path.read_text())
+    spec = specmod.parse(specmod.with_overrides(data, {"mesh.size": h, "mesh.order": 2}),
+                         source=str(spec_path))
+    asm = assemble_component(spec, MPI.COMM_WORLD)
+    cpl = couple_component(asm, spec)
+    for name, mat in (("K", asm.operators.stiffness), ("M", asm.operators.mass)):
+        v = PETSc.Viewer().createBinary(str(folder / f"{name}.bin"), "w")
+        mat.view(v)
+        v.destroy()
+    coords = asm.operators.space.tabulate_dof_coordinates()
+    surf = cpl.coupling.interfaces
+    np.savez(folder / "meta.npz", coords=coords, names=np.array([s.name for s in surf]),
+             **{f"nodes_{s.name}": s.nodes for s in surf},
+             **{f"position_{s.name}": s.position for s in surf})
+    return {"dofs": int(asm.operators.stiffness.getSize()[0]), "h": h}
+
+
+def _mat_bytes(a) -> float:
+    info = a.getInfo()
+    rows = a.getLocalSize()[0]
+    return info["nz_allocated"] * 12.0 + (rows + 1) * 4.0
+
+
+# -- one configuration ---------------------------------------------------------------
+def _backend_module(config: str):
+    from fxcb.reduce import petsc_backend as pb
+
+    if config != "before":
+        return pb
+    import types
+
+    src = subprocess.run(["git", "-C", str(ROOT), "show",
+                          f"{BEFORE_REV}:fxcb/reduce/petsc_backend.py"],
+                         capture_output=True, text=True, check=True).stdout
+    mod = types.ModuleType("petsc_backend_before")
+    mod.__file__ = f"{BEFORE_REV}:fxcb/reduce/petsc_backend.py"
+    exec(compile(src, mod.__file__, "exec"), mod.__dict__)
+    return mod
+
+
+def worker(folder: Path, config: str, k: int) -> dict:
+    import logging
+
+    logging.disable(logging.INFO)
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from fxcb import timing
+    from fxcb.constrain import Partition, fixed_dofs
+    from fxcb.constrain.interfaces import NODE_DOFS, InterfaceSurface, couple
+    from fxcb.reduce import improved_cb_2
+
+    pb = _backend_module(config)
+    comm = MPI.COMM_WORLD
+    PETSc.Log.begin()
+    r_base = _status("VmRSS")
+    mats = {}
+    for name in ("K", "M"):
+        v = PETSc.Viewer().createBinary(str(folder / f"{name}.bin"), "r", comm=comm)
+        a = PETSc.Mat().create(comm=comm)
+        a.setType(PETSc.Mat.Type.AIJ)
+        a.load(v)
+        v.destroy()
+        mats[name] = a
+    z = np.load(folder / "meta.npz")
+    n = mats["K"].getSize()[0]
+    xyz = z["coords"][: n // 3]
+    names = [str(s) for s in z["names"]]
+    surfaces = [InterfaceSurface(s, "rigid", z[f"nodes_{s}"], xyz[z[f"nodes_{s}"]],
+                                 z[f"position_{s}"]) for s in names]
+    coupling = couple(n, 3, surfaces)
+    k_hat, m_hat, t_mat = pb.couple_operators(mats["K"], mats["M"], coupling)
+    for a in (mats["K"], mats["M"], t_mat):
+        a.destroy()
+    del mats, t_mat
+    gc.collect()
+    if_idx, labels = coupling.interface_dofs()
+    part = Partition.from_boundary(coupling.n_reduced, if_idx, labels)
+    conds = [f"big.{c}" for c in NODE_DOFS[3]]
+    ref = fixed_dofs(coupling.n_reduced, [coupling.label_index(c) for c in conds], conds)
+    solver = "mumps-lu" if config == "lu" else "mumps-cholesky"
+    factors: list[dict] = []
+    orig_factorize = pb.PetscBackend.factorize
+
+    def factorize(self, a, prefix="fxcb_"):
+        ksp = orig_factorize(self, a, prefix)
+        f = ksp.getPC().getFactorMatrix()
+        factors.append({"prefix": prefix, "entries": float(f.getMumpsInfog(29)),
+                        "mumps_mb": float(f.getMumpsInfog(22))})
+        return ksp
+
+    pb.PetscBackend.factorize = factorize
+
+    class TwoFactors(pb.PetscBackend):
+        """The eigen solve ignores the K_ii factor and factorises K_ii − 0·M_ii again."""
+
+        def _eps(self, kk, mm, count, shift, ksp, tol=pb.EPS_TOL):
+            return super()._eps(kk, mm, count, shift, None, tol)
+
+    backend = (TwoFactors if config == "two-factors" else pb.PetscBackend)(solver, comm=comm)
+    if config == "blocked":
+        return _blocked(backend, k_hat, part, comm)
+    need_km = comm.allreduce(_mat_bytes(k_hat) + _mat_bytes(m_hat))
+    r0 = comm.allreduce(_status("VmRSS"))
+    ev = ("MatCholFctrNum", "MatCholFctrSym", "MatLUFactorNum", "MatLUFactorSym", "MatSolve",
+          "MatMatSolve", "MatMult", "MatMatMultNum")
+    e0 = {e: PETSc.Log.Event(e).getPerfInfo() for e in ev}
+    comm.barrier()
+    _reset_hwm()
+    t0 = time.perf_counter()
+    with timing.collect() as stages:
+        model = improved_cb_2(k_hat, m_hat, part, k, ref, None, backend=backend)
+    comm.barrier()
+    t = time.perf_counter() - t0
+    hwm = comm.allreduce(_status("VmHWM"))
+    events = {}
+    for e in ev:
+        info = PETSc.Log.Event(e).getPerfInfo()
+        cnt = info["count"] - e0[e]["count"]
+        if cnt:
+            events[e] = {"count": int(cnt), "s": comm.allreduce(info["time"] - e0[e]["time"],
+                                                                op=MPI.MAX)}
+    basis = comm.allreduce(model.transform.nbytes)
+    kii = [f for f in factors if f["prefix"] == "fxcb_kii_"]
+    factor_mb = kii[0]["entries"] * 8 / 2**20 if kii else float("nan")
+    need_mb = (need_km + basis) / 2**20 + factor_mb
+    solves = sum(events.get(e, {}).get("s", 0.0) for e in ("MatSolve", "MatMatSolve"))
+    t_fact = stages.get("factorise", 0.0)
+    out = {
+        "config": config, "processes": comm.size, "seconds": t,
+        "stages_s": {a: comm.allreduce(b, op=MPI.MAX) for a, b in stages.items()},
+        "events": events, "factors": factors,
+        "frequencies_hz": model.frequencies_hz[:6].tolist(),
+        "fixed_hz": (np.sqrt(model.fixed_interface_omega2[:k]) / 2 / np.pi).tolist(),
+        "memory_mb": {"K_hat+M_hat": need_km / 2**20, "factor_Kii": factor_mb,
+                      "mumps_workspace_Kii": kii[0]["mumps_mb"] if kii else None,
+                      "basis": basis / 2**20, "need": need_mb,
+                      "reduction_peak": hwm - r0 + need_km / 2**20,
+                      "rss_before_operators": comm.allreduce(r_base)},
+        "ratio_total_over_factor_and_solves": t / (t_fact + solves) if t_fact + solves else None,
+        "ratio_without_verification": (t - stages.get("verification", 0.0)) / (t_fact + solves)
+        if t_fact + solves else None,
+        "blas": _blas(),
+    }
+    out["memory_ratio"] = out["memory_mb"]["reduction_peak"] / need_mb
+    return out
+
+
+def _blas() -> str:
+    """Which BLAS this process resolved: Debian's reference libblas (LD_PRELOAD) or
+    OpenBLAS (the libblas.so.3 alternative in auto mode)."""
+    libs = set()
+    with open("/proc/self/maps") as f:
+        for line in f:
+            p = line.split()[-1]
+            if "blas" in p:
+                libs.add(p)
+    if REF_BLAS in os.environ.get("LD_PRELOAD", "") and any("/blas/libblas" in p for p in libs):
+        return "reference BLAS (LD_PRELOAD)"
+    threads = os.environ.get("OPENBLAS_NUM_THREADS", "default")
+    names = sorted(os.path.basename(p) for p in libs if "openblas" in p)
+    return f"OpenBLAS {names[0] if names else '?'} (threads: {threads})"
+
+
+def _blocked(backend, k_hat, part, comm) -> dict:
+    """Single against blocked solves on the K_ii factor."""
+    from petsc4py import PETSc
+
+    from fxcb.reduce import petsc_backend as pb
+
+    is_i = pb.owned_is(k_hat, part.interior)
+    is_b = pb.owned_is(k_hat, part.boundary, columns=True)
+    k_ii = k_hat.createSubMatrix(is_i, is_i)
+    ksp = backend.factorize(k_ii, prefix="fxcb_kii_")
+    f = ksp.getPC().getFactorMatrix()
+    n_loc, n = k_ii.getLocalSize()[0], k_ii.getSize()[0]
+    x, b = k_ii.createVecs()
+    b.setRandom()
+    out: dict = {"config": "blocked", "processes": comm.size, "n_interior": n}
+
+    def best(fn, r=3):
+        ts = []
+        for _ in range(r):
+            comm.barrier()
+            t = time.perf_counter()
+            fn()
+            comm.barrier()
+            ts.append(time.perf_counter() - t)
+        return min(ts)
+
+    out["single_ms_per_rhs"] = 1e3 * best(lambda: ksp.solve(b, x), 5)
+    rng = np.random.default_rng(0)
+    for m in (6, 24, 48):
+        bm = pb._dense(k_ii.getComm(), rng.standard_normal((n_loc, m)), (n_loc, n))
+        xm = pb._dense(k_ii.getComm(), np.zeros((n_loc, m)), (n_loc, n))
+        out[f"block{m}_ms_per_rhs"] = 1e3 * best(lambda: f.matSolve(bm, xm)) / m
+    # the static modes: the old loop (getColumnVector + one solve per column) and the
+    # blocked solve that the backend now does
+    k_ib = k_hat.createSubMatrix(is_i, is_b)
+    nb = part.n_boundary
+
+    def loop():
+        xx, rhs = k_ii.createVecRight(), k_ii.createVecLeft()
+        col = k_ib.createVecLeft()
+        res = np.zeros((n_loc, nb))
+        for j in range(nb):
+            k_ib.getColumnVector(j, col)
+            rhs.setArray(-col.getArray())
+            ksp.solve(rhs, xx)
+            res[:, j] = xx.getArray()
+        return res
+
+    holder = {}
+    out["static_loop_s"] = best(lambda: holder.__setitem__("a", loop()))
+    out["static_blocked_s"] = best(lambda: holder.__setitem__(
+        "b", backend._static_modes(k_hat, k_ii, ksp, is_i, is_b, nb)))
+    diff = np.abs(holder["a"] - holder["b"]).max() / np.abs(holder["a"]).max()
+    out["static_max_rel_diff"] = float(comm.allreduce(diff, op=__import__("mpi4py").MPI.MAX))
+    out["n_boundary"] = nb
+    return out
+
+
+def _spawn(folder: Path, config: str, k: int) -> dict:
+    env = dict(os.environ)
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", config,
+           "--folder", str(folder), "--k", str(k)]
+    if config == "refblas":
+        env["LD_PRELOAD"] = REF_BLAS
+    if config in ("1thread", "2ranks"):
+        env["OPENBLAS_NUM_THREADS"] = "1"
+    if config == "2ranks":
+        mpirun = shutil.which("mpirun")
+        cmd = [mpirun, "--allow-run-as-root", "-n", "2", "-x", "OPENBLAS_NUM_THREADS"] + cmd
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    raise RuntimeError(f"{config} failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--spec", type=Path, default=DEFAULT_SPEC)
+    ap.add_argument("--dofs", type=int, default=210_000)
+    ap.add_argument("--k", type=int, default=20)
+    ap.add_argument("--only", nargs="+", choices=CONFIGS, default=list(CONFIGS))
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--save", type=Path, metavar="DIR")
+    ap.add_argument("--worker", choices=CONFIGS, help=argparse.SUPPRESS)
+    ap.add_argument("--folder", type=Path, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        res = worker(args.folder, args.worker, args.k)
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.rank == 0:
+            print("RESULT " + json.dumps(res), flush=True)
+        return 0
+    say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if args.json else print
+    results = {}
+    with tempfile.TemporaryDirectory(prefix="fxcb_levers_") as tmp:
+        h = H0 * (N0 / args.dofs) ** (1.0 / P)
+        info = build(args.spec, h, Path(tmp))
+        say(f"# {info['dofs']} DOFs (conrod P2, h = {h * 1e3:.3f} mm), k = {args.k}; "
+            f"load average {os.getloadavg()[0]:.2f}")
+        for cfg in args.only:
+            r = _spawn(Path(tmp), cfg, args.k)
+            results[cfg] = r
+            if cfg == "blocked":
+                say(f"  blocked  single solve {r['single_ms_per_rhs']:.1f} ms/RHS; MatMatSolve "
+                    + ", ".join(f"{m} RHS {r[f'block{m}_ms_per_rhs']:.1f} ms/RHS"
+                                for m in (6, 24, 48))
+                    + f"; static modes ({r['n_boundary']} RHS): loop {r['static_loop_s']:.3f} s,"
+                      f" blocked {r['static_blocked_s']:.3f} s "
+                      f"(max rel. diff {r['static_max_rel_diff']:.1e})")
+                continue
+            mem = r["memory_mb"]
+            say(f"  {cfg:11s} {r['seconds']:7.2f} s  ("
+                + ", ".join(f"{a} {b:.2f}" for a, b in r["stages_s"].items())
+                + f")  total/(factor+solves) {r['ratio_total_over_factor_and_solves']:.2f}, "
+                  f"w/o verification {r['ratio_without_verification']:.2f}; "
+                  f"memory {mem['reduction_peak']:.0f} MB / need {mem['need']:.0f} MB "
+                  f"= {r['memory_ratio']:.2f}; {r['blas']}")
+        info["load_average_end"] = os.getloadavg()
+    base = results.get("baseline")
+    ratios = {}
+    if base:
+        for cfg, r in results.items():
+            if cfg not in ("baseline", "blocked"):
+                ratios[f"{cfg}_over_baseline"] = round(r["seconds"] / base["seconds"], 3)
+                f0, f1 = np.array(base["frequencies_hz"]), np.array(r["frequencies_hz"])
+                ratios[f"{cfg}_max_rel_freq_diff"] = float(np.max(np.abs(f1 / f0 - 1)))
+        if "2ranks" in results and "1thread" in results:
+            ratios["speedup_2ranks_vs_1rank_1thread"] = round(
+                results["1thread"]["seconds"] / results["2ranks"]["seconds"], 3)
+        if "2ranks" in results:
+            ratios["speedup_2ranks_vs_baseline"] = round(
+                base["seconds"] / results["2ranks"]["seconds"], 3)
+    summary = {"problem": info, "ratios": ratios,
+               "seconds": {c: round(r["seconds"], 3) for c, r in results.items()
+                           if "seconds" in r}}
+    if base:
+        summary["baseline_ratio_total_over_factor_and_solves"] = round(
+            base["ratio_total_over_factor_and_solves"], 3)
+        summary["baseline_ratio_without_verification"] = round(
+            base["ratio_without_verification"], 3)
+        summary["baseline_memory_ratio"] = round(base["memory_ratio"], 3)
+    print(json.dumps(summary, indent=None if args.json else 1))
+    if args.save:
+        args.save.mkdir(parents=True, exist_ok=True)
+        (args.save / "levers.json").write_text(json.dumps({"summary": summary,
+                                                            "runs": results}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

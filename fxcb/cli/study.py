@@ -1,0 +1,235 @@
+"""``fxcb study``: the accuracy/time study (mesh size × element order × k)."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+DEFAULT_OUT = Path("results/study")
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "study",
+        help="accuracy/time study: error of the first 6 frequencies against the cost",
+        description=(
+            "Sweep the mesh size, the element order (P1, P2) and the number of "
+            "fixed-interface modes of each component; record per point the time of "
+            "every stage, the DOFs, the peak memory and the error of the first 6 "
+            "frequencies against a finer normal-mode solution (rods: and against the 1D "
+            "beam). Writes DIR/study.csv, DIR/pareto.png, DIR/summary.md and "
+            "DIR/study.json. Without SPEC: the 3D rod (extended configuration) and the "
+            "3D connecting rod. Serial only."
+        ),
+    )
+    p.add_argument("specs", nargs="*", type=Path, metavar="SPEC.toml",
+                   help="component specs (default: examples/extended_rod3d.toml and "
+                        "examples/conrod3d.toml)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
+                   help=f"output directory (default: {DEFAULT_OUT})")
+    p.add_argument("--quick", action="store_true",
+                   help="a reduced grid (about a minute for both components)")
+    p.add_argument("--orders", type=int, nargs="+", choices=(1, 2), metavar="P",
+                   help="element orders (default: those of the grid)")
+    p.add_argument("--sizes", type=float, nargs="+", metavar="F",
+                   help="mesh-size factors × the spec's mesh.size, for every order "
+                        "(default: the grid's, per order)")
+    p.add_argument("--k", type=int, nargs="+", metavar="K", dest="k_modes",
+                   help="numbers of fixed-interface modes (default: 2 5 10 20 40; quick 2 5 10)")
+    p.add_argument("--reference", type=float, metavar="F",
+                   help="mesh-size factor of the P2 normal-mode reference")
+    iso = p.add_mutually_exclusive_group()
+    iso.add_argument("--isolate", dest="isolate", action="store_true", default=None,
+                     help="run each mesh in its own process, so that the peak RSS is that "
+                          "mesh's (default for the full grid)")
+    iso.add_argument("--in-process", dest="isolate", action="store_false",
+                     help="run everything in this process, meshes in increasing size "
+                          "(default with --quick)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
+    p.add_argument("--worker", help=argparse.SUPPRESS)
+    p.set_defaults(func=run)
+
+
+def _default_specs() -> list[Path]:
+    from fxcb import spec as specmod
+
+    base = specmod.default_spec_path().parent
+    return [base / "extended_rod3d.toml", base / "conrod3d.toml"]
+
+
+def _writer(tmp: str):
+    from fxcb import modelio
+
+    def write(body: Any) -> None:
+        modelio.write(body, Path(tmp) / f"{body.name}.h5")
+
+    return write
+
+
+def _warm_up() -> None:
+    """Import what the stages load lazily (gmsh, DOLFINx, h5py, ...), so that the first
+    point of a process is not charged with one-off import time."""
+    import dolfinx.fem.petsc  # noqa: F401
+    import gmsh  # noqa: F401
+    import h5py  # noqa: F401
+
+    import fxcb.assemble.elasticity  # noqa: F401
+    import fxcb.modelio  # noqa: F401
+    import fxcb.reduce.petsc_backend  # noqa: F401
+
+
+def _run_job(job: dict[str, Any]) -> Any:
+    """One mesh group (or the reference) in this process."""
+    from fxcb import spec as specmod
+    from fxcb import study
+
+    _warm_up()
+
+    spec = specmod.load(job["spec"])
+    if job["kind"] == "reference":
+        return study.reference_solution(spec, job["factor"])
+    with tempfile.TemporaryDirectory(prefix="fxcb_study_") as tmp:
+        rows = study.run_group(spec, job["order"], job["factor"], job["ks"],
+                               write=_writer(tmp), rss_scope=job["rss_scope"])
+    return study.strip_private(rows)
+
+
+def _spawn(job: dict[str, Any]) -> Any:
+    cmd = [sys.executable, "-m", "fxcb", "study", "--worker", json.dumps(job)]
+    env = dict(os.environ)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    for line in proc.stdout.splitlines():
+        if line.startswith("FXCB_STUDY "):
+            return json.loads(line[len("FXCB_STUDY "):])
+    raise RuntimeError(f"study worker failed (exit {proc.returncode}): "
+                       f"{proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ''}")
+
+
+def _machine() -> str:
+    mem = "?"
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemTotal:"):
+                    mem = f"{int(line.split()[1]) / 2**20:.0f} GB"
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores, {mem} RAM, serial (1 MPI process)"
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.worker:
+        out = _run_job(json.loads(args.worker))
+        print("FXCB_STUDY " + json.dumps(out, default=float), flush=True)
+        return 0
+    from fxcb import spec as specmod
+    from fxcb import study
+    from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
+
+    paths = list(args.specs) or _default_specs()
+    specs = [specmod.load(p) for p in paths]            # validate before any work
+    isolate = (not args.quick) if args.isolate is None else args.isolate
+    rss_scope = "mesh-process" if isolate else "study-process"
+    jobs, grids = [], {}
+    for path, spec in zip(paths, specs):
+        g = study.grid_for(spec, args.quick)
+        orders = args.orders or sorted(g.sizes)
+        sizes = {o: tuple(args.sizes) if args.sizes else g.sizes.get(o, g.sizes[2])
+                 for o in orders}
+        ks = tuple(args.k_modes) if args.k_modes else g.k_modes
+        ref = args.reference if args.reference is not None else g.reference
+        finest = min(sizes.get(2, (math.inf,)))
+        if ref > finest:
+            raise ValueError(f"--reference: {ref:g} must not be coarser than the finest P2 "
+                             f"grid point ({finest:g})")
+        grid = study.Grid(sizes, ks, ref)
+        grids[spec.name] = grid.describe(spec.mesh.size)
+        for o, fs in sizes.items():
+            for f in fs:
+                jobs.append({"kind": "group", "spec": str(path), "order": o, "factor": f,
+                             "ks": list(ks), "rss_scope": rss_scope,
+                             "_size": (o / f) ** 3})
+        jobs.append({"kind": "reference", "spec": str(path), "factor": ref,
+                     "_size": (2 / ref) ** 3 * 1.01, "_name": spec.name})
+    jobs.sort(key=lambda j: j["_size"])              # increasing size (peak RSS in-process)
+    out = ensure_dir(args.out)
+    t0 = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    references: dict[str, dict] = {}
+    for n, job in enumerate(jobs):
+        clean = {k: v for k, v in job.items() if not k.startswith("_")}
+        label = (f"reference {Path(job['spec']).stem} x{job['factor']:g}"
+                 if job["kind"] == "reference" else
+                 f"{Path(job['spec']).stem} P{job['order']} x{job['factor']:g} k={job['ks']}")
+        print(f"[fxcb {time.perf_counter() - t0:7.1f} s] {n + 1}/{len(jobs)} {label}",
+              file=sys.stderr, flush=True)
+        res = _spawn(clean) if isolate else _run_job(clean)
+        if job["kind"] == "reference":
+            references[res["geometry"]] = res
+        else:
+            rows.extend(res)
+    wall = time.perf_counter() - t0
+    order = {s.name: j for j, s in enumerate(specs)}
+    references = dict(sorted(references.items(), key=lambda kv: order[kv[0]]))
+    for geom, ref in references.items():
+        study.with_reference_error([r for r in rows if r["geometry"] == geom],
+                                   ref["frequencies_hz"])
+    rows.sort(key=lambda r: (order[r["geometry"]], r["order"], -r["mesh_size"], r["k_modes"]))
+    study.mark_pareto(rows)
+    argv = ["fxcb", "study", *map(str, args.specs), "--out", str(args.out)]
+    argv += ["--quick"] if args.quick else []
+    for flag, val in (("--orders", args.orders), ("--sizes", args.sizes), ("--k", args.k_modes)):
+        if val:
+            argv += [flag, *map(str, val)]
+    if args.reference is not None:
+        argv += ["--reference", str(args.reference)]
+    if args.isolate is not None:
+        argv += ["--isolate" if args.isolate else "--in-process"]
+    meta = {
+        "quick": args.quick,
+        "grid_name": ("custom" if (args.orders or args.sizes or args.k_modes
+                                   or args.reference is not None)
+                      else "quick" if args.quick else "full"),
+        "command": shlex.join(argv), "machine": _machine(),
+        "wall_s": wall, "load": ", ".join(f"{x:.2f}" for x in os.getloadavg()), "grids": grids,
+        "rss_note": ("high-water mark (VmHWM) of a process that runs one mesh, all its k in "
+                     "increasing order; it holds the reused K_ii factor while each point's "
+                     "Sturm check factorises K_ii − σM_ii, so it is up to one factor above a "
+                     "lone run" if isolate else
+                     "high-water mark (VmHWM) of the one study process, meshes run in "
+                     "increasing size: an upper bound for each point"),
+    }
+    atomic_write_text(out / "study.csv", study.csv_text(rows))
+    atomic_write_text(out / "summary.md", study.summary_markdown(rows, references, meta))
+    atomic_write_text(out / "study.json", json.dumps(
+        _finite({"meta": meta, "references": references, "rows": rows}), indent=1))
+    fig = study.plot(rows, references)
+    atomic_write(out / "pareto.png", lambda p: fig.savefig(p, dpi=120, format="png"))
+    if args.json:
+        print(json.dumps(_finite({"rows": rows, "references": references, "meta": meta})))
+    else:
+        print(study.summary_markdown(rows, references, meta))
+        print(f"wrote {out / 'study.csv'}, {out / 'pareto.png'}, {out / 'summary.md'} "
+              f"({wall:.0f} s)")
+    return 0
+
+
+def _finite(x: Any) -> Any:
+    """Strict JSON: non-finite floats become null."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        return _finite(x.item())
+    return x
