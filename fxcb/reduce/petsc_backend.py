@@ -292,15 +292,7 @@ class PetscBackend:
         st.setKSP(ksp if ksp is not None else self.factorize(
             _shifted(k, m, shift), prefix="fxcb_shift_"))
         eps.solve()
-        nconv = eps.getConverged()
-        if nconv < count:
-            raise EigenCheckError(f"SLEPc converged {nconv} of {count} requested eigenpairs")
-        vr = k.createVecRight()
-        lam = np.empty(nconv)
-        vecs = np.empty((n_local, nconv))
-        for j in range(nconv):
-            lam[j] = eps.getEigenpair(j, vr).real
-            vecs[:, j] = vr.getArray()
+        lam, vecs = _converged_pairs(eps, k, count, "SLEPc Krylov–Schur")
         order = np.argsort(lam)[:count]
         return EigenPairs(lam[order], self._m_orthonormalize(vecs[:, order], m))
 
@@ -479,14 +471,21 @@ def _slepc_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarr
     eps.setType(SLEPc.EPS.Type.LAPACK)
     eps.setDimensions(n, PETSc.DECIDE)
     eps.solve()
-    nconv = eps.getConverged()
-    if nconv < n:
-        raise EigenCheckError(f"second stage: SLEPc LAPACK converged {nconv} of {n} pairs")
-    vr = am.createVecRight()
-    lam = np.empty(n)
-    vec = np.empty((n, n))
-    for j in range(n):
-        lam[j] = eps.getEigenpair(j, vr).real
-        vec[:, j] = vr.getArray()
+    lam, vec = _converged_pairs(eps, am, n, "second stage: SLEPc LAPACK")
     order = np.argsort(lam)[lo:hi + 1]
     return lam[order], vec[:, order]
+
+
+def _converged_pairs(eps: Any, like: Any, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """All converged (λ, local rows of x) of a solved EPS; an error if fewer than
+    ``count`` converged."""
+    nconv = eps.getConverged()
+    if nconv < count:
+        raise EigenCheckError(f"{what} converged {nconv} of {count} requested eigenpairs")
+    vr = like.createVecRight()
+    lam = np.empty(nconv)
+    vecs = np.empty((vr.getLocalSize(), nconv))
+    for j in range(nconv):
+        lam[j] = eps.getEigenpair(j, vr).real
+        vecs[:, j] = vr.getArray()
+    return lam, vecs
