@@ -50,13 +50,18 @@ def problems(draw):
     return section, boundary, fixed, k
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(problems())
 # Found by hypothesis: a thin, wide beam (λ_max/λ₁ ≈ 1.5e10) where methods 1 and 2
 # differed by 7e-8 in λ₁, i.e. at round-off — kept as a regression case.
 @example((BeamSection(length=3.0, density=500.0, youngs_modulus=1207959552.0,
                       area=0.009780943393707284, second_moment=1.3660184094987928e-12,
                       elements=5), [0, 1, 2, 15, 16, 17], [0, 1, 2], 0))
+# ... and one where the mode-relative residual of λ₁ (1.4e-6) sat below the floor a
+# backward-stable solver leaves (verify.BACKWARD_FLOOR).
+@example((BeamSection(length=1.90087890625, density=500.0, youngs_modulus=1e9,
+                      area=0.009780883789062519, second_moment=1.366025348392697e-12,
+                      elements=16), [0, 1, 2, 48, 49, 50], [0, 1, 49], 0))
 def test_engine_invariants(problem):
     section, boundary, fixed, n_fixed = problem
     beam = assemble(section)

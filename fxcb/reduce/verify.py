@@ -32,6 +32,9 @@ import scipy.sparse as sp
 # 1e-8: a converged Krylov–Schur / LAPACK pair reaches 1e-12 … 1e-15 here; 1e-8 leaves
 # room for ill-conditioned shifts while still rejecting an unconverged vector.
 RESIDUAL_RTOL = 1e-8
+# A backward-stable eigensolver leaves residuals of ~c ε ‖K‖ ‖φ‖; below 100 ε ‖K‖ ‖φ‖
+# the mode-relative residual is not judged (ill-conditioned pencils, λ_max/λ₁ ≳ 1e10).
+BACKWARD_FLOOR = 100.0
 # 1e-6 on the mode-relative residual: an eigenvalue error is quadratic in the vector
 # error, so this bounds the relative error of λ_j to ~1e-12.
 MODE_RESIDUAL_RTOL = 1e-6
@@ -162,7 +165,10 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
     res = q.residual / (q.k_norm * q.phi_norm)
     scale = q.k_norm / q.m_norm
     elastic = lam > RIGID_RTOL * scale
-    mode_res = np.maximum(q.residual[elastic] - q.rounding[elastic], 0.0) / (
+    # Floor: what forming Kφ can resolve (q.rounding), and at least what any
+    # backward-stable solver leaves, BACKWARD_FLOOR ε ‖K‖ ‖φ‖.
+    floor = np.maximum(q.rounding, BACKWARD_FLOOR * np.finfo(float).eps * q.k_norm * q.phi_norm)
+    mode_res = np.maximum(q.residual[elastic] - floor[elastic], 0.0) / (
         lam[elastic] * q.m_phi_norm[elastic])
     orth = float(np.max(np.abs(q.gram - np.eye(lam.size))))
     check = ModeCheck(stage, int(lam.size), float(res.max()),
