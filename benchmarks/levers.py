@@ -23,6 +23,10 @@ Configurations (``--only`` selects):
                 only; the system's libblas.so.3 alternative is not touched);
   1thread       OPENBLAS_NUM_THREADS=1, 1 process;
   2ranks        mpirun -n 2, OPENBLAS_NUM_THREADS=1;
+  memory        the baseline with each backend phase (project, factorise, static modes,
+                eigen solve, checks, Sturm count, Galerkin) wrapped: RSS after it and its
+                own high-water mark (VmHWM reset at its start), above the process
+                before K̂, M̂ existed;
   blocked       not a reduction: single-RHS solves against MatMatSolve blocks of 6, 24,
                 48 right-hand sides on the K_ii factor, and the static modes as the old
                 column loop against one blocked solve.
@@ -48,7 +52,7 @@ DEFAULT_SPEC = ROOT / "examples" / "conrod3d.toml"
 H0, N0, P = 0.004, 54150, 2.7       # as in peers.py: DOFs ≈ N0 (H0 / h)^P
 REF_BLAS = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3"
 CONFIGS = ("baseline", "before", "two-factors", "lu", "refblas", "1thread", "2ranks",
-           "blocked")
+           "blocked", "memory")
 #: the backend before the levers of this benchmark (blocked products and static solves,
 #: no purification, UNKNOWN-pattern AXPY): the parent commit of that change.
 BEFORE_REV = "39f7c2c"
@@ -181,6 +185,22 @@ def worker(folder: Path, config: str, k: int) -> dict:
             return super()._eps(kk, mm, count, shift, None, tol)
 
     backend = (TwoFactors if config == "two-factors" else pb.PetscBackend)(solver, comm=comm)
+    phases: list[dict] = []
+    if config == "memory":
+        def wrap(name):
+            fn = getattr(pb.PetscBackend, name)
+
+            def inner(self, *a, **kw):
+                _reset_hwm()
+                out = fn(self, *a, **kw)
+                phases.append({"phase": name, "hwm_mb": _status("VmHWM") - r_base,
+                               "rss_after_mb": _status("VmRSS") - r_base})
+                return out
+            setattr(pb.PetscBackend, name, inner)
+
+        for name in ("project", "factorize", "_static_modes", "_eps", "_check",
+                     "count_below", "galerkin", "dense_modes"):
+            wrap(name)
     if config == "blocked":
         return _blocked(backend, k_hat, part, comm)
     need_km = comm.allreduce(_mat_bytes(k_hat) + _mat_bytes(m_hat))
@@ -226,6 +246,11 @@ def worker(folder: Path, config: str, k: int) -> dict:
         "blas": _blas(),
     }
     out["memory_ratio"] = out["memory_mb"]["reduction_peak"] / need_mb
+    if phases:
+        out["phases"] = phases
+        out["memory_mb"]["reduction_peak"] = max(p["hwm_mb"] for p in phases)
+        out["memory_mb"]["rss_before_reduction"] = r0 - r_base
+        out["memory_ratio"] = out["memory_mb"]["reduction_peak"] / need_mb
     return out
 
 
@@ -357,6 +382,9 @@ def main(argv: list[str] | None = None) -> int:
                       f" blocked {r['static_blocked_s']:.3f} s "
                       f"(max rel. diff {r['static_max_rel_diff']:.1e})")
                 continue
+            for ph in r.get("phases", []):
+                say(f"    {ph['phase']:14s} peak {ph['hwm_mb']:7.0f} MB, after {ph['rss_after_mb']:7.0f} MB"
+                    " (above the process before K̂, M̂)")
             mem = r["memory_mb"]
             say(f"  {cfg:11s} {r['seconds']:7.2f} s  ("
                 + ", ".join(f"{a} {b:.2f}" for a, b in r["stages_s"].items())
