@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import json
 import math
+
+from closed_forms import conrod_area
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -155,22 +157,6 @@ def test_improved_methods_1_and_2_agree(component, k):
 
 
 # ---------------------------------------------------------------- 4. connecting rods
-
-
-def conrod_area(p: dict) -> float:
-    """Closed-form profile area [m²] (same derivation as tests/test_geometry.py):
-    discs S (R_s at 0) and B (R_b at c) plus the shank [0, c] × [−w/2, w/2]; the shank
-    overlaps each disc in the strip |y| ≤ w/2 on its side,
-    ∫_{−w/2}^{w/2} √(a² − y²) dy = (w/2)√(a² − w²/4) + a² asin(w/(2a)); the holes
-    (inside their discs) are subtracted whole."""
-    c, w = p["centre_distance"], p["shank_width"]
-
-    def strip(a: float) -> float:
-        return (w / 2) * math.sqrt(a * a - w * w / 4) + a * a * math.asin(w / (2 * a))
-
-    rs, rb = p["small_boss_radius"], p["big_boss_radius"]
-    union = math.pi * (rs**2 + rb**2) + c * w - strip(rs) - strip(rb)
-    return union - math.pi * (p["small_hole_radius"] ** 2 + p["big_hole_radius"] ** 2)
 
 
 @pytest.mark.parametrize("toml, size", [("conrod2d.toml", 6e-3), ("conrod3d.toml", 12e-3)])

@@ -158,13 +158,6 @@ def _ptap(a: Any, t: Any) -> Any:
     return out
 
 
-def _abs_copy(a: Any) -> Any:
-    ai, aj, av = a.getValuesCSR()
-    b = PETSc.Mat().createAIJ(size=a.getSizes(), csr=(ai, aj, np.abs(av)), comm=a.getComm())
-    b.assemble()
-    return b
-
-
 def _abs_product(a: Any, x: np.ndarray) -> tuple[np.ndarray, int]:
     """(|A| X for local rows X, the largest number of nonzeros in a local row of A);
     the |A| copy lives only for the product."""
