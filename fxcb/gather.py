@@ -14,7 +14,8 @@ from fxcb.spec import to_dict
 from fxcb.vocabulary import MEAN_AXIS, Method
 
 if TYPE_CHECKING:
-    from fxcb.component import ComponentModel, MatrixComponent
+    from fxcb.component import ComponentModel
+    from fxcb.matrix_component import MatrixComponent
     from fxcb.spec import ComponentSpec
 
 # Basix Lagrange node order → XDMF/VTK order (vertices, then edges (0,1), (1,2), …).

@@ -32,3 +32,19 @@ def stage(name: str) -> Iterator[None]:
     finally:
         if table is not None:
             table[name] = table.get(name, 0.0) + time.perf_counter() - t0
+
+
+class Clock:
+    """Seconds per stage of one pipeline call, summed when a stage runs twice."""
+
+    def __init__(self) -> None:
+        self.t: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Time the block; its seconds add to ``self.t[name]``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0

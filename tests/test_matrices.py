@@ -300,7 +300,8 @@ def test_every_method_of_a_matrices_spec(coarse, method, mean_axis):
     the meshed spec's frequencies to 1e-10 (same operations on the same bits)."""
     from dataclasses import replace
 
-    from fxcb.component import build_component, build_matrix_component
+    from fxcb.component import build_component
+    from fxcb.matrix_component import build_matrix_component
     from fxcb.spec import ReferenceSpec, parse
     from fxcb.tomlread import tomllib
 

@@ -30,7 +30,8 @@ import scipy.sparse.linalg as spla  # noqa: E402
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import _unit_loads, build_component, material_of, to_body  # noqa: E402
+from fxcb.completeness import _unit_loads  # noqa: E402
+from fxcb.component import build_component, material_of, to_body  # noqa: E402
 from fxcb.durability.stress import combine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

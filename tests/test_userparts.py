@@ -162,7 +162,7 @@ def test_shape_and_parameter_errors_come_before_meshing(monkeypatch):
 def test_face_shared_with_other_faces_is_refused(tmp_path):
     """A chosen face that sits in a physical group with other faces cannot be told
     apart on the mesh: an error naming the group, before meshing."""
-    from fxcb.component import file_faces
+    from fxcb.prechecks import file_faces
 
     geo = (ROOT / "examples" / "parts" / "bar.geo").read_text()
     geo = geo.replace('Physical Surface("tip") = {tip()};',

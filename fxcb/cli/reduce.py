@@ -122,9 +122,9 @@ def completeness_summary(c: Any) -> dict[str, Any] | None:
 
 def completeness_warning(cm: Any) -> str | None:
     """One line when the reduced static compliance at a load falls more than
-    :data:`fxcb.component.COMPLIANCE_WARNING` below the full one, else None.
+    :data:`fxcb.completeness.COMPLIANCE_WARNING` below the full one, else None.
     """
-    from fxcb.component import COMPLIANCE_WARNING
+    from fxcb.completeness import COMPLIANCE_WARNING
 
     c = cm.completeness
     if c is None:
@@ -229,8 +229,8 @@ def _run_matrices(args: argparse.Namespace, spec: Any, out: Path, progress: Any)
     from mpi4py import MPI
 
     from fxcb import modelio
-    from fxcb.component import build_matrix_component
     from fxcb.gather import matrices_to_body
+    from fxcb.matrix_component import build_matrix_component
 
     if MPI.COMM_WORLD.size > 1:
         raise ValueError("geometry.kind: a matrix model is reduced on one process")

@@ -8,7 +8,7 @@ MAC against the previous point; :mod:`fxcb.study.families`), the mass
 (``mass_<unit>``) and the static compliance of the coupled (full) model at each
 interface DOF (``compliance_<I>.<dof>_<unit>``: length/N for translations,
 rad/(N·length) for rotations; 0 at a DOF held by a reference condition; none for a
-free-free model; :func:`fxcb.component.interface_compliance`).
+free-free model; :func:`fxcb.completeness.interface_compliance`).
 Integer keys (``mesh.order``, ``reduction.modes``, ``reduction.fixed_interface_modes``)
 take integer points.
 """
@@ -85,10 +85,12 @@ def run(args: argparse.Namespace) -> int:
     """Reduce the component at each value of the swept key; write the CSV and the plot."""
     from fxcb import modelio, reference1d
     from fxcb import spec as specmod
-    from fxcb.component import build_component, file_faces, interface_compliance
+    from fxcb.completeness import interface_compliance
+    from fxcb.component import build_component
     from fxcb.gather import to_body
     from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
     from fxcb.modelio.xdmf import mode_shapes
+    from fxcb.prechecks import file_faces
     from fxcb.study.families import track
     from fxcb.tomlread import read_toml
     from fxcb.vocabulary import ROD_KINDS

@@ -189,7 +189,7 @@ class PetscBackend:
         self.comm = comm
         #: With ``keep_static``, the last CB factorisation (K, partition, the K_ii factor
         #: matrix, Φ_c), kept for the static completeness stage
-        #: (:func:`fxcb.component.complete_component`): static responses to any load then
+        #: (:func:`fxcb.completeness.complete_component`): static responses to any load then
         #: cost one blocked solve with the K_ii factor.  Off by default: the factor then
         #: is released before the Sturm count factorises again (memory).
         self.keep_static = keep_static

@@ -1,0 +1,230 @@
+"""Stage residual: the static completeness of a reduced basis at the interface-node
+DOFs and the output points, the residual vectors that restore it, and the full
+model's interface compliance.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from fxcb.constrain import Partition
+from fxcb.prechecks import residual_vectors_allowed
+from fxcb.reduce import ReducedModel
+from fxcb.reduce.residual import Completeness
+from fxcb.spec import ComponentSpec
+from fxcb.timing import Clock
+from fxcb.vocabulary import NODE_DOFS
+
+if TYPE_CHECKING:
+    from fxcb.component import ComponentModel, Coupled
+
+__all__ = ["COMPLIANCE_WARNING", "complete_component", "interface_compliance"]
+
+#: A reduced model whose static compliance at a load falls more than this below the
+#: full one gets a warning (issue 12: "warn above 1 %").
+COMPLIANCE_WARNING = 0.01
+
+
+def _point_load_nodes(coupled: Coupled, points: np.ndarray,
+                      comm: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each output point, the mesh node (DOF point of V) nearest to it: (global
+    node index (p,), owning rank (p,), node position (p, gdim)), replicated.
+    """
+    from mpi4py import MPI
+
+    space = coupled.assembled.operators.space
+    imap = space.dofmap.index_map
+    n_own = imap.size_local
+    gdim = coupled.assembled.mesh_data.gdim
+    xyz = space.tabulate_dof_coordinates()[:n_own, :gdim]
+    idx = np.zeros(len(points), dtype=np.int64)
+    owner = np.zeros(len(points), dtype=np.int64)
+    where = np.zeros((len(points), gdim))
+    for j, p in enumerate(points):
+        d = np.linalg.norm(xyz - p, axis=1) if n_own else np.array([np.inf])
+        i = int(np.argmin(d))
+        best = comm.allreduce((float(d[i]), comm.rank), op=MPI.MINLOC)
+        owner[j] = best[1]
+        payload = (int(imap.local_range[0] + i), xyz[i].copy()) if comm.rank == best[1] else None
+        idx[j], where[j] = comm.bcast(payload, root=int(best[1]))
+    return idx, owner, where
+
+
+def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.ndarray,
+                                                                          tuple[str, ...],
+                                                                          np.ndarray]:
+    """The unit loads of the completeness check, local rows of the coupled space:
+    one per free interface-node DOF and one per direction at the node nearest each
+    output point (mapped through Tᵀ); with their labels and the loaded nodes.
+    """
+    from fxcb.la_petsc import matmul_transpose
+
+    k_hat, t_mat = coupled.k_hat, coupled.t_mat
+    lo, hi = k_hat.getOwnershipRange()
+    gdim = coupled.assembled.mesh_data.gdim
+    if_idx, if_labels = coupled.coupling.interface_dofs()
+    fixed = set(coupled.reference.fixed) if coupled.reference is not None else set()
+    cols = [(int(i), lab) for i, lab in zip(if_idx, if_labels, strict=True)
+            if int(i) not in fixed]
+    f_if = np.zeros((hi - lo, len(cols)))
+    for j, (i, _lab) in enumerate(cols):
+        if lo <= i < hi:
+            f_if[i - lo, j] = 1.0
+    pts = np.asarray(spec.output.points, float).reshape(-1, gdim) if spec.output.points \
+        else np.zeros((0, gdim))
+    nodes, _owner, where = _point_load_nodes(coupled, pts, comm)
+    f_lo, f_hi = t_mat.getOwnershipRange()
+    f_pt = np.zeros((f_hi - f_lo, gdim * len(pts)))
+    names = NODE_DOFS[gdim][:gdim]
+    labels = [lab for _i, lab in cols]
+    for j, node in enumerate(nodes):
+        for d in range(gdim):
+            row = int(node) * gdim + d
+            if f_lo <= row < f_hi:
+                f_pt[row - f_lo, j * gdim + d] = 1.0
+            labels.append(f"point {j + 1}.{names[d]}")
+    f = np.hstack([f_if, matmul_transpose(t_mat, f_pt)]) if pts.size else f_if
+    return f, tuple(labels), where
+
+
+def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec, comm: Any,
+                       say: Callable[[str], None] = lambda _m: None, backend: Any = None
+                       ) -> tuple[ReducedModel, Completeness | None, dict[str, float]]:
+    """Stage residual: static completeness of the reduced basis and, when the spec
+    asks (:attr:`fxcb.spec.ComponentSpec.residual_vectors`), residual vectors.
+
+    For unit loads F at the free interface-node DOFs and at the nodes nearest the output
+    points, the static responses X = K̂_ff⁻¹ F (supports: the reference conditions) are
+    solved on the PETSc backend, distributed, all columns in one blocked solve.  For
+    improved-cb-2 the reduction's own K_ii factorisation serves (``backend``, the one
+    that reduced the model): with Φ_c = −K_ii⁻¹K_ib and S = K_bb + K_bi Φ_c (the
+    condensed boundary stiffness), x_b = S⁻¹(f_b + Φ_cᵀ f_i) and
+    x_i = K_ii⁻¹ f_i + Φ_c x_b (static condensation, exact); otherwise one MUMPS
+    factorisation of the constrained K̂_ff.  The full compliance is C = diag FᵀX, the reduced
+    one C̄ = diag (ΦᵀF)ᵀ(ΦᵀK̂Φ)⁻¹(ΦᵀF).  Residual vectors (:mod:`fxcb.reduce.residual`)
+    are X made M-orthogonal to Φ; the augmented basis [Φ R] is re-diagonalised
+    (Rayleigh–Ritz, checked like every eigen solve) and replaces Φ, so the model stays
+    orthogonal (stiffness diag ω², mass I) and C̄ = C at every load.
+
+    Free-free bases (mean-axis, and cb / cb-orthogonal, which do not impose the
+    reference conditions) have no supports (K̂ is singular): no completeness, and
+    residual vectors are refused when asked for explicitly.  Residual vectors need an orthogonal
+    method (cb and improved-cb-1 keep physical boundary coordinates).
+    """
+    from fxcb.la_petsc import allsum, destroy, factor_solve, matmul
+    from fxcb.reduce.petsc import PetscBackend
+    from fxcb.reduce.residual import from_responses, rayleigh_ritz, reduced_compliance
+    from fxcb.reduce.verify import check_modes
+
+    explicit = spec.reduction.residual_vectors
+    want = spec.residual_vectors
+    if explicit:
+        residual_vectors_allowed(model.method, model.reference is None)
+    if model.reference is None or coupled.reference is None:
+        return model, None, {}
+    if want and not model.method.orthogonal:
+        want = False
+    say("residual vectors" if want else "static completeness")
+    clock = Clock()
+    k_hat, m_hat = coupled.k_hat, coupled.m_hat
+    mpicomm = comm
+
+    def gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return allsum(mpicomm, np.ascontiguousarray(a.T @ b))
+
+    def kmul(x: np.ndarray) -> np.ndarray:
+        return matmul(k_hat, x)
+
+    def mmul(x: np.ndarray) -> np.ndarray:
+        return matmul(m_hat, x)
+
+    with clock.stage("residual"):
+        f, labels, where = _unit_loads(coupled, spec, comm)
+        cb = getattr(backend, "last_static", None) if backend is not None else None
+        backend = backend or PetscBackend(spec.reduction.solver, comm=comm)
+        basis = coupled.reference.basis()
+        lo, hi = k_hat.getOwnershipRange()
+        kept = basis.kept
+        rows = kept[(kept >= lo) & (kept < hi)] - lo
+        if model.method.value == "improved-cb-2" and cb is not None \
+                and cb[0].getSize()[0] == kept.size:
+            x_n = _condensed_solve(cb, f[rows], gram)
+        else:
+            k_ff = backend.project(k_hat, basis)
+            ksp = backend.factorize(k_ff, prefix="fxcb_static_")
+            x_n = factor_solve(ksp, f[rows])
+            destroy(ksp)    # k_ff may be shared (reuse_factorisations): not destroyed here
+        x = backend.expand(basis, x_n, k_hat)
+        full = np.einsum("ii->i", gram(f, x)).copy()
+        phi = model.transform
+        before = reduced_compliance(phi, kmul, f, gram)
+        n_res = 0
+        if want:
+            res = from_responses(x, phi, kmul, mmul, gram)
+            n_res = res.vectors.shape[1]
+            b = np.hstack([phi, res.vectors])
+            y, lam, kb, mb = rayleigh_ritz(b, kmul, mmul, gram)
+            check = check_modes(kb, mb, y, lam, "residual-augmented")
+            psi = b @ y
+            r = lam.size
+            model = replace(model, transform=psi, modes=psi, omega2=lam,
+                            stiffness=np.diag(lam), mass=np.eye(r),
+                            coordinate_labels=tuple(f"mode {j + 1}" for j in range(r)),
+                            checks=(*model.checks, check))
+        reduced = reduced_compliance(model.transform, kmul, f, gram) if n_res else before
+    comp = Completeness(labels=labels, full=full, reduced=reduced, before=before,
+                        residual_vectors=n_res, point_nodes=where)
+    return model, comp, dict(clock.t)
+
+
+def _condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
+                     gram: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """K⁻¹ F by static condensation on a CB factorisation (K, partition, KSP of K_ii,
+    Φ_c): local rows of K in, local rows out (:func:`complete_component`).
+    """
+    from fxcb.la_petsc import factor_solve, matmul
+
+    k, part, ksp, static = cb
+    lo, hi = k.getOwnershipRange()
+    imask = (part.interior >= lo) & (part.interior < hi)
+    i_rows = part.interior[imask] - lo
+    bmask = (part.boundary >= lo) & (part.boundary < hi)
+    b_rows = part.boundary[bmask] - lo
+    nb = part.n_boundary
+    phi_cb = np.zeros((hi - lo, nb))                    # [I_b; Φ_c] (Eq. 24, static part)
+    phi_cb[b_rows, np.flatnonzero(bmask)] = 1.0
+    phi_cb[i_rows] = static
+    y = np.zeros_like(f)
+    y[i_rows] = factor_solve(ksp, f[i_rows])            # K_ii⁻¹ f_i
+    g = gram(phi_cb, f)                                 # f_b + Φ_cᵀ f_i
+    s = gram(phi_cb, matmul(k, phi_cb))                 # K_bb + K_bi Φ_c
+    return phi_cb @ np.linalg.solve(0.5 * (s + s.T), g) + y
+
+
+
+def interface_compliance(cm: ComponentModel) -> np.ndarray | None:
+    """Static compliance of the coupled model at each interface-node DOF under the
+    reference conditions: u_i / f_i for a unit load at DOF i, (K̂_kk⁻¹)_ii with the
+    reference-held DOFs removed (0 at those).  Not the reduced model's: a truncated
+    basis (``reduction.modes``) loses static completeness, the full model does not.
+
+    Returns:
+        (n_if·nd,) in ``interface_dofs`` order [length/force for translations,
+        rad/(force·length) for rotations], or None for a mean-axis (free-free) model.
+        Collective.
+    """
+    from fxcb.la_petsc import restricted_inverse_diagonal
+
+    coupled = cm.coupled
+    if coupled.reference is None:
+        return None
+    kept = np.asarray(coupled.reference.basis().kept, dtype=np.int64)
+    idx, _ = coupled.coupling.interface_dofs()
+    free = np.isin(idx, kept)
+    out = np.zeros(idx.size)
+    out[free] = restricted_inverse_diagonal(coupled.k_hat, kept, idx[free],
+                                            cm.spec.reduction.solver)
+    return out

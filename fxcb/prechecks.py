@@ -1,0 +1,259 @@
+"""What is resolved and checked from a spec before meshing: the faces and .geo
+parameters of a ``file`` geometry (on the merged file), the interface cuts and groups,
+interface points inside the body, and reference conditions that fit the method and hold
+every rigid motion.  Errors name the spec key (``ValueError``), before any mesh exists.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fxcb.constrain.interfaces import unconstrained_rigid_motions
+from fxcb.spec import ComponentSpec
+
+__all__ = [
+    "FileFaces", "add_groups", "check_at_inside", "cuts_and_groups", "early_reference_check",
+    "file_faces", "residual_vectors_allowed",
+]
+
+
+@dataclass(frozen=True)
+class FileFaces:
+    """The faces of a ``file`` geometry that shape queries chose, resolved before
+    meshing (on the merged file: CAD faces are known then).
+
+    Attributes:
+        parameters: The .geo's parameters, ONELAB name → value (validated).
+        surfaces: Interface name → the physical groups whose facets form its surface.
+        new_groups: Groups to add to the gmsh model before the mesh is distributed:
+            name → (dim, entity tag), one per chosen face that is in no facet group.
+    """
+
+    parameters: tuple[tuple[str, float], ...] = ()
+    surfaces: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    new_groups: tuple[tuple[str, tuple[int, int]], ...] = ()
+
+
+def file_faces(spec: ComponentSpec) -> FileFaces:
+    """Resolve and check, before meshing, the .geo parameters and the shape queries of
+    a ``file`` geometry (:mod:`geometry.select`).  A chosen face that a physical
+    group of the file holds alone is taken by that group (for a STEP file without
+    groups, the ``surface_<tag>`` group the reader makes for each face); a face in no
+    facet group gets a new group ``face_<tag>``; a face that shares a group with faces
+    not chosen is an error (the mesh cannot tell them apart).  The interfaces'
+    ``group`` names (and their dimension) and the output points (inside the file's
+    bounding box) are checked on the same merged file.
+
+    Raises:
+        ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*`` or
+            ``output.points[<j>]``.
+    """
+    if spec.geometry.kind != "file":
+        return FileFaces()
+    queries = tuple((i.name, i.shape) for i in spec.interfaces if i.shape is not None)
+    groups = tuple((i.name, i.group) for i in spec.interfaces if i.group is not None)
+    path = str(spec.geometry.param("path"))
+    values = spec.geometry.file_parameters
+    if not queries and not values and not groups and not spec.output.points:
+        return FileFaces()
+    return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
+                       queries, groups, spec.output.points)
+
+
+def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
+                             points: tuple[tuple[float, ...], ...]) -> None:
+    """The interface groups exist as facet groups; the output points lie in the box."""
+    from fxcb.tomlread import suggest
+
+    fdim = report.dimension - 1
+    dims = {g.name: g.dim for g in report.groups if g.name}
+    if report.format == "step" and not report.groups:
+        prefix = "surface" if report.dimension == 3 else "curve"
+        dims = {f"{prefix}_{s.tag}": fdim for s in report.shapes}
+    for iname, group in groups:
+        key = f"interfaces.{iname}.group"
+        if group not in dims:
+            raise ValueError(f"{key}: no physical group {group!r} in {report.path}"
+                             + suggest(group, [n for n, d in dims.items() if d == fdim]))
+        if dims[group] != fdim:
+            raise ValueError(f"{key}: physical group {group!r} has dimension {dims[group]}, "
+                             f"an interface needs a facet group (dimension {fdim})")
+    box = np.asarray(report.bbox, float)
+    lo, hi = box[:3], box[3:]
+    tol = 1e-6 * float(np.linalg.norm(hi - lo))
+    for j, pt in enumerate(points):
+        x = np.zeros(3)
+        x[:len(pt)] = pt
+        if np.any(x < lo - tol) or np.any(x > hi + tol):
+            raise ValueError(f"output.points[{j}]: point {tuple(pt)} lies outside the body "
+                             f"(bounding box {tuple(lo)} – {tuple(hi)})")
+
+
+@functools.lru_cache(maxsize=8)
+def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
+                queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
+                points: tuple[tuple[float, ...], ...] = ()) -> FileFaces:
+    from geometry.inspect import inspect_file
+    from geometry.parameters import resolve
+    from geometry.select import select_faces
+
+    resolved = resolve(path, dict(values)) if values else {}
+    if not queries and not groups and not points:
+        return FileFaces(parameters=tuple(sorted(resolved.items())))
+    report = inspect_file(path, dict(values) if values else None)
+    _check_groups_and_points(report, groups, points)
+    if not queries:
+        return FileFaces(parameters=tuple(sorted(resolved.items())))
+    fdim = report.dimension - 1
+    alone: dict[int, str] = {}           # face → a group that holds it alone
+    shared: dict[int, list[str]] = {}    # face → groups that hold it with others
+    group_faces: dict[str, set[int]] = {}
+    for shape in report.shapes:
+        for name in shape.groups:
+            group_faces.setdefault(name, set()).add(shape.tag)
+    if report.format == "step" and not report.groups:
+        # geometry.fromfile names each boundary face of a STEP without groups
+        # "surface_<tag>" ("curve_<tag>" in 2D): the chosen faces are those groups
+        prefix = "surface" if report.dimension == 3 else "curve"
+        group_faces = {f"{prefix}_{shape.tag}": {shape.tag} for shape in report.shapes}
+    for name, faces in group_faces.items():
+        for f in faces:
+            if len(faces) == 1:
+                alone[f] = name
+            else:
+                shared.setdefault(f, []).append(name)
+    surfaces: list[tuple[str, tuple[str, ...]]] = []
+    new_groups: list[tuple[str, tuple[int, int]]] = []
+    taken: dict[int, str] = {}
+    for iname, query in queries:
+        key = f"interfaces.{iname}"
+        tags = select_faces(report.shapes, query, key)
+        for t in tags:
+            if t in taken:
+                raise ValueError(f"{key}: face {t} is already chosen by interface "
+                                 f"{taken[t]!r}")
+            taken[t] = iname
+        whole = [g for g, faces in group_faces.items() if faces == set(tags)]
+        if whole:
+            surfaces.append((iname, (whole[0],)))
+            continue
+        names = []
+        for t in tags:
+            if t in alone:
+                names.append(alone[t])
+            elif t in shared:
+                raise ValueError(f"{key}: face {t} is in physical group "
+                                 f"{shared[t][0]!r} with faces not chosen; choose that "
+                                 f"group (group = {shared[t][0]!r}) or split it in the file")
+            else:
+                names.append(f"face_{t}")
+                new_groups.append((f"face_{t}", (fdim, t)))
+        surfaces.append((iname, tuple(names)))
+    return FileFaces(parameters=tuple(sorted(resolved.items())), surfaces=tuple(surfaces),
+                     new_groups=tuple(new_groups))
+
+
+def add_groups(result: Any, new_groups: tuple[tuple[str, tuple[int, int]], ...]) -> Any:
+    """Physical groups for chosen faces that had none (gmsh model of ``result``)."""
+    import gmsh
+
+    if not new_groups:
+        return result
+    groups = dict(result.groups)
+    for name, (dim, tag) in new_groups:
+        ptag = gmsh.model.addPhysicalGroup(dim, [tag])
+        gmsh.model.setPhysicalName(dim, ptag, name)
+        groups[name] = (dim, ptag)
+    return replace(result, groups=groups)
+
+
+def cuts_and_groups(spec: ComponentSpec) -> tuple[list[float], dict[str, str]]:
+    """The x positions of the ``at`` cuts (sorted, unique) and the facet group of each
+    interface given by ``group`` or ``at`` (name → group).
+    """
+    from geometry.params import cut_group_name
+
+    cuts: list[float] = []
+    groups: dict[str, str] = {}
+    for iface in spec.interfaces:
+        if iface.group is not None:
+            groups[iface.name] = iface.group
+        elif iface.shape is not None or iface.grids is not None:
+            continue
+        else:
+            assert iface.at is not None
+            x = float(iface.at[0])
+            if x not in cuts:
+                cuts.append(x)
+            groups[iface.name] = cut_group_name(x)
+    return sorted(cuts), groups
+
+
+def check_at_inside(spec: ComponentSpec, lo: np.ndarray, hi: np.ndarray, gdim: int) -> None:
+    """Each interface's ``at`` and ``node`` has ``gdim`` coordinates inside the mesh's
+    bounding box [lo, hi] (relative tolerance 1e-9 of its largest side).
+    """
+    span = hi - lo
+    for iface in spec.interfaces:
+        for key, pt in (("at", iface.at), ("node", iface.node)):
+            if pt is None:
+                continue
+            p = np.asarray(pt, float)
+            if p.size != gdim:
+                raise ValueError(f"interfaces.{iface.name}.{key}: {p.size} coordinates for a "
+                                 f"{gdim}D body")
+            if np.any(p < lo - 1e-9 * span.max()) or np.any(p > hi + 1e-9 * span.max()):
+                raise ValueError(f"interfaces.{iface.name}.{key}: point {tuple(p)} lies outside "
+                                 f"the body (bounding box {tuple(lo)} – {tuple(hi)})")
+
+
+def early_reference_check(spec: ComponentSpec) -> None:
+    """Checks that need no mesh, done before meshing: interface cuts inside the body,
+    reference conditions that fit the method, and (when every interface position is
+    known from the spec, ``node`` or ``at``) conditions that leave rigid motion.
+    """
+    from geometry.params import x_extent
+
+    extent = x_extent(spec.geometry.kind, spec.geometry.as_dict(), spec.units.system)
+    if extent is not None:
+        lo, hi = extent
+        tol = 1e-9 * (hi - lo)
+        for iface in spec.interfaces:
+            if iface.at is not None and not lo - tol <= iface.at[0] <= hi + tol:
+                raise ValueError(f"interfaces.{iface.name}.at: x = {iface.at[0]:g} lies outside "
+                                 f"the body (x from {lo:g} to {hi:g})")
+    method = spec.reduction.method
+    if spec.reduction.residual_vectors:
+        residual_vectors_allowed(method, spec.reference.mean_axis)
+    if spec.reference.mean_axis and method.needs_nodal_reference:
+        raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
+                         "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
+                         "normal-modes")
+    if spec.reference.mean_axis or spec.dim is None:
+        return
+    pos = {}
+    for iface in spec.interfaces:
+        p = iface.node if iface.node is not None else iface.at
+        if p is None:
+            return
+        pos[iface.name] = np.asarray(p, float)
+    free = unconstrained_rigid_motions(pos, list(spec.reference.conditions), spec.dim)
+    if free:
+        raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
+
+
+def residual_vectors_allowed(method: Any, free_free: bool) -> None:
+    """Raise (naming reduction.residual_vectors) where residual vectors cannot apply."""
+    if free_free or method.value in ("cb", "cb-orthogonal"):
+        raise ValueError(f"reduction.residual_vectors: a {method.value} model with these "
+                         "reference conditions has a free-free basis, without supports for "
+                         "the static corrections; use improved-cb-2 or normal-modes with "
+                         "nodal reference conditions")
+    if not method.orthogonal:
+        raise ValueError(f"reduction.residual_vectors: {method.value} keeps physical boundary "
+                         "coordinates; residual vectors need an orthogonal method "
+                         "(improved-cb-2, normal-modes)")
