@@ -27,20 +27,11 @@ import numpy as np
 
 from fxcb.modelio import FlexibleBody
 from fxcb.scene import system as sysmod
+from fxcb.scene.effects import Effect
+from fxcb.scene.forcing import forcing
+from fxcb.scene.outputs import outputs, reaction_conditions
+from fxcb.scene.rotating_run import final_frequencies, percent_progress, run_rotating
 from fxcb.scene.spec import Scene
-
-
-@dataclass(frozen=True)
-class Effect:
-    """One term of the equations: whether the run included it, and why."""
-
-    name: str
-    included: bool
-    reason: str
-
-    def as_dict(self) -> dict:
-        """The effect as a JSON-ready mapping."""
-        return {"name": self.name, "included": self.included, "reason": self.reason}
 
 
 @dataclass(frozen=True)
@@ -86,14 +77,6 @@ class SceneResult:
     def included(self) -> tuple[str, ...]:
         """The names of the effects that are included."""
         return tuple(e.name for e in self.effects if e.included)
-
-
-def _switch(scene: Scene, name: str, auto: bool, why: str) -> tuple[bool, str]:
-    forced = scene.effects.get(name)
-    if forced is None:
-        return auto, why
-    return forced, f"forced {'on' if forced else 'off'} by effects.{name}" + \
-        ("" if forced == auto else f" (automatic choice: {'on' if auto else 'off'}: {why})")
 
 
 def needs_prestress(scene: Scene) -> bool:
@@ -188,58 +171,17 @@ def run(scene: Scene, body: FlexibleBody | None = None,
         effects.append(Effect("damping", False, "no [damping] in the scene: undamped"))
 
     if "interface_forces" in scene.output.quantities:     # checked before integrating
-        _reaction_conditions(system)
+        reaction_conditions(system)
     for name in scene.output.points:
         system.location(name, "output.points")
     n = scene.steps
     h = scene.step
     t = np.arange(n + 1) * h
     r = system.size
-    g_modal = np.zeros((n + 1, r))          # η-forcing
-    rig_load = np.zeros((n + 1, 3 if gdim == 2 else 6))   # Ψᵀ f_ext(t)
-    for i, load in enumerate(scene.loads):
-        key = f"loads[{i}]"
-        loc = system.location(load.at, f"{key}.at")
-        g = system.to_modal(system.force_vector(loc, load.force, load.moment, key))
-        s = load.profile(t)
-        g_modal += np.outer(s, g)
-        rig_load += np.outer(s, sysmod.resultant(system, np.array(load.force),
-                                                 None if load.moment is None
-                                                 else np.array(load.moment), loc.position))
-        effects.append(Effect(f"point load at {load.at}", True,
-                              f"{key}: {load.profile.kind} force {list(load.force)} N"))
-
+    loads = forcing(scene, system, t, effects)
+    g_modal, rig_load, grav = loads.modal, loads.rigid, loads.gravity
     motion = scene.motion
     rotating = motion.kind == "rotation"
-    grav = None
-    if scene.gravity is not None:
-        grav = np.asarray(scene.gravity, float)
-        if grav.size == 3 and gdim == 2:
-            if grav[2] != 0.0:
-                raise ValueError("loads.gravity.acceleration: a 2D model has no z direction")
-            grav = grav[:2]
-        if grav.size != gdim:
-            raise ValueError(f"loads.gravity.acceleration: {grav.size} components for a "
-                             f"{gdim}D model")
-    if grav is not None and not rotating:
-        g_modal += system.to_modal(system.body_force_vector(grav))[None, :]
-        rig_load += sysmod.body_resultant(system, grav)[None, :]
-        effects.append(Effect("gravity", True, f"loads: gravity {list(grav)} m/s² "
-                              "(constant body force S_tᵀ g)"))
-    elif grav is None:
-        effects.append(Effect("gravity", False, "the scene gives no gravity"))
-
-    if motion.kind == "base-acceleration":
-        a0 = np.asarray(motion.acceleration, float)
-        if a0.size != gdim:
-            raise ValueError(f"motion.acceleration: {a0.size} components for a {gdim}D model")
-        assert motion.profile is not None    # the scene's parser gives a profile
-        s = motion.profile(t)
-        g_modal += np.outer(s, system.to_modal(system.body_force_vector(-a0)))
-        rig_load += np.outer(s, sysmod.body_resultant(system, -a0))
-        effects.append(Effect("base acceleration", True,
-                              f"motion.kind = base-acceleration: inertial load −S_tᵀ a₀(t), "
-                              f"a₀ = {list(a0)} m/s² × {motion.profile.kind}"))
 
     integrator = scene.effects.integrator
     if integrator == "auto":
@@ -269,9 +211,9 @@ def run(scene: Scene, body: FlexibleBody | None = None,
                                   "effects.integrator = newmark (average acceleration)"))
             eta, eta_t, _ = newmark.integrate(np.eye(r), np.diag(system.damping),
                                               np.diag(system.omega2), [], [], g_modal, h,
-                                              progress=_fraction(say, n))
+                                              progress=percent_progress(say, n))
     else:
-        eta, eta_t = _run_rotating(scene, system, t, g_modal, grav, effects, say)
+        eta, eta_t = run_rotating(scene, system, t, g_modal, grav, effects, say)
     timings["integrate"] = time.perf_counter() - t2
     from fxcb.errors import require_finite
 
@@ -279,10 +221,10 @@ def run(scene: Scene, body: FlexibleBody | None = None,
     require_finite(eta_t, "integrate: modal velocities")
     final_rate, rotating_hz = None, np.zeros(0)
     if rotating:
-        final_rate, rotating_hz = _final_frequencies(scene, system, effects)
+        final_rate, rotating_hz = final_frequencies(scene, system, effects)
 
     t3 = time.perf_counter()
-    columns, values = _outputs(scene, system, t, eta, eta_t, g_modal, rig_load, rotating)
+    columns, values = outputs(scene, system, t, eta, eta_t, g_modal, rig_load, rotating)
     timings["outputs"] = time.perf_counter() - t3
     require_finite(values, "outputs")
     every = scene.output.every
@@ -296,178 +238,3 @@ def run(scene: Scene, body: FlexibleBody | None = None,
         integrator=integrator, timings_s=timings,
         frequencies_hz=np.sqrt(system.omega2) / (2 * np.pi), final_rate=final_rate,
         rotating_frequencies_hz=rotating_hz)
-
-
-def _final_frequencies(scene: Scene, system: Any, effects: list) -> tuple[float, np.ndarray]:
-    """Ω at the end of a rotating scene and the frequencies there (the included terms)."""
-    from fxcb.scene.campbell import campbell
-
-    on = {e.name: e.included for e in effects}
-    assert scene.motion.rate is not None           # a rotating scene has its rate
-    rate = float(scene.motion.rate.omega(np.array([scene.end]))[0])
-    c = campbell(system.body, np.array([0.0, rate]), np.asarray(scene.motion.axis, float),
-                 scene.motion.joint, stiffening=on.get("geometric (centrifugal) stiffening", False),
-                 softening=on.get("spin softening", False),
-                 coriolis=on.get("Coriolis (gyroscopic) coupling", False), system=system)
-    return rate, c.frequencies_hz[-1]
-
-
-def _fraction(say: Callable[[str], None], n: int) -> Callable[[float], None] | None:
-    if n < 20000:
-        return None
-    return lambda f: say(f"integrate: {100 * f:3.0f} %")
-
-
-def _run_rotating(scene: Scene, system: Any, t: np.ndarray, g_modal: np.ndarray,
-                  grav: np.ndarray | None, effects: list[Effect],
-                  say: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray]:
-    from fxcb.scene import newmark
-    from fxcb.scene.rotating import RotatingTerms, rotation_matrix
-
-    motion = scene.motion
-    rate = motion.rate
-    assert rate is not None and motion.joint is not None   # the parser's rotation rules
-    body = system.body
-    loc = system.location(motion.joint, "motion.joint")
-    if not loc.interface:
-        raise ValueError(f"motion.joint: {motion.joint!r} is an output point; the axis passes "
-                         "through an interface node")
-    axis = np.asarray(motion.axis, float)
-    w_max = rate.max_rate(scene.end)
-    accel = rate.accelerates(scene.end)
-    where = f"about {list(np.round(axis, 6))} through {motion.joint}, |Ω| ≤ {w_max:.6g} rad/s"
-    on_stiff, why_stiff = _switch(scene, "geometric_stiffening", True,
-                                  f"the frame rotates {where}: centrifugal prestress stiffens "
-                                  "the body (geometric stiffness from the model file)")
-    terms = RotatingTerms.build(system, axis, loc.position, on_stiff)
-    omega, omega_dot = rate.omega(t), rate.omega_dot(t)
-    on_cor, why_cor = _switch(scene, "coriolis", True, f"the frame rotates {where}")
-    on_soft, why_soft = _switch(scene, "spin_softening", True, f"the frame rotates {where}")
-    on_cf, why_cf = _switch(scene, "centrifugal_load", True, f"the frame rotates {where}")
-    on_eul, why_eul = _switch(scene, "euler", accel,
-                              f"ω(t) changes ({rate.kind} profile)" if accel
-                              else "ω is constant: no angular acceleration")
-    effects += [Effect("Coriolis (gyroscopic) coupling", on_cor, why_cor),
-                Effect("spin softening", on_soft, why_soft),
-                Effect("centrifugal load", on_cf, why_cf),
-                Effect("Euler (angular-acceleration) coupling", on_eul, why_eul),
-                Effect("geometric (centrifugal) stiffening", on_stiff, why_stiff)]
-    r = system.size
-    f = g_modal.copy()
-    c_terms, k_terms = [], []
-    if on_cor:
-        c_terms.append((omega, terms.coriolis))
-    w2 = omega**2
-    if on_soft:
-        k_terms.append((w2, terms.softening))
-    if on_stiff:
-        k_terms.append((w2, terms.stiffening))
-    if on_eul:
-        k_terms.append((omega_dot, terms.euler))
-        f += np.outer(omega_dot, terms.euler_load)
-    if on_cf:
-        f += np.outer(w2, terms.centrifugal_load)
-    if grav is not None:
-        theta = rate.angle(t)
-        g3 = np.zeros(3)
-        g3[:grav.size] = grav
-        gb = np.array([rotation_matrix(axis, th).T @ g3 for th in theta])[:, :system.gdim]
-        f += system.to_modal(gb @ np.asarray(body.inertia["modal_translation"]))
-        effects.append(Effect("gravity", True, "loads: gravity, turned into the rotating "
-                              "body frame by θ(t)"))
-    effects.append(Effect("Newmark integration", True,
-                          "rotating frame: time-varying coupled coefficients (average "
-                          "acceleration, unconditionally stable)"))
-    say(f"integrate {t.size - 1} steps (Newmark, {r} coupled modes)")
-    eta, eta_t, _ = newmark.integrate(np.eye(r), np.diag(system.damping), np.diag(system.omega2),
-                                      c_terms, k_terms, f, t[1] - t[0],
-                                      progress=_fraction(say, t.size - 1))
-    return eta, eta_t
-
-
-def _reaction_conditions(system: Any) -> tuple[str, ...]:
-    """The nodal reference conditions the joint reactions act through; ValueError
-    naming ``output.quantities`` unless they are statically determinate.
-    """
-    conds = tuple(c for c in system.body.reference_conditions
-                  if c in system.body.interface_dof_labels)
-    n_rig = 3 if system.gdim == 2 else 6
-    if len(conds) != n_rig:
-        raise ValueError(f"output.quantities: interface_forces need {n_rig} nodal reference "
-                         f"conditions (statically determinate); model "
-                         f"{system.body.name} has {len(conds) or 'none'}")
-    return conds
-
-
-def _outputs(scene: Scene, system: Any, t: np.ndarray, eta: np.ndarray, eta_t: np.ndarray,
-             g_modal: np.ndarray, rig_load: np.ndarray, rotating: bool
-             ) -> tuple[tuple[str, ...], np.ndarray]:
-    cols: list[str] = []
-    vals: list[np.ndarray] = []
-    qs = scene.output.quantities
-    tm = system.transform
-    for name in scene.output.points:
-        loc = system.location(name, "output.points")
-        rows = system.rows_modal(loc.rows)
-        if "displacement" in qs:
-            cols += [f"{name}.{d}" for d in loc.dofs]
-            vals.append(eta @ rows.T)
-        if "velocity" in qs:
-            cols += [f"{name}.{d}_t" for d in loc.dofs]
-            vals.append(eta_t @ rows.T)
-    if "modal" in qs:
-        labels = system.body.coordinate_labels
-        cols += [f"p{k + 1}" for k in range(len(labels))]
-        vals.append(eta @ tm.T)
-    if "stress" in qs:
-        c, v = _stress_outputs(system.body, scene.output.points, eta @ tm.T, system)
-        cols += c
-        vals.append(v)
-    if "strain_energy" in qs:
-        cols.append("strain_energy")
-        vals.append((0.5 * np.sum(system.omega2 * eta**2, axis=1))[:, None])
-    if "interface_forces" in qs:
-        if rotating:
-            raise ValueError("output.quantities: interface_forces are computed for fixed or "
-                             "translating frames only")
-        conds = _reaction_conditions(system)
-        psi_c = sysmod.rigid_rows(system, conds)
-        a_eta = sysmod.rigid_inertia(system) @ tm                  # (n_rig, r')
-        rhs = (g_modal - eta * system.omega2) @ a_eta.T - rig_load  # (n, n_rig)
-        react = np.linalg.solve(psi_c.T, rhs.T).T
-        cols += [f"{c.split('.')[0]}.{'F' if c.split('.')[1][0] == 'u' else 'M'}"
-                 f"{c.split('.')[1][1]}" for c in conds]
-        vals.append(react)
-    if not vals:
-        return (), np.zeros((t.size, 0))
-    return tuple(cols), np.hstack(vals)
-
-
-def _stress_outputs(body: FlexibleBody, points: tuple[str, ...], p: np.ndarray,
-                    system: sysmod.ModalSystem) -> tuple[list[str], np.ndarray]:
-    """σ(t) = Σ_j p_j(t) σ_j at the mesh node nearest each output point (Voigt
-    components and von Mises, named ``<point>.s<ij>``, ``<point>.von_mises``) and the
-    maximum von Mises over all nodes (``max_von_mises``) [stress unit of the model].
-    """
-    from fxcb.durability.stress import history_chunks, von_mises
-
-    if body.stress_shapes is None:
-        raise ValueError(f"output.quantities: stress needs a model with stress shapes "
-                         f"({body.name} has none; reduce it with output.stress = true)")
-    cols: list[str] = []
-    vals: list[np.ndarray] = []
-    for name in points:
-        loc = system.location(name, "output.points")
-        if loc.interface:
-            raise ValueError(f"output.points: {name!r} is an interface node; stress is "
-                             "recovered at material points (output points) only")
-        node = int(np.argmin(np.linalg.norm(body.node_coordinates - loc.position, axis=1)))
-        s = body.stress(p, nodes=np.array([node]))[:, 0, :]
-        cols += [f"{name}.s{c}" for c in body.stress_components] + [f"{name}.von_mises"]
-        vals += [s, von_mises(s)[:, None]]
-    peak = np.zeros(p.shape[0])
-    for _sel, block in history_chunks(body.stress_shapes, p):
-        peak = np.maximum(peak, von_mises(block).max(axis=1))
-    cols.append("max_von_mises")
-    vals.append(peak[:, None])
-    return cols, np.hstack(vals)
