@@ -1,14 +1,19 @@
 """``fxcb sweep``: a parametric study of one spec key, regenerating the mesh at each
 point.
 
-Per point the CSV holds the DOFs, the time, the first frequencies (``f<i>_hz``, sorted
-at that point), the mode families tracked by MAC (``family<k>_hz``, the frequency of
-the mode that continues family k, ``family<k>_mode`` its index, ``family<k>_mac`` the
-MAC against the previous point; :mod:`fxcb.study.families`), the mass
-(``mass_<unit>``) and the static compliance of the coupled (full) model at each
-interface DOF (``compliance_<I>.<dof>_<unit>``: length/N for translations,
-rad/(N·length) for rotations; 0 at a DOF held by a reference condition; none for a
-free-free model; :func:`fxcb.completeness.interface_compliance`).
+Per point the CSV holds (columns in this order; one frozen
+:class:`fxcb.study.sweep_rows.SweepRow` per point, whose fields give the header):
+the swept value (``<key>``), the DOFs (``dofs``), the time (``t_total_s``), the first
+frequencies (``f<i>_hz``, sorted at that point), the mass (``mass_<unit>``), the static
+compliance of the coupled (full) model at each interface DOF
+(``compliance_<I>.<dof>_<unit>``: length/N for translations, rad/(N·length) for
+rotations; 0 at a DOF held by a reference condition; none for a free-free model;
+:func:`fxcb.completeness.interface_compliance`), the model file (``model``, with
+``--save-models``), the in-plane modes against the embedded 1D beam
+(``in_plane<i>_hz``, ``ref1d_<i>_hz``, where it applies) and the mode families tracked
+by MAC (``family<k>_hz``, the frequency of the mode that continues family k,
+``family<k>_mode`` its index, ``family<k>_mac`` the MAC against the previous point;
+:mod:`fxcb.study.families`).
 Integer keys (``mesh.order``, ``reduction.modes``, ``reduction.fixed_interface_modes``)
 take integer points.
 """
@@ -19,10 +24,15 @@ import csv
 import io
 import sys
 import time
+from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from fxcb.study.sweep_rows import SweepRow
 
 DEFAULT_OUT = Path("results")
 N_REPORTED = 6
@@ -92,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.modelio.xdmf import mode_shapes
     from fxcb.prechecks import file_faces
     from fxcb.study.families import track
+    from fxcb.study.sweep_rows import Family, SweepRow, csv_header
     from fxcb.tomlread import read_toml
     from fxcb.vocabulary import ROD_KINDS
 
@@ -109,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     for s in specs:                                # .geo parameters and shape queries
         file_faces(s)
     out = ensure_dir(args.out)
-    rows = []
+    rows: list[SweepRow] = []
     shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, basis, f
     cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
     said: set[str] = set()
@@ -124,34 +135,35 @@ def run(args: argparse.Namespace) -> int:
         t = time.perf_counter()
         cm = build_component(s, cache=cache, prestress=args.save_models)
         f = cm.frequencies_hz
-        row: dict[str, Any] = {key: value(v), "dofs": cm.full_dofs,
-                               "t_total_s": time.perf_counter() - t}
-        for i in range(min(N_REPORTED, f.size)):
-            row[f"f{i + 1}_hz"] = float(f[i])
+        row = SweepRow(key=key, value=value(v), dofs=cm.full_dofs,
+                       t_total_s=time.perf_counter() - t,
+                       frequencies_hz=tuple(float(x) for x in f[:N_REPORTED]))
         comp = interface_compliance(cm)       # collective
         body = to_body(cm)
         if body is None:                      # not rank 0
             continue
         units = body.units
-        row[f"mass_{units['mass']}"] = float(body.inertia["mass"])
+        compliance: list[tuple[str, float]] = []
         if comp is not None:
             for label, c in zip(body.interface_dof_labels, comp, strict=True):
                 unit = f"{units['length']}_per_N" if label[-2] == "u" \
                     else f"rad_per_N{units['length']}"
-                row[f"compliance_{label}_{unit}"] = float(c)
+                compliance.append((f"{label}_{unit}", float(c)))
+        row = replace(row, mass_unit=units["mass"], mass=float(body.inertia["mass"]),
+                      compliance=tuple(compliance))
         shapes.append((body.node_coordinates, body.node_basis, f))
         if args.save_models:
             model = out / f"{s.name}_{key.replace('.', '_')}_{j + 1}.h5"
             modelio.write(body, model)
-            row["model"] = str(model)
+            row = replace(row, model=str(model))
         reason = reference1d.why_not(s)
         if not reason:                        # a rod with its joints on the 1D grid
             # the modes at the nodes (for cb / improved-cb-1 node_basis holds CB coordinates)
             beam = reference1d.compare_to_beam(s, f, mode_shapes(body)[0])
             reason = beam.reason
-            for i in range(min(N_REPORTED, beam.model_hz.size)):
-                row[f"in_plane{i + 1}_hz"] = float(beam.model_hz[i])
-                row[f"ref1d_{i + 1}_hz"] = float(beam.reference_hz[i])
+            n_beam = min(N_REPORTED, beam.model_hz.size)
+            row = replace(row, beam_hz=tuple((float(beam.model_hz[i]), float(beam.reference_hz[i]))
+                                             for i in range(n_beam)))
         if reason and s.geometry.kind in ROD_KINDS and reason not in said:
             said.add(reason)              # once per reason, not at every point
             print(f"fxcb: note: {key} = {v:g}: no 1D beam comparison ({reason})",
@@ -162,24 +174,21 @@ def run(args: argparse.Namespace) -> int:
     count = min(N_REPORTED, *(b.shape[-1] for _, b, _ in shapes))
     fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count)
     fam_hz = fam.values([f for _, _, f in shapes])
-    for j, row in enumerate(rows):
-        for k in range(count):
-            row[f"family{k + 1}_hz"] = float(fam_hz[j, k])
-            row[f"family{k + 1}_mode"] = int(fam.modes[j, k]) + 1
-            row[f"family{k + 1}_mac"] = float(fam.mac[j, k])
+    rows = [replace(row, families=tuple(Family(float(fam_hz[j, k]), int(fam.modes[j, k]) + 1,
+                                               float(fam.mac[j, k])) for k in range(count)))
+            for j, row in enumerate(rows)]
     name = f"sweep_{specs[0].name}_{key.replace('.', '_')}"
-    columns = list(dict.fromkeys(k for r in rows for k in r))
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=columns)
+    w = csv.DictWriter(buf, fieldnames=csv_header(rows))
     w.writeheader()
-    w.writerows(rows)
+    w.writerows(r.as_dict() for r in rows)
     atomic_write_text(out / f"{name}.csv", buf.getvalue())
     fig = _plot(rows, key, specs[0].name, axis_label(key, specs[0].units.system))
     atomic_write(out / f"{name}.png", lambda p: fig.savefig(p, dpi=120, format="png"))
     if args.json:
         from fxcb.modelio.files import strict_json
 
-        print(strict_json({"key": key, "rows": rows, "csv": str(out / f"{name}.csv"),
+        print(strict_json({"key": key, "rows": [r.as_dict() for r in rows], "csv": str(out / f"{name}.csv"),
                            "png": str(out / f"{name}.png")}, "--json summary", indent=2))
     else:
         print(buf.getvalue())
@@ -205,24 +214,22 @@ def axis_label(key: str, system: str) -> str:
     return key
 
 
-def _plot(rows: list[dict[str, Any]], key: str, name: str, label: str | None = None) -> Any:
+def _plot(rows: Sequence[SweepRow], key: str, name: str, label: str | None = None) -> Any:
     from fxcb.plots import _figure
 
-    x = np.array([r[key] for r in rows])
-    plain = "in_plane1_hz" not in rows[0]
+    x = np.array([r.value for r in rows])
+    plain = not rows[0].beam_hz
     fig = _figure(figsize=(11.0 if not plain else 7.5, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 1 if plain else 2, 1)
     bx = None if plain else fig.add_subplot(1, 2, 2)
     for i in range(N_REPORTED):
-        col = f"family{i + 1}_hz" if plain else f"in_plane{i + 1}_hz"
-        if col not in rows[0]:
+        if i >= len(rows[0].families if plain else rows[0].beam_hz):
             break
-        f = np.array([r[col] for r in rows])
+        f = np.array([r.families[i].hz if plain else r.beam_hz[i][0] for r in rows])
         line, = ax.semilogy(x, f, marker="o",
                             label=f"{'family' if plain else 'in-plane mode'} {i + 1}")
-        ref = f"ref1d_{i + 1}_hz"
-        if bx is not None and ref in rows[0]:
-            fr = np.array([r[ref] for r in rows])
+        if bx is not None:
+            fr = np.array([r.beam_hz[i][1] for r in rows])
             ax.semilogy(x, fr, ls="--", color=line.get_color(), lw=1)
             bx.plot(x, 100 * (f / fr - 1), marker="o", color=line.get_color(),
                     label=f"in-plane mode {i + 1}")
