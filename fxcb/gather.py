@@ -16,6 +16,7 @@ from fxcb.vocabulary import MEAN_AXIS, Method
 if TYPE_CHECKING:
     from fxcb.component import ComponentModel
     from fxcb.matrix_component import MatrixComponent
+    from fxcb.reduce import ReducedModel
     from fxcb.spec import ComponentSpec
 
 # Basix Lagrange node order → XDMF/VTK order (vertices, then edges (0,1), (1,2), …).
@@ -116,59 +117,19 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     cells = position[np.vstack([p[3] for p in parts])][:, _XDMF_ORDER[(tdim, dofs_per_cell)]]
     ckey = np.sort(cells, axis=1)        # a partition-independent cell order
     cells = cells[np.lexsort(tuple(ckey[:, d] for d in reversed(range(ckey.shape[1]))))]
-    model = cm.reduced
-    sign = np.ones(r)
-    if model.method.orthogonal and r:
-        flat = basis_all.reshape(-1, r)
-        sign = np.sign(flat[np.argmax(np.abs(flat), axis=0), np.arange(r)])
-        sign[sign == 0] = 1.0
-    s_mat = np.diag(sign)
-    inv = cm.invariants
-    spec = cm.spec
+    sign = _mode_signs(cm.reduced, basis_all)
+    where = {"mesh": cm.mesh_statistics,
+             "element": {"family": "Lagrange", "order": cm.order,
+                         "geometry_order": cm.mesh_statistics.get("geometry_order")}}
     return FlexibleBody(
-        schema_version=SCHEMA_VERSION, name=spec.name, method=model.method.value,
-        units=dict(UNITS[spec.units.system]), gdim=gdim,
-        stiffness=s_mat @ model.stiffness @ s_mat, mass=s_mat @ model.mass @ s_mat,
-        frequencies_hz=stored_frequencies(cm), coordinate_labels=model.coordinate_labels,
-        interface_names=tuple(i.name for i in cm.interfaces),
-        interface_positions=np.array([i.position for i in cm.interfaces]),
-        interface_couplings=tuple(i.coupling for i in cm.interfaces),
-        interface_dof_labels=tuple(lab for i in cm.interfaces for lab in i.dof_labels),
-        interface_basis=cm.interface_modes * sign,
-        reference_conditions=(MEAN_AXIS,) if spec.reference.mean_axis
-        else tuple(spec.reference.conditions),
+        **_common(cm, sign, gdim, stored_frequencies(cm), comm.size, where),
         output_points=cm.points, point_basis=cm.point_modes * sign,
         node_coordinates=xyz_all, node_basis=basis_all * sign,
         cell_type="triangle" if tdim == 2 else "tetrahedron", cells=cells,
-        inertia={
-            "mass": inv.mass, "centre_of_mass": inv.centre_of_mass, "inertia": inv.inertia,
-            "modal_translation": inv.modal_translation * sign,
-            "modal_rotation": inv.modal_rotation * sign,
-            "modal_products": inv.modal_products * np.multiply.outer(sign, sign),
-            "position_modal": inv.position_modal * sign,
-        },
-        verification=tuple(c.as_dict() for c in model.checks),
-        provenance={
-            "spec": to_dict(spec),
-            "mesh": cm.mesh_statistics,
-            "element": {"family": "Lagrange", "order": cm.order,
-                        "geometry_order": cm.mesh_statistics.get("geometry_order")},
-            "dofs": {"full": cm.full_dofs, "coupled": cm.coupled_dofs, "reduced": r},
-            "solver": {"factorisation": spec.reduction.solver, "eigensolver":
-                       "SLEPc Krylov-Schur, shift-and-invert (sigma = 0 fixed-interface; "
-                       "-lambda_e/100 free-free)", "second_stage": "SLEPc LAPACK",
-                       "fixed_interface_modes": int(model.fixed_interface_omega2.size)},
-            "processes": comm.size,
-            "software": software_versions(),
-            "timings_s": cm.timings_s,
-            "rigid_modes": cm.rigid_modes,
-            "verified": all(not c.failures for c in model.checks),
-        },
         geometric_stiffness=with_signs(dict(cm.prestress), sign),
         interface_surfaces={
             surf.name: {"nodes": position[surf.nodes], "weights": surf.node_weights()}
             for surf in cm.coupling.interfaces},
-        damping=stored_damping(spec, r),
         stress_shapes=stress_all * sign if stress_all is not None else None,
         stress_components=components(gdim) if stress_all is not None else (),
         static_completeness=cm.completeness,
@@ -183,33 +144,68 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
     (``cell_type`` "none", ``cells`` of shape (0, 1)), hence no XDMF.  Orthogonal
     modes are signed as for a mesh (largest nodal translation positive).
     """
-    model = mc.reduced
-    r = model.size
+    r = mc.reduced.size
     basis = mc.node_basis
+    sign = _mode_signs(mc.reduced, basis)
+    matrices = mc.reduction.coupled.model
+    where = {"matrices": {"source": matrices.source, "grids": int(matrices.grid_ids.size),
+                          "grid_ids": [int(i) for i in matrices.grid_ids]}}
+    return FlexibleBody(
+        **_common(mc, sign, 3, mc.reduced.frequencies_hz, 1, where),
+        output_points=np.zeros((0, 3)), point_basis=np.zeros((0, 3, r)),
+        node_coordinates=np.asarray(matrices.coordinates, float), node_basis=basis * sign,
+        cell_type="none", cells=np.zeros((0, 1), dtype=np.int64),
+    )
+
+
+def _mode_signs(model: ReducedModel, basis: np.ndarray) -> np.ndarray:
+    """(r,) ±1: each orthogonal mode signed so that its largest nodal component in
+    ``basis`` (n, d, r) is positive; all 1 for a basis of physical coordinates.
+    """
+    r = model.size
     sign = np.ones(r)
     if model.method.orthogonal and r:
         flat = basis.reshape(-1, r)
         sign = np.sign(flat[np.argmax(np.abs(flat), axis=0), np.arange(r)])
         sign[sign == 0] = 1.0
+    return sign
+
+
+def eigensolver_note(spec: ComponentSpec) -> str:
+    """How the eigen problems of ``spec``'s reduction are solved (for provenance)."""
+    if spec.reduction.eigensolver == "block":
+        fixed = ("block shift-invert Krylov-Schur on blocked MUMPS solves (SLEPc "
+                 "Krylov-Schur for small interiors)")
+    else:
+        fixed = "SLEPc Krylov-Schur, shift-and-invert (sigma = 0)"
+    return (f"fixed-interface: {fixed}; other eigen problems: SLEPc Krylov-Schur, "
+            "shift-and-invert (-lambda_e/100 free-free)")
+
+
+def _common(cm: ComponentModel | MatrixComponent, sign: np.ndarray, gdim: int,
+            frequencies_hz: np.ndarray, processes: int,
+            where: dict[str, Any]) -> dict[str, Any]:
+    """The fields of the stored form that a mesh model and a matrix model share: the
+    reduced matrices, interfaces, inertia invariants and verification with the modes'
+    ``sign``, damping, and the provenance (``where``: what the model came from).
+    """
+    model = cm.reduced
+    r = model.size
     s_mat = np.diag(sign)
-    inv = mc.invariants
-    spec = mc.spec
-    matrices = mc.reduction.coupled.model
-    return FlexibleBody(
+    inv = cm.invariants
+    spec = cm.spec
+    return dict(
         schema_version=SCHEMA_VERSION, name=spec.name, method=model.method.value,
-        units=dict(UNITS[spec.units.system]), gdim=3,
+        units=dict(UNITS[spec.units.system]), gdim=gdim,
         stiffness=s_mat @ model.stiffness @ s_mat, mass=s_mat @ model.mass @ s_mat,
-        frequencies_hz=model.frequencies_hz, coordinate_labels=model.coordinate_labels,
-        interface_names=tuple(i.name for i in mc.interfaces),
-        interface_positions=np.array([i.position for i in mc.interfaces]),
-        interface_couplings=tuple(i.coupling for i in mc.interfaces),
-        interface_dof_labels=tuple(lab for i in mc.interfaces for lab in i.dof_labels),
-        interface_basis=mc.interface_modes * sign,
+        frequencies_hz=frequencies_hz, coordinate_labels=model.coordinate_labels,
+        interface_names=tuple(i.name for i in cm.interfaces),
+        interface_positions=np.array([i.position for i in cm.interfaces]),
+        interface_couplings=tuple(i.coupling for i in cm.interfaces),
+        interface_dof_labels=tuple(lab for i in cm.interfaces for lab in i.dof_labels),
+        interface_basis=cm.interface_modes * sign,
         reference_conditions=(MEAN_AXIS,) if spec.reference.mean_axis
         else tuple(spec.reference.conditions),
-        output_points=np.zeros((0, 3)), point_basis=np.zeros((0, 3, r)),
-        node_coordinates=np.asarray(matrices.coordinates, float), node_basis=basis * sign,
-        cell_type="none", cells=np.zeros((0, 1), dtype=np.int64),
         inertia={
             "mass": inv.mass, "centre_of_mass": inv.centre_of_mass, "inertia": inv.inertia,
             "modal_translation": inv.modal_translation * sign,
@@ -220,16 +216,15 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
         verification=tuple(c.as_dict() for c in model.checks),
         provenance={
             "spec": to_dict(spec),
-            "matrices": {"source": matrices.source, "grids": int(matrices.grid_ids.size),
-                         "grid_ids": [int(i) for i in matrices.grid_ids]},
-            "dofs": {"full": mc.full_dofs, "coupled": mc.coupled_dofs, "reduced": r},
-            "solver": {"factorisation": spec.reduction.solver, "eigensolver":
-                       "SLEPc Krylov-Schur, shift-and-invert", "second_stage": "SLEPc LAPACK",
+            **where,
+            "dofs": {"full": cm.full_dofs, "coupled": cm.coupled_dofs, "reduced": r},
+            "solver": {"factorisation": spec.reduction.solver,
+                       "eigensolver": eigensolver_note(spec), "second_stage": "SLEPc LAPACK",
                        "fixed_interface_modes": int(model.fixed_interface_omega2.size)},
-            "processes": 1,
+            "processes": processes,
             "software": software_versions(),
-            "timings_s": dict(mc.timings_s),
-            "rigid_modes": mc.rigid_modes,
+            "timings_s": dict(cm.timings_s),
+            "rigid_modes": cm.rigid_modes,
             "verified": all(not c.failures for c in model.checks),
         },
         damping=stored_damping(spec, r),

@@ -14,7 +14,9 @@ file) are one set: written to temporaries, then all renamed.
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -98,67 +100,116 @@ def modes_members(body: FlexibleBody, path: str | Path
     """The ``.xdmf`` and its ``.h5`` for ``path`` as members of
     :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
     """
-    import io
+    target, h5_target, xyz = _targets(body, path, " (e.g. <model>_modes.xdmf)")
+    n_nodes, gdim = body.node_coordinates.shape
+    shapes, freqs = mode_shapes(body)
+    coeff = mode_coefficients(body)[0]
+    def mode(j: int) -> np.ndarray:
+        field = np.zeros((n_nodes, 3))
+        field[:, :gdim] = shapes[:, :, j]
+        return field
 
-    import h5py
+    steps: list[list[_Field]] = []
+    for j in range(freqs.size):
+        step = [_Field("mode", "Vector", f"mode_{j:03d}", functools.partial(mode, j))]
+        if body.stress_shapes is not None:
+            c_j = coeff[:, j]
+            step += [_Field("stress", "Tensor", f"stress_{j:03d}",
+                            functools.partial(_stress_tensor, body, c_j)),
+                     _Field("von_mises", "Scalar", f"von_mises_{j:03d}",
+                            functools.partial(_stress_von_mises, body, c_j))]
+        steps.append(step)
+    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step])
+    h5 = escape(h5_target.name)
+    grids = "\n".join(f"""      <Grid Name="mode_{j + 1:02d}_{freqs[j]:.2f}Hz" GridType="Uniform">
+        <xi:include xpointer="{_POINTER}" />
+        <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in step)}
+      </Grid>""" for j, step in enumerate(steps))
+    xml = f"""<?xml version="1.0"?>
+<Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
+  <Domain>
+    <Grid Name="mesh" GridType="Uniform">{_mesh_xml(body, h5)}
+    </Grid>
+    <Grid Name="{_attr(f"modes of {body.name} ({body.method})")}" \
+GridType="Collection" CollectionType="Temporal">
+{grids}
+    </Grid>
+  </Domain>
+</Xdmf>
+"""
+    return [(h5_target, bytes_writer(h5_bytes)), (target, bytes_writer(xml.encode("utf-8")))]
 
+
+@dataclass(frozen=True)
+class _Field:
+    """One nodal field of an XDMF file: its attribute name and type, its dataset in
+    the .h5 and the function that computes its values, (N, 3 | 9) or (N,), when the
+    .h5 is written (one field in memory at a time).
+    """
+
+    name: str
+    kind: str                    # XDMF AttributeType: Vector, Tensor or Scalar
+    dataset: str
+    values: Callable[[], np.ndarray]
+
+
+def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Path, np.ndarray]:
+    """The .xdmf and .h5 paths for ``path`` and the nodes as (N, 3) XYZ; ValueError
+    for a body without cells or an .h5 that is a model file (``hint``: another name).
+    """
     if body.cells.size == 0:
         raise ValueError(f"{body.name}: the model holds no mesh cells to write")
     target = Path(path).with_suffix(".xdmf")
     h5_target = target.with_suffix(".h5")
     if h5_target.exists() and _is_model_file(h5_target):
         raise ValueError(f"{target}: its data file {h5_target.name} would replace a reduced-model "
-                         "file; choose another name (e.g. <model>_modes.xdmf)")
+                         f"file; choose another name{hint}")
     n_nodes, gdim = body.node_coordinates.shape
     xyz = np.zeros((n_nodes, 3))
     xyz[:, :gdim] = body.node_coordinates
-    cell_name = XDMF_CELL[(body.cell_type, body.cells.shape[1])]
-    shapes, freqs = mode_shapes(body)
-    nf = freqs.size
+    return target, h5_target, xyz
 
-    coeff = mode_coefficients(body)[0]
+
+def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field]) -> bytes:
+    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset."""
+    import io
+
+    import h5py
+
     buf = io.BytesIO()
     with h5py.File(buf, "w") as f:
         f["geometry"] = xyz
-        f["topology"] = body.cells.astype(np.int64)
-        for j in range(nf):
-            field = np.zeros((n_nodes, 3))
-            field[:, :gdim] = shapes[:, :, j]
-            f[f"mode_{j:03d}"] = field
-            if body.stress_shapes is not None:
-                f[f"stress_{j:03d}"], f[f"von_mises_{j:03d}"] = _stress_fields(body, coeff[:, j])
-    h5_bytes = buf.getvalue()
-    h5 = escape(h5_target.name)
-    steps = []
-    for j in range(nf):
-        name = f"mode_{j + 1:02d}_{freqs[j]:.2f}Hz"
-        steps.append(f"""      <Grid Name="{name}" GridType="Uniform">
-        <xi:include xpointer="{_POINTER}" />
-        <Time Value="{j + 1}" />
-        <Attribute Name="mode" AttributeType="Vector" Center="Node">
-          <DataItem Dimensions="{n_nodes} 3" Format="HDF">{h5}:/mode_{j:03d}</DataItem>
-        </Attribute>{_stress_xml(body, j, n_nodes, h5)}
-      </Grid>""")
-    xml = f"""<?xml version="1.0"?>
-<Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
-  <Domain>
-    <Grid Name="mesh" GridType="Uniform">
-      <Topology TopologyType="{cell_name}" NumberOfElements="{body.cells.shape[0]}">
-        <DataItem Dimensions="{body.cells.shape[0]} {body.cells.shape[1]}" {_INT8} \
+        f["topology"] = cells.astype(np.int64)
+        for fld in fields:
+            f[fld.dataset] = fld.values()
+    return buf.getvalue()
+
+
+def _mesh_xml(body: FlexibleBody, h5: str) -> str:
+    """The Topology and Geometry of the body's mesh, read from the .h5 ``h5``."""
+    n_cells, per_cell = body.cells.shape
+    n_nodes = body.node_coordinates.shape[0]
+    cell_name = XDMF_CELL[(body.cell_type, per_cell)]
+    return f"""
+      <Topology TopologyType="{cell_name}" NumberOfElements="{n_cells}">
+        <DataItem Dimensions="{n_cells} {per_cell}" {_INT8} \
 Format="HDF">{h5}:/topology</DataItem>
       </Topology>
       <Geometry GeometryType="XYZ">
         <DataItem Dimensions="{n_nodes} 3" Format="HDF">{h5}:/geometry</DataItem>
-      </Geometry>
-    </Grid>
-    <Grid Name="{_attr(f"modes of {body.name} ({body.method})")}" \
-GridType="Collection" CollectionType="Temporal">
-{chr(10).join(steps)}
-    </Grid>
-  </Domain>
-</Xdmf>
-"""
-    return [(h5_target, bytes_writer(h5_bytes)), (target, bytes_writer(xml.encode("utf-8")))]
+      </Geometry>"""
+
+
+def _attribute_xml(fld: _Field, n_nodes: int, h5: str, indent: int) -> str:
+    """The Attribute element of ``fld`` (indented by ``indent`` spaces)."""
+    from xml.sax.saxutils import quoteattr
+
+    pad = " " * indent
+    dims = {"Vector": f"{n_nodes} 3", "Tensor": f"{n_nodes} 9", "Scalar": f"{n_nodes}"}[fld.kind]
+    return f"""
+{pad}<Attribute Name={quoteattr(fld.name)} AttributeType="{fld.kind}" Center="Node">
+{pad}  <DataItem Dimensions="{dims}" Format="HDF">{h5}:/{fld.dataset}</DataItem>
+{pad}</Attribute>"""
 
 
 def write_modes(body: FlexibleBody, path: str | Path) -> Path:
@@ -189,12 +240,15 @@ def _is_model_file(path: Path) -> bool:
         return False
 
 
-def _stress_fields(body: FlexibleBody, coeff: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 9) full tensor and (N,) von Mises of the mode Σ_r coeff_r σ_r."""
-    from fxcb.durability.stress import von_mises
-
+def _stress_of_mode(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+    """(N, n_v) Voigt stress of the mode Σ_r coeff_r σ_r."""
     assert body.stress_shapes is not None
-    s = np.einsum("nvr,r->nv", body.stress_shapes, coeff)
+    return np.einsum("nvr,r->nv", body.stress_shapes, coeff)
+
+
+def _stress_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+    """(N, 9) full symmetric tensor, row-major, of the mode Σ_r coeff_r σ_r."""
+    s = _stress_of_mode(body, coeff)
     t = np.zeros((s.shape[0], 3, 3))
     if s.shape[1] == 6:               # xx, yy, zz, yz, xz, xy
         pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
@@ -202,19 +256,18 @@ def _stress_fields(body: FlexibleBody, coeff: np.ndarray) -> tuple[np.ndarray, n
         pairs = [(0, 0), (1, 1), (0, 1)]
     for c, (a, b) in enumerate(pairs):
         t[:, a, b] = t[:, b, a] = s[:, c]
-    return t.reshape(-1, 9), von_mises(s)
+    return t.reshape(-1, 9)
 
 
-def _stress_xml(body: FlexibleBody, j: int, n_nodes: int, h5: str) -> str:
-    if body.stress_shapes is None:
-        return ""
-    return f"""
-        <Attribute Name="stress" AttributeType="Tensor" Center="Node">
-          <DataItem Dimensions="{n_nodes} 9" Format="HDF">{h5}:/stress_{j:03d}</DataItem>
-        </Attribute>
-        <Attribute Name="von_mises" AttributeType="Scalar" Center="Node">
-          <DataItem Dimensions="{n_nodes}" Format="HDF">{h5}:/von_mises_{j:03d}</DataItem>
-        </Attribute>"""
+def _stress_von_mises(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+    """(N,) von Mises stress of the mode Σ_r coeff_r σ_r."""
+    from fxcb.durability.stress import von_mises
+
+    return von_mises(_stress_of_mode(body, coeff))
+
+
+def _scalar_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+    return np.asarray(values, float).reshape(n_nodes)
 
 
 def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
@@ -222,51 +275,24 @@ def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
     """Write scalar nodal fields (N,) on ``body``'s mesh as ``path`` (.xdmf) + its .h5
     (e.g. the fatigue damage of ``fxcb fatigue``); both written atomically.
     """
-    import io
     from xml.sax.saxutils import quoteattr
 
-    import h5py
-
-    if body.cells.size == 0:
-        raise ValueError(f"{body.name}: the model holds no mesh cells to write")
-    target = Path(path).with_suffix(".xdmf")
-    h5_target = target.with_suffix(".h5")
-    if h5_target.exists() and _is_model_file(h5_target):
-        raise ValueError(f"{target}: its data file {h5_target.name} would replace a reduced-model "
-                         "file; choose another name")
-    n_nodes, gdim = body.node_coordinates.shape
-    xyz = np.zeros((n_nodes, 3))
-    xyz[:, :gdim] = body.node_coordinates
-    cell_name = XDMF_CELL[(body.cell_type, body.cells.shape[1])]
-    names = list(fields)
-
-    buf = io.BytesIO()
-    with h5py.File(buf, "w") as f:
-        f["geometry"] = xyz
-        f["topology"] = body.cells.astype(np.int64)
-        for k, name in enumerate(names):
-            f[f"field_{k:03d}"] = np.asarray(fields[name], float).reshape(n_nodes)
+    target, h5_target, xyz = _targets(body, path, "")
+    n_nodes = body.node_coordinates.shape[0]
+    flds = [_Field(name, "Scalar", f"field_{k:03d}",
+                   functools.partial(_scalar_field, fields[name], n_nodes))
+            for k, name in enumerate(fields)]
     h5 = escape(h5_target.name)
-    attrs = "".join(f"""
-      <Attribute Name={quoteattr(name)} AttributeType="Scalar" Center="Node">
-        <DataItem Dimensions="{n_nodes}" Format="HDF">{h5}:/field_{k:03d}</DataItem>
-      </Attribute>""" for k, name in enumerate(names))
+    attrs = "".join(_attribute_xml(f, n_nodes, h5, 6) for f in flds)
     xml = f"""<?xml version="1.0"?>
 <Xdmf Version="3.0">
   <Domain>
-    <Grid Name={quoteattr(f"{title} of {body.name}")} GridType="Uniform">
-      <Topology TopologyType="{cell_name}" NumberOfElements="{body.cells.shape[0]}">
-        <DataItem Dimensions="{body.cells.shape[0]} {body.cells.shape[1]}" {_INT8} \
-Format="HDF">{h5}:/topology</DataItem>
-      </Topology>
-      <Geometry GeometryType="XYZ">
-        <DataItem Dimensions="{n_nodes} 3" Format="HDF">{h5}:/geometry</DataItem>
-      </Geometry>{attrs}
+    <Grid Name={quoteattr(f"{title} of {body.name}")} GridType="Uniform">{_mesh_xml(body, h5)}{attrs}
     </Grid>
   </Domain>
 </Xdmf>
 """
     # the .xdmf and its .h5 are one set (module docstring)
-    atomic_write_set([(h5_target, bytes_writer(buf.getvalue())),
+    atomic_write_set([(h5_target, bytes_writer(_h5_bytes(xyz, body.cells, flds))),
                       (target, bytes_writer(xml.encode("utf-8")))])
     return target
