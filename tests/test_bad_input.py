@@ -13,19 +13,17 @@ in a subprocess and must give
 
 Each spec is the small valid base (``examples/extended_rod2d.toml`` with
 ``mesh.size = 5e-3`` and ``mesh.order = 1``, checked to succeed on its own) with one
-mutation, written out with a tiny TOML writer (or edited as text for the malformed-syntax
-cases).
+mutation, written out with the TOML writer of the adversarial suite (or edited as text for
+the malformed-syntax cases); the runs and the check of stderr are the suite's too
+(``tests/adversarial/helpers.py``).
 """
 from __future__ import annotations
 
 import copy
-import json
 import math
-import os
 import re
 import shutil
 import subprocess
-import sys
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -33,65 +31,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from adversarial.helpers import base_rod2d, dump_toml, error_line, run_fxcb, temporaries
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE_EXAMPLE = ROOT / "examples" / "extended_rod2d.toml"
 SPEC_NAME = "bad_spec.toml"
 TIMEOUT_S = 300
-
-
-# --------------------------------------------------------------------------- TOML writer
-
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _key(k: str) -> str:
-    return k if _BARE_KEY.match(k) else json.dumps(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)          # a TOML basic string
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
-def dump_toml(data: dict, prefix: tuple[str, ...] = ()) -> str:
-    """Nested dicts → TOML: plain keys first, then one [table] per sub-dict."""
-    lines = []
-    for k, v in data.items():
-        if not isinstance(v, dict):
-            lines.append(f"{_key(k)} = {_value(v)}")
-    for k, v in data.items():
-        if isinstance(v, dict):
-            path = prefix + (k,)
-            lines.append("")
-            lines.append("[" + ".".join(_key(p) for p in path) + "]")
-            body = dump_toml(v, path)
-            if body:
-                lines.append(body)
-    return "\n".join(lines).strip("\n") + ("\n" if not prefix else "")
-
-
-def base_spec() -> dict:
-    """The valid base: extended_rod2d with a coarse P1 mesh (fast)."""
-    data = tomllib.loads(BASE_EXAMPLE.read_text())
-    data["mesh"]["size"] = 5e-3
-    data["mesh"]["order"] = 1
-    return data
 
 
 # --------------------------------------------------------------------------- mutations
@@ -379,9 +323,8 @@ CASES: list[Case] = [
 
 def _command(spec: Path | str, out: Path | None, *, debug: bool = False,
              no_xdmf: bool = True) -> list[str]:
-    cmd = [sys.executable, "-m", "fxcb"]
-    if debug:
-        cmd.append("--debug")
+    """The arguments of ``python -m fxcb`` for a reduce of ``spec``."""
+    cmd = ["--debug"] if debug else []
     cmd += ["reduce", str(spec)]
     if out is not None:
         cmd += ["--out", str(out)]
@@ -390,18 +333,9 @@ def _command(spec: Path | str, out: Path | None, *, debug: bool = False,
     return cmd
 
 
-def _run(cmd: list[str], cwd: Path, env: dict[str, str] | None = None
+def _run(args: list[str], cwd: Path, env: dict[str, str] | None = None
          ) -> subprocess.CompletedProcess:
-    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT_S,
-                          env=None if env is None else {**os.environ, **env})
-
-
-def _dot_files(*dirs: Path) -> list[str]:
-    found = []
-    for d in dirs:
-        if d.is_dir():
-            found += [str(p) for p in d.iterdir() if p.name.startswith(".")]
-    return found
+    return run_fxcb(args, cwd, timeout=TIMEOUT_S, extra_env=env)
 
 
 @pytest.fixture(scope="module")
@@ -409,7 +343,7 @@ def good_result(tmp_path_factory) -> dict:
     """One valid run of the base spec: its result file and the CLI's streams."""
     d = tmp_path_factory.mktemp("valid_base")
     spec = d / "base.toml"
-    spec.write_text(dump_toml(base_spec()))
+    spec.write_text(dump_toml(base_rod2d()))
     out = d / "out" / "good.h5"
     r = _run(_command(spec, out), d)
     return {"spec": spec, "out": out, "proc": r,
@@ -417,7 +351,7 @@ def good_result(tmp_path_factory) -> dict:
 
 
 def test_toml_writer_round_trips():
-    data = base_spec()
+    data = base_rod2d()
     data["extra"] = {"nested": {"x": [1, 2.5, "a b", True], "y": math.inf}}
     assert tomllib.loads(dump_toml(data)) == data
 
@@ -427,13 +361,13 @@ def test_valid_base_succeeds(good_result):
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
     assert good_result["bytes"], "the valid base wrote no result"
-    assert not _dot_files(good_result["out"].parent)
+    assert not temporaries(good_result["out"].parent)
     assert "improved-cb-2" in r.stdout
 
 
 def _write_spec(case: Case, d: Path) -> Path:
     spec = d / SPEC_NAME
-    data = base_spec()
+    data = base_rod2d()
     if case.edit is not None:
         case.edit(data)
     text = dump_toml(data)
@@ -445,22 +379,6 @@ def _write_spec(case: Case, d: Path) -> Path:
     else:
         spec.write_text(text)
     return spec
-
-
-def _check_error(stderr: str, late: bool) -> str:
-    """The one error line (asserting the shape of stderr)."""
-    assert "Traceback" not in stderr, stderr
-    lines = [ln for ln in stderr.splitlines()        # warnings and notes are not errors
-             if ln.strip() and not ln.startswith(("fxcb: warning:", "fxcb: note:"))]
-    assert lines, "nothing on stderr"
-    progress = [ln for ln in lines if ln.startswith("[fxcb")]
-    other = [ln for ln in lines if not ln.startswith("[fxcb")]
-    assert len(other) == 1, f"expected one error line, got {len(other)}:\n{stderr}"
-    assert lines[-1] == other[0], f"the error line is not the last line:\n{stderr}"
-    if not late:
-        assert not progress, f"expected to fail before meshing:\n{stderr}"
-    assert "error" in other[0].lower(), other[0]
-    return other[0]
 
 
 @pytest.mark.parametrize("case", [c.param() for c in CASES])
@@ -489,7 +407,7 @@ def test_bad_input(case: Case, tmp_path: Path, good_result) -> None:
 
     assert r.returncode == 2, f"exit status {r.returncode}\n{r.stderr}"
     assert "Traceback" not in r.stdout
-    line = _check_error(r.stderr, case.late)
+    line = error_line(r.stderr, late=case.late)
     for want in case.expect:
         options = want if isinstance(want, tuple) else (want,)
         options = tuple(str(o).replace("{dir}", str(d)) for o in options)
@@ -503,12 +421,12 @@ def test_bad_input(case: Case, tmp_path: Path, good_result) -> None:
         assert out.is_dir() and not any(out.iterdir())
     else:
         assert not out.exists(), f"{out} was written by a failed run"
-    assert not _dot_files(d, d / "out", out.parent if out.parent.is_dir() else d)
+    assert not temporaries(d, out.parent), temporaries(d, out.parent)
     assert not list(d.glob("**/*_modes.*")), "mode-shape files written by a failed run"
 
 
 def test_debug_shows_traceback(tmp_path: Path) -> None:
-    data = base_spec()
+    data = base_rod2d()
     data["material"]["poissons_ratio"] = 0.5
     spec = tmp_path / SPEC_NAME
     spec.write_text(dump_toml(data))
@@ -524,7 +442,7 @@ def test_debug_shows_traceback(tmp_path: Path) -> None:
 def test_error_after_meshing_with_cold_jit_cache(tmp_path: Path, good_result) -> None:
     """A fresh FFCx/DOLFINx JIT cache (first run on a machine, or a new form): the forms
     are compiled during the run, and a problem found after that is still one line."""
-    data = base_spec()
+    data = base_rod2d()
     data["interfaces"]["A"] = {"group": "no_such_group"}
     spec = tmp_path / SPEC_NAME
     spec.write_text(dump_toml(data))
@@ -533,10 +451,10 @@ def test_error_after_meshing_with_cold_jit_cache(tmp_path: Path, good_result) ->
     shutil.copyfile(good_result["out"], out)
     r = _run(_command(spec, out), tmp_path, env={"XDG_CACHE_HOME": str(tmp_path / "cache")})
     assert r.returncode == 2, r.stderr
-    line = _check_error(r.stderr, late=True)
+    line = error_line(r.stderr, late=True)
     assert "interfaces.A.group" in line and "no_such_group" in line
     assert out.read_bytes() == good_result["bytes"]
-    assert not _dot_files(tmp_path, out.parent)
+    assert not temporaries(tmp_path), temporaries(tmp_path)
 
 
 def test_case_count():

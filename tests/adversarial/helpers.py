@@ -125,6 +125,25 @@ def error_lines(stderr: str) -> list[str]:
             if ln.strip() and not ln.startswith(("[fxcb", "fxcb: note:", "fxcb: warning:"))]
 
 
+def error_line(stderr: str, late: bool = True) -> str:
+    """The one error line of a failed run's stderr, asserting the shape of stderr: no
+    traceback, exactly one line besides progress (``[fxcb …]``), notes and warnings,
+    that line last, in the ``fxcb: error: `` form; ``late`` False: no progress line
+    either (the problem is found before meshing).
+    """
+    assert "Traceback" not in stderr, stderr[-3000:]
+    lines = [ln for ln in stderr.splitlines()        # warnings and notes are not errors
+             if ln.strip() and not ln.startswith(("fxcb: warning:", "fxcb: note:"))]
+    assert lines, "nothing on stderr"
+    other = error_lines(stderr)
+    assert len(other) == 1, f"expected one error line, got {len(other)}:\n{stderr[-3000:]}"
+    assert lines[-1] == other[0], f"the error line is not the last line:\n{stderr[-3000:]}"
+    if not late:
+        assert len(lines) == 1, f"expected to fail before meshing:\n{stderr[-3000:]}"
+    assert other[0].startswith("fxcb: error: "), other[0]
+    return other[0]
+
+
 def check_failure(r: subprocess.CompletedProcess, expect: Iterable[Any], code: int = 2,
                   watched: Sequence[Path] = (), before: dict[str, str] | None = None) -> str:
     """Assert the bad-input promise on a finished run; return its error line.
@@ -137,10 +156,7 @@ def check_failure(r: subprocess.CompletedProcess, expect: Iterable[Any], code: i
     """
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     assert r.returncode == code, f"exit status {r.returncode} (expected {code})\n{r.stderr[-3000:]}"
-    lines = error_lines(r.stderr)
-    assert len(lines) == 1, f"expected one error line, got {len(lines)}:\n{r.stderr[-3000:]}"
-    line = lines[0]
-    assert line.startswith("fxcb: error: "), line
+    line = error_line(r.stderr)
     for e in expect:
         options = e if isinstance(e, tuple) else (e,)
         assert any(o in line for o in options), f"{options} not in {line!r}"
