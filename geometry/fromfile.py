@@ -91,7 +91,7 @@ def build_file(
 
     Args:
         params: ``{"path": str}``.
-        mesh_size: Characteristic element size [m] for ``.geo``/STEP (a ``.msh`` mesh is
+        mesh_size: Characteristic element size [spec length unit] for ``.geo``/STEP (a ``.msh`` mesh is
             kept as it is), already validated.
         order: 1 or 2, already validated.  A ``.msh`` of another order is converted with
             ``setOrder`` (without CAD the new nodes are straight).

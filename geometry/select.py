@@ -42,7 +42,7 @@ QUERY_KEYS = ("cylinder", "nearest")
 
 @dataclass(frozen=True)
 class CylinderQuery:
-    """Faces on a cylinder of given radius [m] and axis direction (see module doc)."""
+    """Faces on a cylinder of given radius [model length unit] and axis direction (see module doc)."""
 
     radius: float
     axis: tuple[float, float, float]
@@ -53,7 +53,7 @@ class CylinderQuery:
 
 @dataclass(frozen=True)
 class NearestQuery:
-    """The face nearest a point [m]."""
+    """The face nearest a point [model length unit]."""
 
     point: tuple[float, float, float]
 
@@ -113,7 +113,7 @@ def select_faces(shapes: Sequence[Shape], query: Query, key: str,
         shapes: The boundary entities of :class:`geometry.inspect.FileReport`.
         query: From :func:`parse_query` (or built directly).
         key: The spec key of the query, e.g. "interfaces.small", for messages.
-        size: Model size [m] (scale of the point tolerances); default: the diagonal of
+        size: Model size [model length unit] (scale of the point tolerances); default: the diagonal of
             the shapes' combined bounding box.
 
     Raises:
@@ -200,7 +200,7 @@ def _families(found: Sequence[Shape], tol: float, size: float) -> list[list[Shap
 
 
 def _axis_distance(s: Shape, point: Sequence[float]) -> float:
-    """Distance [m] from ``point`` to the axis line of a cylinder face."""
+    """Distance [model length unit] from ``point`` to the axis line of a cylinder face."""
     a = np.asarray(s.axis)
     d = np.asarray(point, float) - np.asarray(s.axis_point)
     return float(np.linalg.norm(d - a * (d @ a)))

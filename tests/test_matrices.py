@@ -5,7 +5,7 @@ References: the written matrices themselves (a round trip must give them back), 
 the meshed pipeline's frequencies (`fxcb.component.build_component` with the PETSc
 backend) for the same mesh, interfaces and reference conditions.  With the PETSc
 backend the matrix path repeats the pipeline's operations on the same bits (T as a
-Coupling, PtAP, MUMPS, SLEPc), so the frequencies agree to round-off (1e-10 asked).
+Coupling, Tᵀ (K T), MUMPS, SLEPc), so the frequencies agree to round-off (1e-10 asked).
 With the scipy backend (SuperLU, ARPACK) the same problem is solved independently; the
 lowest pair of the slender P2 rod is then limited by its conditioning: a backward-stable
 solve perturbs λ by ~ε λ_max / λ_1 relative (ε = 2.2e-16, λ_max / λ_1 ~ 1e7 here),

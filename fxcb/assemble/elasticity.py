@@ -6,8 +6,8 @@ Weak forms, for displacement u and test function v (vector Lagrange P1 or P2):
     k(u, v) = ∫ σ(u) : ε(v) t dx,      m(u, v) = ∫ ρ u · v t dx
 
 with σ = λ tr(ε) I + 2 μ ε.  In 3D t = 1; in 2D (plane stress) t is the thickness and
-λ is replaced by λ* = 2 λ μ / (λ + 2 μ).  Units follow the inputs (SI: K in N/m,
-M in kg).
+λ is replaced by λ* = 2 λ μ / (λ + 2 μ).  Units follow the inputs, the spec's unit
+system (SI: K in N/m, M in kg; mm-t-s: N/mm, t).
 """
 from __future__ import annotations
 
@@ -22,9 +22,9 @@ class Material:
     """Isotropic linear-elastic material.
 
     Attributes:
-        youngs_modulus: E [Pa].
+        youngs_modulus: E [stress unit of the spec: Pa in SI, MPa in mm-t-s].
         poissons_ratio: ν, strictly inside (−1, 0.5).
-        density: ρ [kg/m³].
+        density: ρ [mass/length³ of the spec: kg/m³ in SI, t/mm³ in mm-t-s].
     """
 
     youngs_modulus: float
@@ -42,7 +42,7 @@ class Material:
 
     @property
     def lame(self) -> tuple[float, float]:
-        """(λ, μ) [Pa]."""
+        """(λ, μ) [stress unit of E]."""
         e, nu = self.youngs_modulus, self.poissons_ratio
         return e * nu / ((1 + nu) * (1 - 2 * nu)), e / (2 * (1 + nu))
 
@@ -57,7 +57,7 @@ class Operators:
             numbering of V (node-major: dof = node · gdim + component).
         mass: M, likewise.
         order: the Lagrange degree.
-        thickness: t [m] in 2D, 1 in 3D.
+        thickness: t [length unit of the mesh] in 2D, 1 in 3D.
     """
 
     space: Any
@@ -81,7 +81,7 @@ def assemble(mesh: Any, material: Material, order: int = 2,
         mesh: a DOLFINx mesh (2D: plane stress; 3D: solid).
         material: the material (or the default where ``materials`` gives none).
         order: Lagrange degree, 1 or 2.
-        thickness: plane-stress thickness t [m] (2D only).
+        thickness: plane-stress thickness t [length unit of the mesh] (2D only).
         cells: cell MeshTags, needed with ``materials``.
         materials: optional per-cell-tag materials (stiffness contrasts).
     """

@@ -17,7 +17,7 @@ class Invariants:
     exact for the discretisation; origin of the body frame).
 
     Attributes:
-        mass: m = ∫ρ dV [kg].
+        mass: m = ∫ρ dV [mass unit of the spec: kg in SI, t in mm-t-s].
         centre_of_mass: (gdim,) ∫ρ x dV / m.
         inertia: (3, 3) ∫ρ (|x|² I − x xᵀ) dV about the origin (in 2D the in-plane
             body is taken at z = 0).

@@ -78,7 +78,7 @@ def from_gmsh(build: Callable[[], Any], comm: Any) -> MeshData:
 
 
 def bounding_box(mesh: Any, comm: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) corners of the mesh [m], gdim each."""
+    """(lower, upper) corners of the mesh [its length unit], gdim each."""
     gdim = mesh.geometry.dim
     x = mesh.geometry.x[:, :gdim]
     lo = x.min(axis=0) if x.size else np.full(gdim, np.inf)

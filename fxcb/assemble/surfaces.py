@@ -14,7 +14,7 @@ def _facets(facet_tags: Any, tag: int) -> np.ndarray:
 
 def surface_nodes(space: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, np.ndarray]:
     """Global node (block) indices on the facets tagged ``tag`` and their
-    coordinates [m], gathered on every process and sorted by index.
+    coordinates [length unit of the mesh], gathered on every process and sorted by index.
 
     Returns:
         (nodes (n_s,), coords (n_s, gdim)).
@@ -74,7 +74,7 @@ def surface_weights(space: Any, facet_tags: Any, tag: int, nodes: np.ndarray) ->
 
 
 def surface_centroid(mesh: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, float]:
-    """Area-weighted centroid [m] and area [m²] (length in 2D) of a facet group,
+    """Area-weighted centroid [length] and area [length²] (length in 2D) of a facet group,
     boundary or interior (∫ x ds + ∫ x dS over the tagged facets).
     """
     import ufl
@@ -134,7 +134,7 @@ def point_values(space: Any, fields_local: np.ndarray, points: np.ndarray,
     Args:
         space: the vector function space.
         fields_local: (n_owned_dofs, r) owned DOF values of r fields.
-        points: (p, gdim) points [m].
+        points: (p, gdim) points [length unit of the mesh].
         located: the result of :func:`locate_points` for ``points``.
 
     Returns:

@@ -15,7 +15,6 @@ from typing import Any
 
 from fxcb import __version__
 from fxcb.cli import campbell, export, fatigue, inspect, paper, reduce, simulate, study, sweep
-from fxcb.errors import InputError  # noqa: F401  (re-exported)
 
 
 class _MemoryAction(argparse.Action):

@@ -83,8 +83,8 @@ class InterfaceSurface:
         name: the interface name (spec name or physical group).
         coupling: 'rigid' or 'averaging'.
         nodes: (n_s,) sorted global mesh-node indices on the surface.
-        coords: (n_s, gdim) their coordinates [m].
-        position: (gdim,) the interface node position x_n [m].
+        coords: (n_s, gdim) their coordinates [length unit of the mesh].
+        position: (gdim,) the interface node position x_n [length].
         weights: (n_s,) nodal weights of the surface (``fxcb.assemble.surfaces.
             surface_weights``), or None for equal ones; :meth:`node_weights` centres
             them on x_n.

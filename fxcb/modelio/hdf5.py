@@ -43,8 +43,6 @@ import numpy as np
 from fxcb.modelio.body import READABLE_VERSIONS, Completeness, FlexibleBody
 from fxcb.modelio.files import atomic_write, bytes_writer, strict_json
 
-_STR = None  # h5py string dtype, created lazily
-
 
 def _strings(values: tuple[str, ...]) -> np.ndarray:
     import h5py

@@ -180,7 +180,8 @@ def reduce_matrices(model: MatrixModel, interfaces: Sequence[GridInterface],
     rigid = matrix_rigid_motions(coupled)
     k_hat, m_hat = coupled.stiffness, coupled.mass
     if getattr(backend, "name", "") == "petsc":
-        # the meshed pipeline's operations: K, M as PETSc matrices, K̂ = Tᵀ K T by PtAP
+        # the meshed pipeline's operations: K, M as PETSc matrices, K̂ = Tᵀ (K T)
+        # (MatMatMult, MatTransposeMatMult: fxcb.constrain.petsc.triple_product)
         from fxcb.constrain.petsc import couple_operators
         from fxcb.la_petsc import from_scipy
 

@@ -19,8 +19,8 @@ class ReducedModel:
         transform: Φ (n × r), the transformation used downstream.  The M-orthonormal
             modes for normal-modes, cb-orthogonal and improved-cb-2; Φ_CB (Eq. 24) for
             cb; Φ_CB^rc with its zeroed columns removed (Eq. 35) for improved-cb-1.
-        stiffness: Φᵀ K Φ (r × r) [N/m for unit modal coordinates].
-        mass: Φᵀ M Φ (r × r) [kg].
+        stiffness: Φᵀ K Φ (r × r) [units of K for unit modal coordinates: N/m in SI].
+        mass: Φᵀ M Φ (r × r) [units of M: kg in SI].
         modes: the M-orthonormal eigenvectors of the reduced pair in full coordinates
             (n × r); equal to ``transform`` for the orthogonal methods.
         omega2: the eigenvalues ω² [rad²/s²] of ``modes``, ascending.
