@@ -126,8 +126,48 @@ def test_rotation_prestress_matches_the_1d_beam(extended, centre_at):
     cs = _in_plane(extended, 2)
     ratio3 = [(c @ kg3 @ c) / (c @ extended.mass @ c) for c in cs]
     ratio1 = [kg1[j, j] / beam.mass[j, j] for j in range(2)]
-    # mode 1 within 1 %; mode 2 differs by 1.8 % through O (0.08 % for mode 1), a gap
-    # between the 3D rod's and the beam's prestress coefficients not yet explained, so
-    # it is bounded at 2.5 % rather than hidden
+    # Measured (benchmarks/prestress_rod_vs_beam.py): through O +0.43 %, +0.41 %; through
+    # A +0.08 %, +1.76 %.  Both unit states, the rotation about O and the uniform axial
+    # acceleration, lie 0.40-0.49 % above the beam for both modes: the rigid joint
+    # sections O and A cannot contract laterally under the axial prestress, and the
+    # lateral stresses σ_yy, σ_zz within 2-3 radii of them act on the sections'
+    # rotation ∂_y u_x = −v' in K_G (the whole difference: with the uniaxial N/A on the
+    # same mesh and modes the 3D values are the beam's to 0.09 %; with averaging joints
+    # to 0.1 %, test below).  Through A the coefficient is the difference of the two
+    # states (mode 2: 9.40 − 0.3048 × 32.8 = −0.61), which amplifies their common 0.4 %
+    # about sixteen-fold into the 1.8 % of mode 2; hence 2.5 % for mode 2, 1 % for mode 1.
     for a, b, tol in zip(ratio3, ratio1, (1e-2, 2.5e-2), strict=True):
         assert abs(a - b) / abs(b) < tol, (ratio3, ratio1)
+
+
+@pytest.fixture(scope="module")
+def extended_averaging():
+    """The extended rod of ``extended`` with averaging (not rigid) joint sections."""
+    return _body("extended_rod3d.toml", {"reduction.modes": 24,
+                                         "reduction.fixed_interface_modes": 40,
+                                         "output.prestress": True,
+                                         "interfaces.O.coupling": "averaging",
+                                         "interfaces.A.coupling": "averaging"})
+
+
+@pytest.mark.slow
+def test_prestress_states_match_the_beam_without_rigid_joint_sections(extended,
+                                                                      extended_averaging):
+    """The unit states of the rotation about O (N = ρA(L² − x²)/2) and of the uniform
+    axial acceleration (N = ρA(L − x)), Rayleigh coefficients of the first two in-plane
+    modes: with averaging joint sections within 0.2 % of the 1D beam, with rigid ones
+    more than 0.3 % above it (the lateral restraint of the rigid sections, comment of
+    the test above).  0.2 %: the beam omits shear, rotary inertia and section
+    distortion, of order (r k)² = 7e-4 (mode 1) and 1.6e-3 (mode 2) for the modes'
+    wavenumbers k = (ρAω²/EI)^¼ and r = 3.175 mm; measured at most 0.1 %."""
+    beam = beam_body("extended", "normal-modes", modes=6)
+    for key in ("rotation_xx", "acceleration_x"):
+        ref = [beam.geometric_stiffness[key][j, j] / beam.mass[j, j] for j in range(2)]
+        for body, inside in ((extended_averaging, True), (extended, False)):
+            got = [(c @ body.geometric_stiffness[key] @ c) / (c @ body.mass @ c)
+                   for c in _in_plane(body, 2)]
+            rel = [a / b - 1 for a, b in zip(got, ref, strict=True)]
+            if inside:
+                assert max(abs(d) for d in rel) < 2e-3, (key, rel)
+            else:
+                assert min(rel) > 3e-3, (key, rel)
