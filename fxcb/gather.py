@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fxcb.durability.stress import components
+from fxcb.durability.stress import compliance, components, strain_components
 from fxcb.modelio import SCHEMA_VERSION, UNITS, FlexibleBody
 from fxcb.modelio.prestress import with_signs
 from fxcb.spec import to_dict
@@ -97,6 +97,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
                               dtype=np.int64).reshape(cells_local.shape)
     full = cm.full_modes
     stress = cm.stress_shapes
+    groups = facet_group_nodes(cm)                      # collective
     parts = comm.gather((owned_global, xyz, full, cells_global, stress), root=0)
     if comm.rank != 0:
         return None
@@ -110,6 +111,11 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     order = np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim))))
     xyz_all, basis_all = xyz_all[order], basis_all[order]
     stress_all = np.vstack([p[4] for p in parts])[order] if stress is not None else None
+    material = cm.spec.meshed[1]
+    # ε_j = C⁻¹ σ_j node by node: the L2 projection of the element strains, as the
+    # projection is the same for every component and C is constant (one material).
+    strain_all = compliance(stress_all, material.youngs_modulus, material.poissons_ratio) \
+        if stress_all is not None else None
     position = np.empty(glob.max() + 1 if glob.size else 0, dtype=np.int64)
     position[glob[order]] = np.arange(order.size)
     cells = position[np.vstack([p[3] for p in parts])][:, _XDMF_ORDER[(tdim, dofs_per_cell)]]
@@ -171,7 +177,27 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
         stress_shapes=stress_all * sign if stress_all is not None else None,
         stress_components=components(gdim) if stress_all is not None else (),
         static_completeness=cm.completeness,
+        strain_shapes=strain_all * sign if strain_all is not None else None,
+        strain_components=strain_components(gdim) if strain_all is not None else (),
+        material={"youngs_modulus": float(material.youngs_modulus),
+                  "poissons_ratio": float(material.poissons_ratio)}
+        if strain_all is not None else {},
+        surface_groups={name: np.unique(position[nodes]) for name, nodes in groups.items()},
     )
+
+
+def facet_group_nodes(cm: ComponentModel) -> dict[str, np.ndarray]:
+    """Every facet physical group of the mesh (dimension gdim − 1: surfaces in 3D,
+    curves in 2D, the builders' cut sections included) → the global node (block)
+    indices of the displacement space on its facets, the same on every process
+    (collective).
+    """
+    from fxcb.assemble.surfaces import surface_nodes
+
+    md = cm.mesh_data
+    fdim = cm.gdim - 1
+    return {name: surface_nodes(cm.space, md.facet_tags, tag)[0]
+            for name, (dim, tag) in sorted(md.groups.items()) if dim == fdim}
 
 
 def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:

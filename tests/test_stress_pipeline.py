@@ -9,7 +9,16 @@ stress Σ q_j σ_j of the reduced static solution q = (ΨᵀK̂Ψ)⁻¹Ψᵀf mu
 The Galerkin property (C̄ ≤ C) holds for any basis; with residual vectors C̄ = C to
 1e-9 (round-off of the projections).  tests/data/model_v1.h5 was written by the
 version-1 writer (fxcb before stress shapes) from extended_rod2d at mesh.size = 6e-3,
-4 modes: it must still load.
+4 modes; tests/data/model_v2.h5 by the version-2 writer (stress shapes, no strain
+shapes or surface groups) from the same spec with output.stress = true and
+reduction.residual_vectors = false: both must still load.
+
+Strain shapes: the reference of ε = C⁻¹σ is the inverse of the isotropic stiffness
+(σ = λ tr ε I + 2 μ ε, a 6 × 6 matrix inverted numerically, plane stress as
+σ_zz = σ_xz = σ_yz = 0), to round-off; the direct FE strain of a static case is an
+independent DOLFINx L2 projection of ε(u) (and of the plane-stress
+ε_zz = −ν/(1−ν)(ε_xx + ε_yy)), to 1e-8 as for the stress.  Surface groups: the nodes
+on a straight edge of the rod (x = 0, x = L, the cut x = 2L/3), from the geometry.
 """
 from __future__ import annotations
 
@@ -107,7 +116,7 @@ def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
 
 def test_stored_stress_shapes_follow_the_node_order_and_signs(with_rv, tmp_path):
     body = to_body(with_rv)
-    assert body.schema_version == 2
+    assert body.schema_version == modelio.SCHEMA_VERSION == 3
     assert body.stress_components == ("xx", "yy", "xy")
     n = body.node_coordinates.shape[0]
     assert body.stress_shapes.shape == (n, 3, with_rv.reduced.size)
@@ -145,11 +154,144 @@ def test_xdmf_holds_a_tensor_and_von_mises_per_mode(with_rv, tmp_path):
     r = with_rv.reduced.size
     assert text.count('Name="stress" AttributeType="Tensor"') == r
     assert text.count('Name="von_mises"') == r
+    assert text.count('Name="strain" AttributeType="Tensor"') == r
     with h5py.File(xdmf.with_suffix(".h5")) as fh:
         t = fh["stress_000"][()]
         assert t.shape == (body.node_coordinates.shape[0], 9)
         np.testing.assert_array_equal(t[:, 1], t[:, 3])          # symmetric
         np.testing.assert_array_equal(t[:, 1], body.stress_shapes[:, 2, 0])
+        e = fh[f"strain_{r - 1:03d}"][()]                       # row-major 3 × 3
+        for k, c in enumerate((0, 4, 8, 1)):                     # xx, yy, zz, xy
+            np.testing.assert_array_equal(e[:, c], body.strain_shapes[:, k, r - 1])
+        np.testing.assert_array_equal(e[:, 1], e[:, 3])
+        assert not np.any(e[:, [2, 5, 6, 7]])                    # plane: no xz, yz
+
+
+def _hooke_inverse(e_mod, nu):
+    """The isotropic compliance as the numerical inverse of the stiffness, tensor-
+    component Voigt order xx, yy, zz, yz, xz, xy (σ_ij = 2 μ ε_ij off the diagonal)."""
+    lam, mu = e_mod * nu / ((1 + nu) * (1 - 2 * nu)), e_mod / (2 * (1 + nu))
+    c = 2 * mu * np.eye(6)
+    c[:3, :3] += lam
+    return np.linalg.inv(c)
+
+
+def _material():
+    m = tomllib.loads((EXAMPLES / "extended_rod2d.toml").read_text())["material"]
+    return m["youngs_modulus"], m["poissons_ratio"]
+
+
+def _stored_index_and_sign(cm, body):
+    """Stored node of each owned node (by coordinates) and the stored modes' signs."""
+    from scipy.spatial import cKDTree
+
+    xyz = cm.space.tabulate_dof_coordinates()[:cm.space.dofmap.index_map.size_local, :2]
+    dist, idx = cKDTree(body.node_coordinates).query(xyz)
+    assert dist.max() <= 1e-9 * np.ptp(xyz, axis=0).max()
+    r = cm.reduced.size
+    sign = np.sign(np.einsum("ijk,ijk->k", body.node_basis[idx],
+                             cm.full_modes.reshape(-1, 2, r)))
+    assert np.all(sign != 0)
+    return idx, sign
+
+
+def test_stored_strain_is_the_isotropic_compliance_of_the_stored_stress(with_rv, tmp_path):
+    body = modelio.load(modelio.write(to_body(with_rv), tmp_path / "m.h5"))
+    assert body.strain_components == ("xx", "yy", "zz", "xy")
+    e_mod, nu = _material()
+    assert body.material == {"youngs_modulus": e_mod, "poissons_ratio": nu}
+    n, r = body.node_coordinates.shape[0], with_rv.reduced.size
+    assert body.strain_shapes.shape == (n, 4, r)
+    s = body.stress_shapes                                  # (n, [xx, yy, xy], r)
+    full = np.zeros((n, 6, r))
+    full[:, [0, 1, 5]] = s                                  # plane stress: zz = yz = xz = 0
+    ref = np.einsum("ab,nbr->nar", _hooke_inverse(e_mod, nu), full)[:, [0, 1, 2, 5]]
+    scale = np.abs(ref).max()
+    # round-off: ~1e-16 relative for a closed form against a 6 × 6 inverse
+    assert np.abs(body.strain_shapes - ref).max() <= 1e-12 * scale
+    q = np.linspace(0.5, -1.5, r)
+    np.testing.assert_allclose(body.strain(q), np.einsum("ncr,r->nc", ref, q),
+                               rtol=0, atol=1e-12 * scale * np.abs(q).sum())
+    with h5py.File(tmp_path / "m.h5") as fh:
+        ds = fh["strain/shapes"]
+        assert ds.attrs["unit"] == "1 per unit generalized coordinate"
+        assert ds.attrs["components"] == "xx,yy,zz,xy"
+        assert "gamma_xy / 2" in ds.attrs["layout"]
+        assert ds.attrs["youngs_modulus_unit"] == "Pa"
+
+
+def test_stored_strain_of_a_static_case_equals_the_direct_fe_strain(with_rv):
+    import ufl
+    from dolfinx import fem
+    from dolfinx.fem.petsc import LinearProblem
+
+    from fxcb.la_petsc import matmul
+
+    body = to_body(with_rv)
+    idx, sign = _stored_index_and_sign(with_rv, body)
+    f, x, labels, k = _static(with_rv)
+    j = labels.index("point 2.uy")                  # free-end transverse point load
+    psi = with_rv.reduced.transform
+    q = np.linalg.solve(psi.T @ (k @ psi), psi.T @ f[:, j])
+    u = matmul(with_rv.coupled.t_mat, x[:, [j]])[:, 0]
+    space = with_rv.space
+    n_own = space.dofmap.index_map.size_local
+    uh = fem.Function(space)
+    uh.x.array[:n_own * 2] = u
+    uh.x.scatter_forward()
+    e_mod, nu = _material()
+    eps = ufl.sym(ufl.grad(uh))
+    field = ufl.as_vector([eps[0, 0], eps[1, 1], -nu / (1 - nu) * (eps[0, 0] + eps[1, 1]),
+                           eps[0, 1]])
+    qs = fem.VectorFunctionSpace(space.mesh, ("Lagrange", 2), dim=4)
+    p, w = ufl.TrialFunction(qs), ufl.TestFunction(qs)
+    sol = LinearProblem(ufl.inner(p, w) * ufl.dx, ufl.inner(field, w) * ufl.dx,
+                        petsc_options={"ksp_type": "preonly", "pc_type": "lu",
+                                       "pc_factor_mat_solver_type": "mumps"}).solve()
+    direct = sol.x.array[:n_own * 4].reshape(n_own, 4)
+    modal = body.strain(q * sign)[idx]
+    assert np.abs(direct[:, 1]).max() > 0.1 * np.abs(direct).max()   # not a trivial field
+    assert np.abs(modal - direct).max() <= 1e-8 * np.abs(direct).max()
+
+
+def test_surface_groups_hold_the_nodes_of_each_edge(with_rv, tmp_path):
+    body = modelio.load(modelio.write(to_body(with_rv), tmp_path / "m.h5"))
+    x = body.node_coordinates[:, 0]
+    length = 0.4572                                # geometry.length of extended_rod2d
+    for name, x0 in (("end_x0", 0.0), ("x=0", 0.0), ("end_xL", length),
+                     ("x=0.3048", 0.3048)):
+        expected = np.flatnonzero(np.abs(x - x0) < 1e-9 * length)
+        assert expected.size >= 3                  # P2: corners and a mid-side node
+        np.testing.assert_array_equal(body.group_nodes(name), expected)
+    with pytest.raises(KeyError, match="no surface group 'shank'.*end_x0"):
+        body.group_nodes("shank")
+
+
+def test_model_is_usable_without_dolfinx(with_rv, tmp_path):
+    path = modelio.write(to_body(with_rv), tmp_path / "m.h5")
+    code = ("import sys; sys.modules['dolfinx'] = None; sys.modules['petsc4py'] = None\n"
+            "import numpy as np\nfrom fxcb import modelio\n"
+            f"b = modelio.load({str(path)!r})\n"
+            "q = np.ones(b.stiffness.shape[0])\n"
+            "print(b.stress(q).shape, b.strain(q).shape, b.group_nodes('end_xL').size)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    n = to_body(with_rv).node_coordinates.shape[0]
+    assert run.stdout.split() == [f"({n},", "3)", f"({n},", "4)", "5"]
+
+
+def test_version_2_files_still_load():
+    body = modelio.load(ROOT / "tests" / "data" / "model_v2.h5")
+    assert body.schema_version == 2
+    assert body.stress_shapes is not None and body.stress_components == ("xx", "yy", "xy")
+    assert body.strain_shapes is None and body.surface_groups == {}
+    q = np.zeros(body.stiffness.shape[0])
+    assert body.stress(q).shape == (body.node_coordinates.shape[0], 3)
+    with pytest.raises(ValueError, match="no strain shapes"):
+        body.strain(q)
+    with pytest.raises(KeyError, match="schema version < 3"):
+        body.group_nodes("end_x0")
 
 
 def test_version_1_files_still_load():
@@ -236,3 +378,9 @@ def test_stress_shapes_and_completeness_under_mpirun_match_serial(tmp_path):
     scale = np.abs(a.stress_shapes).max(axis=(0, 1))
     np.testing.assert_allclose(b.stress_shapes / scale, a.stress_shapes / scale, rtol=0,
                                atol=1e-6)
+    scale = np.abs(a.strain_shapes).max(axis=(0, 1))
+    np.testing.assert_allclose(b.strain_shapes / scale, a.strain_shapes / scale, rtol=0,
+                               atol=1e-6)
+    assert a.surface_groups.keys() == b.surface_groups.keys() and a.surface_groups
+    for name, nodes in a.surface_groups.items():          # partition-independent order
+        np.testing.assert_array_equal(b.surface_groups[name], nodes)

@@ -22,8 +22,10 @@ compiled or assembled per vector, and the recovery is linear: the stress of Σ_j
 is Σ_j q_j σ_j to round-off.
 
 Components (Voigt order, :data:`fxcb.durability.stress.VOIGT_3D` / ``VOIGT_2D``):
-3D xx, yy, zz, yz, xz, xy; 2D plane stress xx, yy, xy (σ_zz = 0; the strain ε_zz =
-−ν/(1−ν)(ε_xx + ε_yy) is not stored).  Strains are tensor components (ε_xy = γ_xy/2).
+3D xx, yy, zz, yz, xz, xy; 2D plane stress xx, yy, xy (σ_zz = 0).  Strains
+(:data:`fxcb.durability.stress.STRAIN_3D` / ``STRAIN_2D``) are tensor components
+(ε_xy = γ_xy/2); in 2D they are xx, yy, zz, xy, with the out-of-plane
+ε_zz = −ν/(1−ν)(ε_xx + ε_yy) of plane stress.
 Units: stress in the unit of E (Pa for SI), strain dimensionless, per unit of the
 vector's amplitude.  The plane-stress thickness does not enter (σ is per unit volume;
 t cancels in the projection).  Von Mises (:func:`fxcb.durability.stress.von_mises`) is a
@@ -45,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from fxcb.assemble.elasticity import Material
-from fxcb.durability.stress import components
+from fxcb.durability.stress import compliance, components, strain_components
 from fxcb.la_petsc import destroy, factor_solve, factorize, matmul
 
 
@@ -54,9 +56,10 @@ class StressShapes:
     """Recovered nodal stress (and strain) of r displacement vectors.
 
     Attributes:
-        components: Voigt component names (6 in 3D, 3 in 2D).
+        components: Voigt component names of the stress (6 in 3D, 3 in 2D).
         stress: (n_own, n_v, r) σ at the owned nodes [unit of E].
-        strain: (n_own, n_v, r) ε (tensor components) [-], or None if not asked.
+        strain: (n_own, n_e, r) ε (tensor components, order ``strain_components``:
+            6 in 3D, 4 in 2D) [-], or None if not asked.
         coordinates: (n_own, gdim) the owned nodes [length].
         degree: Lagrange degree of the projection space (that of V).
         method: "l2-projection".
@@ -68,6 +71,11 @@ class StressShapes:
     coordinates: np.ndarray
     degree: int
     method: str = "l2-projection"
+
+    @property
+    def strain_components(self) -> tuple[str, ...]:
+        """Component names of ``strain`` (3D as ``components``; 2D xx, yy, zz, xy)."""
+        return strain_components(3 if len(self.components) == 6 else 2)
 
     def von_mises(self) -> np.ndarray:
         """(n_own, r) von Mises stress of each vector on its own (viewing only: not
@@ -83,22 +91,6 @@ def _voigt(t: Any, gdim: int) -> list[Any]:
     if gdim == 3:
         return [t[0, 0], t[1, 1], t[2, 2], t[1, 2], t[0, 2], t[0, 1]]
     return [t[0, 0], t[1, 1], t[0, 1]]
-
-
-def _compliance(s: np.ndarray, material: Material, gdim: int) -> np.ndarray:
-    """ε = C⁻¹ σ per node (Voigt axis 1; tensor shear components ε_ij = σ_ij / 2μ)."""
-    e, nu = material.youngs_modulus, material.poissons_ratio
-    out = np.empty_like(s)
-    if gdim == 3:
-        tr = s[:, 0] + s[:, 1] + s[:, 2]
-        for k in range(3):
-            out[:, k] = ((1 + nu) * s[:, k] - nu * tr) / e
-        out[:, 3:] = s[:, 3:] * (1 + nu) / e
-    else:                                          # plane stress, σ_zz = 0
-        out[:, 0] = (s[:, 0] - nu * s[:, 1]) / e
-        out[:, 1] = (s[:, 1] - nu * s[:, 0]) / e
-        out[:, 2] = s[:, 2] * (1 + nu) / e
-    return out
 
 
 class StressRecovery:
@@ -174,7 +166,9 @@ class StressRecovery:
         nf, nv = self.n_fields, len(self.components)
         if r == 0:
             empty = np.zeros((self.n_own, nv, r))
-            return StressShapes(self.components, empty, empty.copy() if self.with_strain else None,
+            ne = len(strain_components(self.gdim))
+            return StressShapes(self.components, empty,
+                                np.zeros((self.n_own, ne, r)) if self.with_strain else None,
                                 self.coordinates, self.degree)
         local = matmul(self._b, u)                            # (n_own · nf, r)
         # Node rows, (field, vector) columns: one blocked solve with M_S.
@@ -182,7 +176,8 @@ class StressRecovery:
         sol = factor_solve(self._ksp, cols).reshape(self.n_own, nf, r)
         return StressShapes(
             components=self.components, stress=sol,
-            strain=_compliance(sol, self.material, self.gdim) if self.with_strain else None,
+            strain=compliance(sol, self.material.youngs_modulus, self.material.poissons_ratio)
+            if self.with_strain else None,
             coordinates=self.coordinates, degree=self.degree)
 
     def destroy(self) -> None:

@@ -20,6 +20,11 @@ import numpy as np
 VOIGT_3D: tuple[str, ...] = ("xx", "yy", "zz", "yz", "xz", "xy")
 VOIGT_2D: tuple[str, ...] = ("xx", "yy", "xy")
 
+#: Strain components (tensor components, ε_ij = γ_ij / 2).  3D as the stress; 2D plane
+#: stress adds the out-of-plane ε_zz = −ν/(1−ν)(ε_xx + ε_yy), which is not zero.
+STRAIN_3D: tuple[str, ...] = VOIGT_3D
+STRAIN_2D: tuple[str, ...] = ("xx", "yy", "zz", "xy")
+
 #: Scalar stresses for cycle counting (see :func:`scalar_stress`).
 QUANTITIES: tuple[str, ...] = ("abs-max-principal", "signed-von-mises", "von-mises",
                                "max-principal", "min-principal", *(f"s{c}" for c in VOIGT_3D))
@@ -40,6 +45,60 @@ def components(gdim: int) -> tuple[str, ...]:
     if gdim == 2:
         return VOIGT_2D
     raise ValueError(f"gdim must be 2 or 3, got {gdim!r}")
+
+
+def strain_components(gdim: int) -> tuple[str, ...]:
+    """The strain component names of a ``gdim``-dimensional body (:data:`STRAIN_3D`,
+    :data:`STRAIN_2D`).
+    """
+    if gdim == 3:
+        return STRAIN_3D
+    if gdim == 2:
+        return STRAIN_2D
+    raise ValueError(f"gdim must be 2 or 3, got {gdim!r}")
+
+
+def compliance(stress: np.ndarray, youngs_modulus: float, poissons_ratio: float,
+               axis: int = 1) -> np.ndarray:
+    """Strain of Voigt stresses by the isotropic compliance, ε = C⁻¹ σ.
+
+    3D (6 components on ``axis``, order :data:`VOIGT_3D`):
+
+        ε_ii = ((1 + ν) σ_ii − ν tr σ) / E,      ε_ij = (1 + ν) σ_ij / E  (i ≠ j);
+
+    2D plane stress (3 components xx, yy, xy → 4 components :data:`STRAIN_2D`):
+
+        ε_xx = (σ_xx − ν σ_yy) / E,  ε_yy = (σ_yy − ν σ_xx) / E,
+        ε_zz = −ν (σ_xx + σ_yy) / E,  ε_xy = (1 + ν) σ_xy / E.
+
+    Linear, so it maps stress shapes σ_j to strain shapes ε_j, and nodal values of an
+    L2-projected stress to those of the projected strain (one homogeneous material:
+    the projection acts on every component alike).
+
+    Args:
+        stress: Voigt stresses, components on ``axis`` [unit of E].
+        youngs_modulus: E [stress].
+        poissons_ratio: ν [-].
+        axis: the component axis.
+
+    Returns:
+        Strains (tensor components, dimensionless), components on ``axis``.
+    """
+    s = np.moveaxis(np.asarray(stress, float), axis, -1)
+    e, nu = float(youngs_modulus), float(poissons_ratio)
+    gdim = _gdim_of(s.shape[-1])
+    out = np.empty(s.shape[:-1] + (len(strain_components(gdim)),))
+    if gdim == 3:
+        tr = s[..., 0] + s[..., 1] + s[..., 2]
+        for k in range(3):
+            out[..., k] = ((1 + nu) * s[..., k] - nu * tr) / e
+        out[..., 3:] = s[..., 3:] * ((1 + nu) / e)
+    else:
+        out[..., 0] = (s[..., 0] - nu * s[..., 1]) / e
+        out[..., 1] = (s[..., 1] - nu * s[..., 0]) / e
+        out[..., 2] = -nu * (s[..., 0] + s[..., 1]) / e
+        out[..., 3] = s[..., 2] * ((1 + nu) / e)
+    return np.moveaxis(out, -1, axis)
 
 
 def _gdim_of(nv: int) -> int:

@@ -14,9 +14,10 @@ from fxcb.vocabulary import UNITS
 __all__ = ["READABLE_VERSIONS", "SCHEMA_VERSION", "UNITS", "Completeness", "FlexibleBody"]
 
 #: Version written.  2 adds the optional stress shapes and the static completeness;
-#: version-1 files (without them) still load.
-SCHEMA_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+#: 3 the optional strain shapes and the node sets of the mesh's surface groups.
+#: Files of versions 1 and 2 (without them) still load.
+SCHEMA_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,19 @@ class FlexibleBody:
             xy; 2D plane stress xx, yy, xy), () without stress shapes.
         static_completeness: reduced against full static compliance at the interface
             DOFs and output points (None in version-1 files and mean-axis models).
+        strain_shapes: optional (N, n_e, r) strain of each generalized coordinate at the
+            nodes of ``node_coordinates``, tensor components ``strain_components``
+            (ε_xy = γ_xy / 2) [1 per unit coordinate]; ε_j = C⁻¹ σ_j of the stored
+            stress shapes (:func:`fxcb.durability.stress.compliance`), None without
+            stress shapes and in files before version 3.
+        strain_components: 3D xx, yy, zz, yz, xz, xy; 2D plane stress xx, yy, zz, xy
+            (ε_zz = −ν/(1−ν)(ε_xx + ε_yy)); () without strain shapes.
+        surface_groups: optional (empty in files before version 3): the mesh's facet
+            physical groups (surfaces in 3D, curves in 2D, cut sections included),
+            name → (n_g,) sorted indices into ``node_coordinates`` of the nodes on
+            their facets.
+        material: with strain shapes, the isotropic material they were formed with,
+            {'youngs_modulus': E [stress unit], 'poissons_ratio': ν}; else empty.
     """
 
     schema_version: int
@@ -106,6 +120,10 @@ class FlexibleBody:
     stress_shapes: np.ndarray | None = None
     stress_components: tuple[str, ...] = ()
     static_completeness: Completeness | None = None
+    strain_shapes: np.ndarray | None = None
+    strain_components: tuple[str, ...] = ()
+    surface_groups: dict[str, np.ndarray] = field(default_factory=dict)
+    material: dict[str, float] = field(default_factory=dict)
 
     @property
     def stress_unit(self) -> str:
@@ -133,6 +151,39 @@ class FlexibleBody:
                              "output.stress = true)")
         shapes = self.stress_shapes if nodes is None else self.stress_shapes[np.asarray(nodes)]
         return combine(shapes, q)
+
+    def strain(self, q: np.ndarray, nodes: np.ndarray | None = None) -> np.ndarray:
+        """ε = Σ_j q_j ε_j at the nodes (linear in q; no DOLFINx needed).
+
+        Args:
+            q: (r,) one state or (n_steps, r) a history of the generalized coordinates.
+            nodes: optional node indices (rows of ``node_coordinates``); default all.
+
+        Returns:
+            (N, n_e) or (n_steps, N, n_e) strains, tensor components in the order
+            ``strain_components`` [-].
+
+        Raises:
+            ValueError: the model holds no strain shapes, or q has the wrong length.
+        """
+        from fxcb.durability.stress import combine
+
+        if self.strain_shapes is None:
+            raise ValueError(f"{self.name}: the model holds no strain shapes (reduce it with "
+                             "output.stress = true; files before schema version 3 have none)")
+        shapes = self.strain_shapes if nodes is None else self.strain_shapes[np.asarray(nodes)]
+        return combine(shapes, q)
+
+    def group_nodes(self, name: str) -> np.ndarray:
+        """Indices into ``node_coordinates`` of the nodes of surface group ``name``.
+
+        Raises:
+            KeyError: no such group (the message lists those stored).
+        """
+        if name not in self.surface_groups:
+            have = ", ".join(sorted(self.surface_groups)) or "none (schema version < 3)"
+            raise KeyError(f"no surface group {name!r} in {self.name} (stored: {have})")
+        return self.surface_groups[name]
 
     def equals(self, other: FlexibleBody) -> bool:
         """Exact equality of every field (arrays elementwise)."""

@@ -1,7 +1,8 @@
 """The versioned HDF5 reduced-model file (h5py; readable without pickle).
 
-Layout (``schema_version`` = 2; version 1 is the same without ``/stress`` and
-``/static_completeness``, and still loads)::
+Layout (``schema_version`` = 3; version 2 is the same without ``/strain`` and
+``/surface_groups``, version 1 also without ``/stress`` and ``/static_completeness``;
+both still load)::
 
     /                       attrs: schema_version, name, method, gdim, units (JSON)
     /reduced/stiffness      (r, r)     /reduced/mass (r, r)
@@ -31,6 +32,15 @@ other document.
                             layout, recovery; σ(q) = Σ_j q_j shapes[:, :, j]
     /static_completeness/   labels (p,), full (p,), reduced (p,), before (p,)
                             compliances, point_nodes; attrs residual_vectors, unit
+    /strain/shapes          (N, n_e, r) optional [gzip] (version 3): ε_j at the same
+                            nodes, tensor components (3D xx, yy, zz, yz, xz, xy; 2D
+                            xx, yy, zz, xy), attrs unit "1 per unit generalized
+                            coordinate", components, layout, recovery,
+                            youngs_modulus, poissons_ratio; ε(q) = Σ_j q_j shapes[:, :, j]
+    /surface_groups/        (version 3, optional) names (g,), offsets (g + 1,),
+                            nodes (Σ n_g,): group k's nodes are
+                            nodes[offsets[k]:offsets[k + 1]], indices into
+                            /modes/node_coordinates (a flat layout: any group name)
 """
 from __future__ import annotations
 
@@ -88,6 +98,18 @@ def check_consistent(body: FlexibleBody) -> None:
     if len(body.coordinate_labels) != r:
         raise NumericalFailure(f"write: {body.name}: {len(body.coordinate_labels)} coordinate "
                                f"labels for {r} coordinates")
+    n_nodes = int(np.shape(body.node_coordinates)[0])
+    for key, arr3 in (("stress/shapes", body.stress_shapes),
+                      ("strain/shapes", body.strain_shapes)):
+        if arr3 is not None and (np.ndim(arr3) != 3 or np.shape(arr3)[0] != n_nodes
+                                 or np.shape(arr3)[2] != r):
+            raise NumericalFailure(f"write: {body.name}: {key} has shape {np.shape(arr3)}, "
+                                   f"not ({n_nodes}, components, {r})")
+    for key, nodes in body.surface_groups.items():
+        a = np.asarray(nodes)
+        if a.ndim != 1 or (a.size and (a.min() < 0 or a.max() >= n_nodes)):
+            raise NumericalFailure(f"write: {body.name}: surface group {key!r} indexes nodes "
+                                   f"outside 0 … {n_nodes - 1}")
     for key, arr in (("reduced/stiffness", body.stiffness), ("reduced/mass", body.mass),
                      ("reduced/frequencies_hz", body.frequencies_hz),
                      ("interfaces/basis", body.interface_basis),
@@ -301,6 +323,8 @@ def dataset_units(body: FlexibleBody) -> dict[str, str]:
                                        f"rad/({force}·{length}) (rotations)"
            for k in ("full", "reduced", "before")},
         "static_completeness/point_nodes": length,
+        "surface_groups/names": "none", "surface_groups/offsets": "none",
+        "surface_groups/nodes": "none",
         **{f"geometric_stiffness/{k}":
            f"{force}/{length} · {phi}^2 per (rad/s)^2" if k.startswith("rotation")
            else f"{force}/{length} · {phi}^2 per {length}/s^2"
@@ -342,7 +366,9 @@ def _annotate(f: Any, body: FlexibleBody) -> None:
 
 
 def _write_durability(f: Any, body: FlexibleBody) -> None:
-    """The version-2 groups: stress shapes and static completeness (when present)."""
+    """The groups of versions 2 and 3: stress and strain shapes, static completeness,
+    surface groups (each when present).
+    """
     if body.stress_shapes is not None:
         g = f.create_group("stress")
         ds = g.create_dataset("shapes", data=body.stress_shapes, compression="gzip")
@@ -353,6 +379,35 @@ def _write_durability(f: Any, body: FlexibleBody) -> None:
                               "shear components), one column per generalized coordinate; "
                               "sigma(q) = sum_j q_j shapes[:, :, j]")
         ds.attrs["recovery"] = "L2 projection onto the displacement space's Lagrange nodes"
+    if body.strain_shapes is not None:
+        g = f.create_group("strain")
+        ds = g.create_dataset("shapes", data=body.strain_shapes, compression="gzip")
+        ds.attrs["unit"] = "1 per unit generalized coordinate"
+        ds.attrs["components"] = ",".join(body.strain_components)
+        ds.attrs["layout"] = ("(node, component, coordinate): nodes as /modes/node_coordinates, "
+                              "tensor components in the order of 'components' (eps_xy = "
+                              "gamma_xy / 2; in 2D plane stress zz is the out-of-plane "
+                              "-nu/(1-nu) (eps_xx + eps_yy)), one column per generalized "
+                              "coordinate; eps(q) = sum_j q_j shapes[:, :, j]")
+        ds.attrs["recovery"] = ("the isotropic compliance C^-1 applied to /stress/shapes at "
+                                "each node, equal to the L2 projection of the element strains "
+                                "(one homogeneous material)")
+        for key in ("youngs_modulus", "poissons_ratio"):
+            if key in body.material:
+                ds.attrs[key] = float(body.material[key])
+        if "youngs_modulus" in body.material:
+            ds.attrs["youngs_modulus_unit"] = body.stress_unit
+    if body.surface_groups:
+        g = f.create_group("surface_groups")
+        names = sorted(body.surface_groups)
+        sizes = [np.asarray(body.surface_groups[k]).size for k in names]
+        g["names"] = _strings(tuple(names))
+        g["offsets"] = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        g.create_dataset("nodes", compression="gzip", data=np.concatenate(
+            [np.asarray(body.surface_groups[k], dtype=np.int64) for k in names]))
+        g.attrs["definition"] = ("the mesh nodes on the facets of each facet physical group "
+                                 "(surfaces in 3D, curves in 2D, cut sections included), "
+                                 "indices into /modes/node_coordinates")
     c = body.static_completeness
     if c is not None:
         g = f.create_group("static_completeness")
@@ -375,6 +430,20 @@ def _read_durability(f: Any) -> dict[str, Any]:
         ds = f["stress/shapes"]
         out["stress_shapes"] = ds[()]
         out["stress_components"] = tuple(str(ds.attrs["components"]).split(","))
+    if "strain" in f:
+        ds = f["strain/shapes"]
+        out["strain_shapes"] = ds[()]
+        out["strain_components"] = tuple(str(ds.attrs["components"]).split(","))
+        out["material"] = {k: float(ds.attrs[k]) for k in ("youngs_modulus", "poissons_ratio")
+                           if k in ds.attrs}
+    if "surface_groups" in f:
+        g = f["surface_groups"]
+        off, nodes = g["offsets"][()], g["nodes"][()]
+        names = _read_strings(g["names"])
+        if off.shape != (len(names) + 1,) or off[0] != 0 or np.any(np.diff(off) < 0) \
+                or off[-1] != nodes.size:
+            raise KeyError("surface_groups/offsets do not match names and nodes")
+        out["surface_groups"] = {k: nodes[off[i]:off[i + 1]] for i, k in enumerate(names)}
     if "static_completeness" in f:
         g = f["static_completeness"]
         out["static_completeness"] = Completeness(

@@ -9,7 +9,10 @@ reduced pair (K̄, M̄).  With stress shapes (``output.stress``) each step also 
 ``stress``, the full symmetric 3 × 3 tensor of the mode (row-major xx, xy, xz, yx, …;
 σ_zz = σ_xz = σ_yz = 0 in 2D plane stress) [stress unit of the model], and
 ``von_mises`` of that mode alone, for viewing only (von Mises is not linear in the
-modal coordinates).  Both files (and, through :func:`write_model_and_modes`, the model
+modal coordinates).  With strain shapes (schema 3) each step also holds ``strain``, the
+full symmetric 3 × 3 strain tensor of the mode (tensor components, same row-major
+order; in 2D plane stress ε_zz is the out-of-plane strain, ε_xz = ε_yz = 0) [1].
+Both files (and, through :func:`write_model_and_modes`, the model
 file) are one set: written to temporaries, then all renamed.
 """
 from __future__ import annotations
@@ -127,6 +130,9 @@ def modes_members(body: FlexibleBody, path: str | Path
             f[f"mode_{j:03d}"] = field
             if body.stress_shapes is not None:
                 f[f"stress_{j:03d}"], f[f"von_mises_{j:03d}"] = _stress_fields(body, coeff[:, j])
+            if body.strain_shapes is not None:
+                f[f"strain_{j:03d}"] = _tensor(np.einsum("nvr,r->nv", body.strain_shapes,
+                                                         coeff[:, j]))
     h5_bytes = buf.getvalue()
     h5 = escape(h5_target.name)
     steps = []
@@ -195,26 +201,39 @@ def _stress_fields(body: FlexibleBody, coeff: np.ndarray) -> tuple[np.ndarray, n
 
     assert body.stress_shapes is not None
     s = np.einsum("nvr,r->nv", body.stress_shapes, coeff)
+    return _tensor(s), von_mises(s)
+
+
+#: Voigt position → (row, column) of the 3 × 3 tensor, by number of components:
+#: 6 (3D xx, yy, zz, yz, xz, xy), 3 (plane stress xx, yy, xy), 4 (plane-stress strain
+#: xx, yy, zz, xy).
+_PAIRS = {6: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)],
+          3: [(0, 0), (1, 1), (0, 1)],
+          4: [(0, 0), (1, 1), (2, 2), (0, 1)]}
+
+
+def _tensor(s: np.ndarray) -> np.ndarray:
+    """(N, 9) full symmetric tensors, row-major, of (N, n_c) Voigt components."""
     t = np.zeros((s.shape[0], 3, 3))
-    if s.shape[1] == 6:               # xx, yy, zz, yz, xz, xy
-        pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
-    else:                             # plane stress xx, yy, xy
-        pairs = [(0, 0), (1, 1), (0, 1)]
-    for c, (a, b) in enumerate(pairs):
+    for c, (a, b) in enumerate(_PAIRS[s.shape[1]]):
         t[:, a, b] = t[:, b, a] = s[:, c]
-    return t.reshape(-1, 9), von_mises(s)
+    return t.reshape(-1, 9)
 
 
 def _stress_xml(body: FlexibleBody, j: int, n_nodes: int, h5: str) -> str:
     if body.stress_shapes is None:
         return ""
+    strain = "" if body.strain_shapes is None else f"""
+        <Attribute Name="strain" AttributeType="Tensor" Center="Node">
+          <DataItem Dimensions="{n_nodes} 9" Format="HDF">{h5}:/strain_{j:03d}</DataItem>
+        </Attribute>"""
     return f"""
         <Attribute Name="stress" AttributeType="Tensor" Center="Node">
           <DataItem Dimensions="{n_nodes} 9" Format="HDF">{h5}:/stress_{j:03d}</DataItem>
         </Attribute>
         <Attribute Name="von_mises" AttributeType="Scalar" Center="Node">
           <DataItem Dimensions="{n_nodes}" Format="HDF">{h5}:/von_mises_{j:03d}</DataItem>
-        </Attribute>"""
+        </Attribute>{strain}"""
 
 
 def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
