@@ -70,6 +70,46 @@ def test_constant_amplitude_zero_start_residue_rules():
     assert fatigue.history_damage(y, CURVE, "MPa", residue="half") == pytest.approx(half, rel=RTOL)
 
 
+def test_join_reversals_keeps_the_valley_fatpack_drops():
+    # [0, 1, −1] then [−2, 3]: the fall 1 → −1 continues to −2 before the rise to 3, so
+    # −1 is no reversal and −2 is (by inspection).  fatpack 0.7.8's concatenate_reversals
+    # returns [0, 1, −1, 3] (the reason join_reversals exists: if this assertion fails
+    # after a fatpack upgrade, the workaround may go).
+    import fatpack
+
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [-2.0, 3.0]),
+                                  [0.0, 1.0, -2.0, 3.0])
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, -1.0, 1.0], [2.0, -3.0]),
+                                  [0.0, -1.0, 2.0, -3.0])          # the mirror case
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [0.0, -3.0]),
+                                  [0.0, 1.0, -1.0, 0.0, -3.0])     # nothing to drop
+    assert list(fatpack.concatenate_reversals(np.array([0.0, 1.0, -1.0]),
+                                              np.array([-2.0, 3.0]))) == [0.0, 1.0, -1.0, 3.0]
+
+
+def test_repeated_residue_where_fatpack_join_would_miscount():
+    # y = −1, 3, −2, 1, 0 is its own rainflow residue (no four-point cycle closes:
+    # |3 − (−2)| = 5 > |−1 − 3| = 4, |−2 − 1| = 3 > |1 − 0| = 1).  Repeated, it ends
+    # falling (1 → 0), falls on into the next block (0 → −1) and rises (−1 → 3): the
+    # join of the bug.  Hand count of the periodic history, started at its maximum:
+    # 3, −2, 1, −1, 3 (0 lies on the fall 1 → −1); the four points −2, 1, −1, 3 close
+    # (1, −1) (range 2 ≤ 3 and ≤ 4), then 3, −2, 3 closes (3, −2): per repetition one
+    # cycle of range 2, mean 0, and one of range 5, mean 0.5.  fatpack's join keeps 0
+    # and drops −1, which gives ranges 1 and 5 instead.
+    cyc = fatigue.rainflow(np.array([-1.0, 3.0, -2.0, 1.0, 0.0]), residue="repeat")
+    order = np.argsort(cyc.ranges)
+    np.testing.assert_array_equal(cyc.ranges[order], [2.0, 5.0])
+    np.testing.assert_array_equal(cyc.means[order], [0.0, 0.5])
+    np.testing.assert_array_equal(cyc.counts, [1.0, 1.0])
+    # Miner per repetition (Basquin, no correction): 1/N(1) + 1/N(2.5), exact ranges
+    d = fatigue.history_damage(np.array([-1.0, 3.0, -2.0, 1.0, 0.0]) * 100.0, CURVE, "MPa")
+    assert d == pytest.approx(1 / basquin(100.0) + 1 / basquin(250.0), rel=RTOL)
+    # ASTM half cycles of the same residue: ranges 4, 5, 3, 1, each ½
+    half = fatigue.rainflow(np.array([-1.0, 3.0, -2.0, 1.0, 0.0]), residue="half")
+    np.testing.assert_array_equal(half.ranges, [4.0, 5.0, 3.0, 1.0])
+    np.testing.assert_array_equal(half.counts, [0.5] * 4)
+
+
 @pytest.mark.parametrize("correction, s_ar", [
     # S_a = 100, S_m = 150, S_u = 600, σ'_f = 900 (MPa)
     ("none", 100.0),

@@ -7,8 +7,9 @@ fatpack's four-point rainflow algorithm (ISO 12110-2, Amzallag et al. 1994).  Th
 residue (the open reversals left after one pass) is treated by ``residue``:
 
 * ``"repeat"`` (default): the history is one repetition of a duty cycle; the residue is
-  joined to itself (the join re-filtered to exact reversals) and counted again, so every
-  cycle closes and the damage is the damage per repetition;
+  joined to itself (:func:`join_reversals`: the join re-filtered to exact reversals,
+  not fatpack's ``concatenate_reversals``) and counted again, so every cycle closes
+  and the damage is the damage per repetition;
 * ``"half"``: ASTM E1049-85: each residue range counts as half a cycle.
 
 Each cycle i of range Δσ_i and mean σ_m,i has amplitude S_a,i = Δσ_i/2; the
@@ -112,6 +113,29 @@ def reversals(y: np.ndarray) -> np.ndarray:
     return z[np.concatenate([[0], turn, [z.size - 1]])]
 
 
+def join_reversals(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The exact reversals of ``first`` followed by ``second`` (two reversal sequences).
+
+    Used instead of ``fatpack.concatenate_reversals`` (0.7.8), which keeps the wrong
+    point at the join when the two directions around it disagree: where ``first``
+    ends falling, the join falls further and ``second`` starts rising, it keeps
+    ``first[-1]`` and drops the valley ``second[0]`` (``[0, 1, -1] + [-2, 3]`` gives
+    ``[0, 1, -1, 3]``, not ``[0, 1, -2, 3]``), and it drops the valley ``first[-1]``
+    where the join rises instead (mirror cases alike).  A residue joined to itself
+    (``residue = "repeat"``) meets exactly this, and the lost range changes the cycles
+    (``tests/test_durability.py``).  Here the join is re-filtered with
+    :func:`reversals`, which only compares neighbours: O(n), and exact by construction.
+
+    Args:
+        first, second: (n₁,), (n₂,) reversal sequences [stress].
+
+    Returns:
+        (k,) the reversals of their concatenation, k ≤ n₁ + n₂.
+    """
+    return reversals(np.concatenate([np.asarray(first, float).reshape(-1),
+                                     np.asarray(second, float).reshape(-1)]))
+
+
 def _cycles_of_reversals(rev: np.ndarray, residue: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(from, to, count) of the rainflow cycles of a reversal sequence."""
     import fatpack
@@ -124,10 +148,7 @@ def _cycles_of_reversals(rev: np.ndarray, residue: str) -> tuple[np.ndarray, np.
     rest = np.asarray(rest, float).reshape(-1)
     if residue == "repeat":
         if rest.size >= 2:
-            # The join is re-filtered exactly: fatpack 0.7.8's concatenate_reversals keeps
-            # the wrong point where a falling end runs into a further fall before a rise
-            # (e.g. [0, 1, -1] + [-2, 3] gives [0, 1, -1, 3], not [0, 1, -2, 3]).
-            again, _ = fatpack.find_rainflow_cycles(reversals(np.concatenate([rest, rest])))
+            again, _ = fatpack.find_rainflow_cycles(join_reversals(rest, rest))
             again = np.asarray(again, float).reshape(-1, 2)
         else:
             again = np.zeros((0, 2))
