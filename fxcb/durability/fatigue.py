@@ -127,7 +127,8 @@ def join_reversals(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     :func:`reversals`, which only compares neighbours: O(n), and exact by construction.
 
     Args:
-        first, second: (n₁,), (n₂,) reversal sequences [stress].
+        first: (n₁,) the first reversal sequence [stress].
+        second: (n₂,) the reversal sequence that follows it [stress].
 
     Returns:
         (k,) the reversals of their concatenation, k ≤ n₁ + n₂.
