@@ -15,15 +15,30 @@ frequency.  Checks, printed with their references:
   m_p r ω² (1 + r/l) (rigid rod, the rod's own mass does not load the piston pin);
 * the rigid limit: the same rod with K̄ × 10⁴ follows the rigid piston position
   x_p = r cos θ + √(l² − r² sin² θ);
-* the axial stress at mid-shank at top dead centre (Exudyn's modal coordinates
-  through fxcb's stress shapes, σ(q) = Σ q_j σ_j) against N / A, N the axial force
-  there: the piston's inertia plus that of the rod between the small end and
-  mid-shank (rigid accelerations along the axis at TDC, where the rod's angular
-  acceleration vanishes, so there is no bending from inertia loading);
+* the axial stress σ_xx at mid-shank (Exudyn's modal coordinates through fxcb's
+  stress shapes, σ(q) = Σ q_j σ_j) at top dead centre against N / A, and over the
+  last revolution at the two fibres against N / A ∓ M c / I: N and M the axial force
+  and bending moment at the cut from the rigid-body inertia loading of the piston and
+  of the rod between the small end and the cut (rigid slider-crank kinematics at
+  constant ω, the rod's acceleration field integrated over its stored tetrahedra, the
+  piston-pin force from the moment balance of the whole rod about the crank pin); at
+  TDC the rod's angular acceleration vanishes and so does M;
 * the fatigue damage of one revolution at the hot spot (Miner, examples/durability/
   sn_steel.toml) and its growth with crank speed (a small sweep, plotted).
 
+The references are closed forms: the slider-crank's kinematics and d'Alembert forces,
+and N / A, M c / I of the rectangular shank section (w × t of the spec's geometry).
+
     .venv/bin/python examples/slider_crank_exudyn.py [--out results/slider_crank]
+    .venv/bin/python examples/slider_crank_exudyn.py --quick --out DIR
+
+The full run uses results/conrod3d_stress.h5 (running ``fxcb reduce
+examples/conrod3d_stress.toml``, mesh.size = 4 mm, if it is missing) and simulates
+0.16 s (a 0.1 s ramp, three revolutions at speed, Δt = 1e-4 s) at 2000, 3000 and
+4000 rpm plus the rigid limit.  ``--quick`` reduces the same spec at mesh.size = 8 mm
+into the output directory, ramps in 0.04 s, runs two revolutions at Δt = 2e-4 s and
+only 3000 rpm plus the rigid limit: the same checks and one damage number.  Both write
+``slider_crank.json`` (every number they print) and ``slider_crank.png``.
 """
 from __future__ import annotations
 
@@ -37,19 +52,24 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 R_CRANK, M_PISTON = 0.05, 0.4          # m, kg (issue 12 §4)
-RAMP = 0.1                             # s
+
+#: The two modes of the example: mesh size [m], time step [s], ramp and end time [s],
+#: the speeds of the damage sweep [rpm].
+FULL = {"mesh_size": 0.004, "step": 1e-4, "ramp": 0.1, "end": 0.16,
+        "rpm": (2000.0, 3000.0, 4000.0)}
+QUICK = {"mesh_size": 0.008, "step": 2e-4, "ramp": 0.04, "end": 0.085, "rpm": (3000.0,)}
 
 
-def crank_angle(t: float, omega: float) -> tuple[float, float]:
+def crank_angle(t: float, omega: float, ramp: float) -> tuple[float, float]:
     """(θ, θ̇) of the smooth start: θ̇ = ω s(t/T), s(τ) = 10τ³ − 15τ⁴ + 6τ⁵."""
-    if t >= RAMP:
-        return omega * (t - RAMP / 2), omega
-    tau = t / RAMP
-    return (omega * RAMP * (2.5 * tau**4 - 3 * tau**5 + tau**6),
+    if t >= ramp:
+        return omega * (t - ramp / 2), omega
+    tau = t / ramp
+    return (omega * ramp * (2.5 * tau**4 - 3 * tau**5 + tau**6),
             omega * (10 * tau**3 - 15 * tau**4 + 6 * tau**5))
 
 
-def simulate(cms_file: Path, meta: dict, rpm: float, t_end: float, step: float,
+def simulate(cms_file: Path, meta: dict, rpm: float, t_end: float, step: float, ramp: float,
              stiffness_factor: float = 1.0, damping_ratio: float = 0.02) -> dict:
     """One run; returns the sampled time, crank angle, piston x, small-end force and
     the modal coordinates."""
@@ -95,11 +115,11 @@ def simulate(cms_file: Path, meta: dict, rpm: float, t_end: float, step: float,
     m_pin = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ground, localPosition=pin0))
 
     def pin_offset(mbs_, t, item, offset):
-        th, _ = crank_angle(t, omega)
+        th, _ = crank_angle(t, omega, ramp)
         return [R_CRANK * (np.cos(th) - 1), R_CRANK * np.sin(th), 0, 0, 0, 0]
 
     def pin_offset_t(mbs_, t, item, offset):
-        th, w = crank_angle(t, omega)
+        th, w = crank_angle(t, omega, ramp)
         return [-R_CRANK * np.sin(th) * w, R_CRANK * np.cos(th) * w, 0, 0, 0, 0]
 
     mbs.AddObject(GenericJoint(markerNumbers=[m_pin, m_big], constrainedAxes=[1, 1, 1, 1, 1, 0],
@@ -152,44 +172,60 @@ def simulate(cms_file: Path, meta: dict, rpm: float, t_end: float, step: float,
         raise RuntimeError(f"Exudyn's dynamic solver did not converge at {rpm} rpm")
     out = {k: np.asarray(v) for k, v in samples.items()}
     out["theta"] = np.unwrap(out["theta"])
-    return out | {"omega": omega, "length": length}
+    return out | {"omega": omega, "length": length, "ramp": ramp}
 
 
 def tdc_indices(res: dict) -> np.ndarray:
     """Samples nearest each top dead centre θ = 2πk after the ramp."""
     th, t = res["theta"], res["t"]
-    ks = np.arange(int(np.ceil(th[t >= RAMP][0] / (2 * np.pi))), int(th[-1] // (2 * np.pi)) + 1)
+    ks = np.arange(int(np.ceil(th[t >= res["ramp"]][0] / (2 * np.pi))),
+                   int(th[-1] // (2 * np.pi)) + 1)
     return np.array([int(np.argmin(np.abs(th - 2 * np.pi * k))) for k in ks])
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv: list[str] | None = None) -> dict:
+    """Run the example (``--quick`` or the full run); returns the report it writes."""
+    ap = argparse.ArgumentParser(description="A flexible slider-crank in Exudyn.")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "slider_crank")
-    ap.add_argument("--step", type=float, default=1e-4)
-    ap.add_argument("--end", type=float, default=0.16, help="simulated time [s]")
-    ap.add_argument("--rpm", type=float, nargs="+", default=[2000.0, 3000.0, 4000.0])
-    args = ap.parse_args()
+    ap.add_argument("--quick", action="store_true",
+                    help="mesh.size 8 mm (reduced into --out), a 0.04 s ramp, two "
+                         "revolutions at dt = 2e-4 s, 3000 rpm only")
+    ap.add_argument("--step", type=float, help="time step [s]")
+    ap.add_argument("--end", type=float, help="simulated time [s]")
+    ap.add_argument("--rpm", type=float, nargs="+", help="speeds of the damage sweep")
+    args = ap.parse_args(argv)
+    mode = dict(QUICK if args.quick else FULL)
+    for key in ("step", "end", "rpm"):
+        if getattr(args, key) is not None:
+            mode[key] = getattr(args, key)
     args.out.mkdir(parents=True, exist_ok=True)
 
     from fxcb import modelio
     from fxcb.cli.fatigue import read_sn
     from fxcb.durability.fatigue import modal_damage
 
-    model = ROOT / "results" / "conrod3d_stress.h5"
     py = [sys.executable, "-m", "fxcb"]
-    if not model.is_file():
-        subprocess.run([*py, "reduce", str(ROOT / "examples" / "conrod3d_stress.toml")],
-                       check=True)
+    spec_file = ROOT / "examples" / "conrod3d_stress.toml"
+    if args.quick:
+        model = args.out / "conrod3d_stress.h5"
+        _reduce(spec_file, model, mode["mesh_size"])
+    else:
+        model = ROOT / "results" / "conrod3d_stress.h5"
+        if not model.is_file():
+            subprocess.run([*py, "reduce", str(spec_file)], check=True)
     subprocess.run([*py, "export", "--to", "exudyn", str(model), "--out", str(args.out)],
                    check=True, capture_output=True)
     body = modelio.load(model)
-    meta = json.loads((args.out / f"{body.name}.exudyn.json").read_text())
-    cms = args.out / f"{body.name}.exudyn.hdf5"
-    report: dict = {"model": str(model), "coordinates": int(body.stiffness.shape[0]),
+    meta = json.loads((args.out / f"{model.stem}.exudyn.json").read_text())
+    cms = args.out / f"{model.stem}.exudyn.hdf5"
+    step, end, ramp = mode["step"], mode["end"], mode["ramp"]
+    report: dict = {"model": str(model), "quick": bool(args.quick),
+                    "mesh_size_m": float(body.provenance["spec"]["mesh"]["size"]),
+                    "coordinates": int(body.stiffness.shape[0]),
                     "residual_vectors": body.static_completeness.residual_vectors}
 
     # 1. flexible rod at 3000 rpm: the pin force at TDC
-    res = simulate(cms, meta, 3000.0, args.end, args.step)
+    res = simulate(cms, meta, 3000.0, end, step, ramp)
     omega, length = res["omega"], res["length"]
     f_ref = M_PISTON * R_CRANK * omega**2 * (1 + R_CRANK / length)
     idx = tdc_indices(res)
@@ -198,80 +234,199 @@ def main() -> None:
     report["tdc_force_reference_n"] = f_ref
     report["tdc_force_rel_err"] = float(np.max(np.abs(f_tdc / f_ref - 1)))
 
-    # 2. rigid limit: K̄ × 1e4
-    rig = simulate(cms, meta, 3000.0, args.end, args.step, stiffness_factor=1e4)
-    th = rig["theta"]
-    x_rigid = R_CRANK * np.cos(th) + np.sqrt(length**2 - (R_CRANK * np.sin(th))**2)
-    late = rig["t"] >= RAMP
-    report["rigid_piston_max_err_m"] = float(np.max(np.abs(rig["x_piston"][late] - x_rigid[late])))
-    report["flexible_piston_max_dev_m"] = float(np.max(np.abs(res["x_piston"][late]
-                                                              - x_rigid[late])))
+    # 2. rigid limit: K̄ × 1e4; the piston position against the closed form
+    rig = simulate(cms, meta, 3000.0, end, step, ramp, stiffness_factor=1e4)
+    report["stroke_m"] = 2 * R_CRANK
+    report["rigid_piston_max_err_m"] = _piston_error(rig)
+    report["flexible_piston_max_dev_m"] = _piston_error(res)
 
-    # 3. mid-shank axial stress at TDC against N/A
-    xyz = body.node_coordinates                      # body frame: small end at x = 0
-    band = np.abs(xyz[:, 0] - length / 2) < 1.5e-3
-    q_tdc = res["q"][idx]
-    sxx = body.stress(q_tdc, nodes=np.flatnonzero(band))[:, :, 0].mean(axis=1)
-    width = float(np.ptp(xyz[band, 1]))
-    thick = float(np.ptp(xyz[band, 2]))
-    area = width * thick
-    a_p = -R_CRANK * omega**2 * (1 + R_CRANK / length)   # piston acceleration at TDC (x)
-    a_b = -R_CRANK * omega**2                            # crank pin
-    rho = float(body.provenance["spec"]["material"]["density"])
-    seg_m, seg_ma = _segment_inertia(body, length / 2, rho, a_p, a_b, length)
-    axial = -(M_PISTON * a_p + seg_ma)                  # tension (+) pulls the rod apart
-    # body x points from the small end to the big end; the force on the rod at the
-    # cut balances the inertia of everything beyond it (piston + segment)
-    report["mid_shank"] = {"area_m2": area, "segment_mass_kg": seg_m,
-                           "axial_force_n": axial, "sigma_ref_pa": axial / area,
-                           "sigma_xx_pa": sxx.tolist(),
-                           "rel_err": float(np.max(np.abs(sxx / (axial / area) - 1)))}
+    # 3. mid-shank σ_xx: N/A at TDC, N/A ∓ M c/I at the fibres over the last revolution
+    report["mid_shank"] = _shank_check(body, res, idx, mode["mesh_size"])
 
     # 4. damage of one revolution at the hot spot, and a speed sweep
     curve, correction, opts = read_sn(ROOT / "examples" / "durability" / "sn_steel.toml")
     sweep = []
-    for rpm in args.rpm:
-        run = res if rpm == 3000.0 else simulate(cms, meta, rpm, args.end, args.step)
+    for rpm in mode["rpm"]:
+        run = res if rpm == 3000.0 else simulate(cms, meta, rpm, end, step, ramp)
         w = rpm * 2 * np.pi / 60
         t = run["t"]
         one = (t >= t[-1] - 2 * np.pi / w)             # the last revolution
         dmg = modal_damage(body.stress_shapes, run["q"][one], curve, body.stress_unit,
                            quantity=opts.quantity, correction=correction, residue="repeat")
         i = int(np.argmax(dmg.damage))
+        node = int(dmg.nodes[i])
         sweep.append({"rpm": rpm, "damage_per_revolution": float(dmg.damage[i]),
-                      "node": int(dmg.nodes[i]), "peak_stress_pa": float(dmg.peak[i])})
+                      "node": node, "node_position_m": body.node_coordinates[node].tolist(),
+                      "peak_stress_pa": float(dmg.peak[i])})
     report["damage_sweep"] = sweep
-    report["settings"] = {"step_s": args.step, "end_s": args.end, "ramp_s": RAMP}
+    report["settings"] = {"step_s": step, "end_s": end, "ramp_s": ramp,
+                          "rpm": list(mode["rpm"])}
     (args.out / "slider_crank.json").write_text(json.dumps(report, indent=1))
-    _plot(res, rig, x_rigid, f_ref, sweep, args.out / "slider_crank.png")
+    _plot(res, rig, f_ref, report["mid_shank"], sweep, args.out / "slider_crank.png")
     print(json.dumps({k: v for k, v in report.items() if k != "mid_shank"}, indent=1))
-    print(json.dumps(report["mid_shank"], indent=1))
+    print(json.dumps({k: v for k, v in report["mid_shank"].items() if k != "history"},
+                     indent=1))
+    return report
 
 
-def _segment_inertia(body, cut: float, rho: float, a_p: float, a_b: float,
-                     length: float) -> tuple[float, float]:
-    """Mass of the rod between its small end and x = ``cut`` and Σ m a_x of it, the
-    rigid acceleration along the axis varying linearly from a_p (x = 0) to a_b (x = l);
-    volumes from the vertices of the stored tetrahedra."""
-    x = body.node_coordinates
-    tet = body.cells[:, :4]
-    p = x[tet]
+def _reduce(spec_file: Path, model: Path, mesh_size: float) -> None:
+    """The spec reduced at another mesh size into ``model`` (no XDMF)."""
+    import tomllib
+
+    from fxcb import modelio
+    from fxcb import spec as S
+    from fxcb.component import build_component, to_body
+
+    data = tomllib.loads(spec_file.read_text())
+    spec = S.parse(S.with_overrides(data, {"mesh.size": mesh_size, "output.xdmf": False,
+                                           "output.file": str(model)}))
+    modelio.write(to_body(build_component(spec)), model)
+
+
+def rigid_piston(theta: np.ndarray, length: float) -> np.ndarray:
+    """Piston position of the rigid slider-crank, x_p = r cos θ + √(l² − r² sin² θ)."""
+    return R_CRANK * np.cos(theta) + np.sqrt(length**2 - (R_CRANK * np.sin(theta))**2)
+
+
+def _piston_error(res: dict) -> float:
+    """max |x_p − x_p,rigid(θ)| after the ramp [m]."""
+    late = res["t"] >= res["ramp"]
+    return float(np.max(np.abs(res["x_piston"][late]
+                               - rigid_piston(res["theta"][late], res["length"]))))
+
+
+def rigid_kinematics(theta: np.ndarray, omega: float, length: float) -> dict:
+    """The rigid slider-crank at constant ω, per crank angle θ (n,), with the rod's
+    frame e_x from the small end S to the crank pin B, e_y = e_z × e_x:
+
+        x_S = r c + l D,  D = √(1 − λ² s²),  λ = r / l,  c, s = cos θ, sin θ,
+        ẋ_S = ω x',  ẍ_S = ω² x'',  x' = −r s − r λ s c / D,
+        x'' = −r c − r λ ((c² − s²) / D + λ² s² c² / D³),
+
+    the rod's angular velocity φ̇ = (v_B − v_S)·e_y / l and acceleration
+    φ̈ = (a_B − a_S)·e_y / l, with v_B = r ω (−s, c), a_B = −r ω² (c, s).
+
+    Returns:
+        'a_s' (n, 2) a_S in the rod's frame [m/s²], 'x_s' (n,) [m], 'phi_t' (n,)
+        [rad/s], 'phi_tt' (n,) [rad/s²], 'e_x', 'e_y' (n, 2) global.
+    """
+    r, lam = R_CRANK, R_CRANK / length
+    c, s = np.cos(theta), np.sin(theta)
+    d = np.sqrt(1 - lam**2 * s**2)
+    x_s = r * c + length * d
+    x1 = -r * s - r * lam * s * c / d
+    x2 = -r * c - r * lam * ((c**2 - s**2) / d + lam**2 * s**2 * c**2 / d**3)
+    e_x = np.column_stack([r * c - x_s, r * s]) / length
+    e_y = np.column_stack([-e_x[:, 1], e_x[:, 0]])
+    v_rel = np.column_stack([-r * omega * s - omega * x1, r * omega * c])
+    a_s = np.column_stack([omega**2 * x2, np.zeros_like(x2)])
+    a_rel = np.column_stack([-r * omega**2 * c, -r * omega**2 * s]) - a_s
+    return {"x_s": x_s, "e_x": e_x, "e_y": e_y,
+            "phi_t": np.einsum("ij,ij->i", v_rel, e_y) / length,
+            "phi_tt": np.einsum("ij,ij->i", a_rel, e_y) / length,
+            "a_s": np.column_stack([np.einsum("ij,ij->i", a_s, e_x),
+                                    np.einsum("ij,ij->i", a_s, e_y)])}
+
+
+def cut_loads(body, rho: float, theta: np.ndarray, omega: float, length: float,
+              cut: float) -> tuple[np.ndarray, np.ndarray]:
+    """Axial force N (tension +) and bending moment M (about z, on the small-end part)
+    at ξ = ``cut`` of the rod, per crank angle (d'Alembert, rigid kinematics of
+    :func:`rigid_kinematics`, rod frame, ξ from the small end):
+
+        a(ξ, η) = a_S + φ̈ (−η, ξ) − φ̇² (ξ, η),
+        G_y = Σ_rod m_i [(ξ_i − l) a_y,i − η_i a_x,i] / l     (moments about B),
+        G_x from the piston, G · x̂ = m_p ẍ_S (the slider's reaction is along ŷ),
+        N = G_x + Σ_seg m_i a_x,i,    M = Σ_seg m_i [(ξ_i − c) a_y,i − η_i a_x,i] − c G_y,
+
+    G the force of the rod on the piston, "seg" the tetrahedra with centroid ξ < c,
+    each a point mass ρ V at its centroid (exact for the forces of a linear
+    acceleration field; the moments miss each tetrahedron's own rotary inertia);
+    volumes from the stored cells' vertices.
+
+    Returns:
+        (N (n,) [N], M (n,) [N m]); the beam stress is σ_xx = N / A − M η / I_z.
+    """
+    p = body.node_coordinates[body.cells[:, :4]]
     vol = np.abs(np.einsum("ij,ij->i", p[:, 1] - p[:, 0],
                            np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]))) / 6
-    cx = p[:, :, 0].mean(axis=1)
-    sel = cx < cut
-    m = rho * vol[sel]
-    a = a_p + (a_b - a_p) * cx[sel] / length
-    return float(m.sum()), float((m * a).sum())
+    xi, eta = p[:, :, 0].mean(axis=1), p[:, :, 1].mean(axis=1)
+    m = rho * vol
+    k = rigid_kinematics(theta, omega, length)
+    ax = k["a_s"][:, :1] - k["phi_tt"][:, None] * eta - k["phi_t"][:, None] ** 2 * xi
+    ay = k["a_s"][:, 1:] + k["phi_tt"][:, None] * xi - k["phi_t"][:, None] ** 2 * eta
+    g_y = ((xi - length) * ay - eta * ax) @ m / length
+    # G · x̂ = G_x (e_x · x̂) + G_y (e_y · x̂) = m_p a_S · x̂
+    a_s_x = k["a_s"][:, 0] * k["e_x"][:, 0] + k["a_s"][:, 1] * k["e_y"][:, 0]
+    g_x = (M_PISTON * a_s_x - g_y * k["e_y"][:, 0]) / k["e_x"][:, 0]
+    seg = xi < cut
+    normal = g_x + ax[:, seg] @ m[seg]
+    moment = ((xi[seg] - cut) * ay[:, seg] - eta[seg] * ax[:, seg]) @ m[seg] - cut * g_y
+    return normal, moment
 
 
-def _plot(res, rig, x_rigid, f_ref, sweep, path):
+def _shank_check(body, res: dict, idx: np.ndarray, mesh_size: float) -> dict:
+    """σ_xx at mid-shank from the modal coordinates: the section mean against N / A at
+    TDC, each fibre's mean against N / A ∓ M c / I over the last revolution."""
+    import geometry
+
+    length, omega = res["length"], res["omega"]
+    spec = body.provenance["spec"]
+    rho = float(spec["material"]["density"])
+    par = {**geometry.CONROD_DEFAULTS, **spec["geometry"]}
+    width, thick = float(par["shank_width"]), float(par["thickness"])
+    area, inertia = width * thick, thick * width**3 / 12
+    xyz = body.node_coordinates                      # body frame: small end at x = 0
+    half = max(1.5e-3, 0.51 * mesh_size / 2)         # at least one column of P2 nodes
+    nodes = np.flatnonzero(np.abs(xyz[:, 0] - length / 2) < half)
+    cut = float(xyz[nodes, 0].mean())
+    n_tdc, m_tdc = cut_loads(body, rho, res["theta"][idx], omega, length, cut)
+    sxx_tdc = body.stress(res["q"][idx], nodes=nodes)[:, :, 0].mean(axis=1)
+    out = {"area_m2": area, "second_moment_m4": inertia, "cut_x_m": cut,
+           "section_nodes": int(nodes.size), "segment_mass_kg": _segment_mass(body, rho, cut),
+           "tdc_axial_force_n": n_tdc.tolist(), "tdc_moment_nm": m_tdc.tolist(),
+           "tdc_sigma_ref_pa": (n_tdc / area).tolist(), "tdc_sigma_xx_pa": sxx_tdc.tolist(),
+           "tdc_rel_err": float(np.max(np.abs(sxx_tdc / (n_tdc / area) - 1)))}
+    t = res["t"]
+    one = t >= t[-1] - 2 * np.pi / omega            # the last revolution
+    n_t, m_t = cut_loads(body, rho, res["theta"][one], omega, length, cut)
+    fibres = {}
+    for name, side in (("top", 1.0), ("bottom", -1.0)):
+        sel = nodes[side * xyz[nodes, 1] > 0.99 * width / 2]
+        eta = float(xyz[sel, 1].mean())
+        fe = body.stress(res["q"][one], nodes=sel)[:, :, 0].mean(axis=1)
+        fibres[name] = (sel.size, fe, n_t / area - m_t * eta / inertia)
+    scale = max(float(np.abs(ref).max()) for _, _, ref in fibres.values())
+    err = max(float(np.abs(fe - ref).max()) for _, fe, ref in fibres.values())
+    bend_fe = 0.5 * (fibres["top"][1] - fibres["bottom"][1])
+    bend_ref = 0.5 * (fibres["top"][2] - fibres["bottom"][2])
+    out |= {"fibre_nodes": [fibres["top"][0], fibres["bottom"][0]],
+            "revolution_max_sigma_ref_pa": scale,
+            "revolution_rel_err": err / scale,
+            "axial_max_ref_pa": float(np.abs(n_t / area).max()),
+            "bending_max_ref_pa": float(np.abs(bend_ref).max()),
+            "bending_max_fe_pa": float(np.abs(bend_fe).max()),
+            "history": {"theta_rad": res["theta"][one].tolist(),
+                        **{f"{k}_sigma_xx_pa": v[1].tolist() for k, v in fibres.items()},
+                        **{f"{k}_ref_pa": v[2].tolist() for k, v in fibres.items()}}}
+    return out
+
+
+def _segment_mass(body, rho: float, cut: float) -> float:
+    """Mass of the rod between its small end and ξ = ``cut`` [kg] (stored tetrahedra)."""
+    p = body.node_coordinates[body.cells[:, :4]]
+    vol = np.abs(np.einsum("ij,ij->i", p[:, 1] - p[:, 0],
+                           np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]))) / 6
+    return float(rho * vol[p[:, :, 0].mean(axis=1) < cut].sum())
+
+
+def _plot(res, rig, f_ref, shank, sweep, path):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, ax = plt.subplots(1, 4, figsize=(17, 3.8))
     t = res["t"]
     ax[0].plot(t, res["force"][:, 0], lw=0.8, label="flexible rod (Exudyn)")
     ax[0].axhline(f_ref, color="k", ls="--", lw=0.8, label="m_p r ω² (1 + r/l)")
@@ -280,16 +435,28 @@ def _plot(res, rig, x_rigid, f_ref, sweep, path):
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("piston-pin force x [N]")
     ax[0].legend(fontsize=7)
-    ax[1].plot(rig["t"], (rig["x_piston"] - x_rigid) * 1e6, lw=0.8, label="K̄ × 10⁴ (rigid limit)")
-    ax[1].plot(t, (res["x_piston"] - x_rigid) * 1e6, lw=0.8, label="flexible rod")
+    for run, label in ((rig, "K̄ × 10⁴ (rigid limit)"), (res, "flexible rod")):
+        dev = run["x_piston"] - rigid_piston(run["theta"], run["length"])
+        ax[1].plot(run["t"], dev * 1e6, lw=0.8, label=label)
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("piston x − rigid slider-crank [µm]")
     ax[1].legend(fontsize=7)
+    h = shank["history"]
+    deg = np.degrees(np.asarray(h["theta_rad"]) - 2 * np.pi * np.floor(h["theta_rad"][0]
+                                                                        / (2 * np.pi)))
+    for fibre, colour in (("top", "C0"), ("bottom", "C1")):
+        ax[2].plot(deg, np.asarray(h[f"{fibre}_sigma_xx_pa"]) / 1e6, color=colour, lw=1.0,
+                   label=f"{fibre} fibre, fxcb stress shapes")
+        ax[2].plot(deg, np.asarray(h[f"{fibre}_ref_pa"]) / 1e6, color=colour, ls="--", lw=0.8,
+                   label=f"{fibre}: N/A ∓ M c/I")
+    ax[2].set_xlabel("crank angle [deg]")
+    ax[2].set_ylabel("mid-shank σ_xx [MPa]")
+    ax[2].legend(fontsize=6)
     rpm = [s["rpm"] for s in sweep]
-    ax[2].loglog(rpm, [s["damage_per_revolution"] for s in sweep], "o-")
-    ax[2].set_xlabel("crank speed [rpm]")
-    ax[2].set_ylabel("hot-spot damage per revolution")
-    ax[2].grid(True, which="both", alpha=0.3)
+    ax[3].loglog(rpm, [s["damage_per_revolution"] for s in sweep], "o-")
+    ax[3].set_xlabel("crank speed [rpm]")
+    ax[3].set_ylabel("hot-spot damage per revolution")
+    ax[3].grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
