@@ -8,6 +8,12 @@ node nearest the point.  A step load with ζ = 0.9 has settled to the static val
 t = 0.2 s (e^(−ζ ω₁ t) ≈ e^(−100)).  Tolerance 0.5 %: P2 nodal stresses on the
 surface and the deviation of the 2D strip from the beam, far (≫ h) from the supports
 and the load (measured: +0.001 %).
+
+The maximum over a surface group is checked against an independent evaluation: the
+full stress field Σ_j p_j σ_j of the stored shapes on the nodes the geometry puts on the
+group (x = x_A for the cut "x=0.3048", x = L for "end_xL"), von Mises by its formula
+and σ₁ by numpy's eigvalsh of the 3 × 3 tensor (σ_zz = 0: plane stress), maxima by
+numpy; 1e-12 relative (the same products in another order: round-off only).
 """
 from __future__ import annotations
 
@@ -76,3 +82,65 @@ def test_stress_needs_stress_shapes_and_a_material_point(body):
         run(_scene(path, ["stress"], ["point2"]), body=bare)
     with pytest.raises(ValueError, match="output.points: 'A' is an interface node"):
         run(_scene(path, ["stress"], ["A"]), body=body)
+
+
+def _independent_maxima(body, x0, p):
+    """max over the nodes at x = x0 of σ_vM and σ₁ (eigvalsh), per step."""
+    nodes = np.flatnonzero(np.abs(body.node_coordinates[:, 0] - x0) < 1e-9 * L)
+    assert nodes.size >= 5                          # P2 nodes across the height
+    sig = np.einsum("nvr,tr->tnv", body.stress_shapes[nodes], p)     # xx, yy, xy
+    t = np.zeros(sig.shape[:2] + (3, 3))
+    t[..., 0, 0], t[..., 1, 1] = sig[..., 0], sig[..., 1]
+    t[..., 0, 1] = t[..., 1, 0] = sig[..., 2]
+    vm = np.sqrt(sig[..., 0]**2 - sig[..., 0] * sig[..., 1] + sig[..., 1]**2
+                 + 3 * sig[..., 2]**2)
+    return vm.max(axis=1), np.linalg.eigvalsh(t)[..., -1].max(axis=1)
+
+
+def test_group_maxima_equal_an_independent_evaluation(body):
+    from fxcb.scene.stress import group_maxima
+
+    body, _ = body
+    r = body.stress_shapes.shape[2]
+    p = np.random.default_rng(3).normal(size=(40, r)) * 1e-3
+    cols, vals = group_maxima(body, ("x=0.3048", "end_xL"), p)
+    assert cols == ["x=0.3048.max_von_mises", "x=0.3048.max_principal",
+                    "end_xL.max_von_mises", "end_xL.max_principal"]
+    for k, x0 in enumerate((2 * L / 3, L)):
+        vm, s1 = _independent_maxima(body, x0, p)
+        scale = np.abs(vm).max()
+        assert scale > 0
+        np.testing.assert_allclose(vals[:, 2 * k], vm, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(vals[:, 2 * k + 1], s1, rtol=0, atol=1e-12 * scale)
+    assert np.all(vals[:, 1] >= 0)                  # plane stress: σ_zz = 0 is principal
+
+
+def test_group_maxima_name_the_key_on_bad_groups(body):
+    import dataclasses
+
+    from fxcb.scene.stress import group_maxima
+
+    body, _ = body
+    p = np.zeros((2, body.stress_shapes.shape[2]))
+    with pytest.raises(ValueError, match=r"output\.groups: no surface group 'shank' in "
+                                         r"extended_rod2d \(it has end_x0, end_xL, x=0"):
+        group_maxima(body, ("shank",), p)
+    old = dataclasses.replace(body, surface_groups={})
+    with pytest.raises(ValueError, match=r"output\.groups: .*schema version 3"):
+        group_maxima(old, ("end_xL",), p)
+    bare = dataclasses.replace(body, stress_shapes=None)
+    with pytest.raises(ValueError, match=r"output\.groups: .*needs a model with stress"):
+        group_maxima(bare, ("end_xL",), p)
+
+
+@pytest.mark.parametrize("output, match", [
+    ({"quantities": ["modal"], "groups": ["end_xL"]}, r'output\.groups: .*needs "stress"'),
+    ({"quantities": ["stress"], "groups": "end_xL"}, r"output\.groups: expected a list"),
+    ({"quantities": ["stress"], "groups": ["a", "a"]}, r"output\.groups: a group is named twice"),
+])
+def test_scene_groups_key_is_checked(body, output, match):
+    from fxcb.scene.spec import SpecError
+
+    with pytest.raises(SpecError, match=match):
+        parse({"model": {"file": str(body[1])}, "time": {"end": 0.1, "step": 0.01},
+               "output": output})

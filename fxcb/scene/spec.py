@@ -59,6 +59,10 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
                                     # the mesh node nearest each point, Voigt
                                     # components and von Mises, plus the maximum von
                                     # Mises over all nodes)
+    groups = ["small_end"]   # with "stress": per step, the maximum von Mises and the
+                             # maximum principal stress σ₁ over the nodes of each
+                             # surface group of the model (<group>.max_von_mises,
+                             # <group>.max_principal) [stress unit of the model, Pa]
     every = 10               # store every n-th step
 
     [effects]                # optional overrides of the automatic choice
@@ -130,10 +134,13 @@ class Motion:
 
 @dataclass(frozen=True)
 class Output:
-    """What the scene records: output locations, quantities and the history stride."""
+    """What the scene records: output locations, quantities, the history stride and
+    the surface groups whose maximum stress is recorded (with ``stress``).
+    """
     points: tuple[str, ...] = ()
     quantities: tuple[str, ...] = ("displacement",)
     every: int = 1
+    groups: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,7 +200,7 @@ KNOWN = {
     "motion": ("kind", "joint", "axis", "rate_profile", "rate", "ramp_time", "rate_table",
                "acceleration", *PROFILE_KEYS),
     "time": ("end", "step"),
-    "output": ("points", "quantities", "every"),
+    "output": ("points", "quantities", "every", "groups"),
     "effects": (*EFFECT_SWITCHES, "integrator"),
 }
 """Every key of each scene table (suggestions for a misspelt one name any of them)."""
@@ -384,6 +391,14 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
     every = orr.integer("every", 1, minimum=1)
     if any(q in ("displacement", "velocity") for q in qs) and not pts:
         raise orr.fail("points", "displacement/velocity outputs need at least one point")
+    groups = orr.raw("groups", [])
+    if not isinstance(groups, list) or not all(isinstance(g, str) and g for g in groups):
+        raise orr.fail("groups", f"expected a list of surface-group names, got {groups!r}")
+    if len(set(groups)) != len(groups):
+        raise orr.fail("groups", "a group is named twice")
+    if groups and "stress" not in qs:
+        raise orr.fail("groups", 'the maximum stress over a group needs "stress" in '
+                                 "output.quantities")
     orr.finish(KNOWN["output"])
 
     er = top.table("effects")
@@ -401,7 +416,7 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
     top.finish(KNOWN[""])
     return Scene(name=name, model=model, loads=tuple(loads), gravity=gravity,
                  damping=Damping(ratio, rayleigh), motion=motion, end=end, step=step,
-                 output=Output(tuple(pts), tuple(qs), every),
+                 output=Output(tuple(pts), tuple(qs), every, tuple(groups)),
                  effects=Effects(tuple(switches), integrator), source=source)
 
 
