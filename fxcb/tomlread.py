@@ -11,8 +11,10 @@ from __future__ import annotations
 import datetime as _dt
 import difflib
 import math
+import re
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
+from decimal import Decimal, Overflow, localcontext
 from pathlib import Path
 from typing import Any
 
@@ -144,37 +146,60 @@ def _finite_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+_PI = Decimal("3.14159265358979323846264338327950288")
+
 #: SI units a scene value may be written in ("<number> <unit>"), by dimension:
-#: unit → factor to the SI unit (s, rad/s, Hz, N, N m, m/s², m).
-SI_UNITS: dict[str, dict[str, float]] = {
-    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0},
-    "rate": {"rad/s": 1.0, "rpm": 2.0 * 3.141592653589793 / 60.0, "deg/s": 3.141592653589793 / 180.0},
-    "frequency": {"Hz": 1.0, "kHz": 1e3},
-    "force": {"N": 1.0, "kN": 1e3, "mN": 1e-3},
-    "moment": {"N m": 1.0, "N*m": 1.0, "Nm": 1.0, "kN m": 1e3, "N mm": 1e-3},
-    "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3, "g": 9.80665},
-    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2},
+#: unit → factor to the SI unit (s, rad/s, Hz, N, N m, m/s², m), as exact decimals
+#: (π to 36 digits for rpm and deg/s).
+SI_UNITS: dict[str, dict[str, Decimal]] = {
+    "time": {"s": Decimal(1), "ms": Decimal("1e-3"), "us": Decimal("1e-6"),
+             "min": Decimal(60)},
+    "rate": {"rad/s": Decimal(1), "rpm": _PI / 30, "deg/s": _PI / 180},
+    "frequency": {"Hz": Decimal(1), "kHz": Decimal("1e3")},
+    "force": {"N": Decimal(1), "kN": Decimal("1e3"), "mN": Decimal("1e-3")},
+    "moment": {"N m": Decimal(1), "N*m": Decimal(1), "Nm": Decimal(1),
+               "kN m": Decimal("1e3"), "N mm": Decimal("1e-3")},
+    "acceleration": {"m/s^2": Decimal(1), "mm/s^2": Decimal("1e-3"),
+                     "g": Decimal("9.80665")},
+    "length": {"m": Decimal(1), "mm": Decimal("1e-3"), "cm": Decimal("1e-2")},
 }
+_QUANTITY = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*")
 
 
 def si_value(v: Any, dimension: str) -> Any:
     """``v`` unchanged unless it is a string "<number> <unit>" of ``dimension``
-    (:data:`SI_UNITS`), then the number in SI; ValueError (message without the key)
-    for a string that is not one.
+    (:data:`SI_UNITS`), then the number in SI.
+
+    The product is formed in decimal arithmetic (28 digits) and rounded once to a
+    float, as the specs' unit strings are: ``"2 ms"`` is exactly the float 0.002 and
+    ``"600 rpm"`` the float nearest to 20π.
+
+    Raises:
+        ValueError: "wrong units: …" (without the key) for a string that is not a
+            number with a unit of ``dimension``.
     """
     if not isinstance(v, str):
         return v
     units = SI_UNITS[dimension]
-    text = v.strip()
-    for unit in sorted(units, key=len, reverse=True):
-        if text.endswith(unit):
-            number = text[: -len(unit)].strip()
-            try:
-                return float(number) * units[unit]
-            except ValueError:
-                break
-    raise ValueError(f"expected a number or a {dimension} string such as "
-                     f"'1 {next(iter(units))}' (units: {', '.join(units)}), got {v!r}")
+    valid = ", ".join(units)
+    m = _QUANTITY.fullmatch(v)
+    if m is None:
+        raise ValueError(f"expected a number or a {dimension} string such as "
+                         f"'1 {next(iter(units))}' (units: {valid}), got {v!r}")
+    number, unit = m.group(1), " ".join(m.group(2).split())
+    if not unit:
+        raise ValueError(f"wrong units: no unit in {v!r} (write a plain number in SI, "
+                         f"or a {dimension} unit: {valid})")
+    if unit not in units:
+        other = [d for d, us in SI_UNITS.items() if unit in us]
+        what = (f"{unit!r} is a {other[0]} unit" if other
+                else f"unknown unit {unit!r} in {v!r}")
+        raise ValueError(f"wrong units: {what}, expected a {dimension} unit ({valid})"
+                         + suggest(unit, units, list_all=False))
+    with localcontext() as ctx:
+        ctx.prec = 28
+        ctx.traps[Overflow] = False          # "1e999999 s": Infinity, refused as such
+        return float(Decimal(number) * units[unit])
 
 
 class Table:
@@ -279,13 +304,28 @@ class Table:
             raise self.fail(k, f"expected a list of {want} finite numbers, got {v!r}")
         return tuple(float(x) for x in v)
 
-    def pairs(self, k: str) -> tuple[tuple[float, float], ...]:
-        """At least two [t, value] pairs with strictly increasing t."""
+    def pairs(self, k: str, units: tuple[str | None, str | None] = (None, None)
+              ) -> tuple[tuple[float, float], ...]:
+        """At least two [t, value] pairs with strictly increasing t; with ``units``
+        (the dimension of each column, None for a plain number) an entry may be a unit
+        string of that dimension, converted to SI (:func:`si_value`).
+        """
         v = self.raw(k)
         ok = isinstance(v, list) and len(v) >= 2 and all(
-            isinstance(p, list) and len(p) == 2 and all(map(_finite_number, p)) for p in v)
+            isinstance(p, list) and len(p) == 2 for p in v)
+        if ok:
+            v = [list(p) for p in v]
+            for i, p in enumerate(v):
+                for c, dim in enumerate(units):
+                    if dim is not None:
+                        try:
+                            p[c] = si_value(p[c], dim)
+                        except ValueError as exc:
+                            raise self.fail(f"{k}[{i}][{c}]", str(exc)) from None
+            ok = all(all(map(_finite_number, p)) for p in v)
         if not ok:
-            raise self.fail(k, f"expected a list of at least two [t, value] pairs, got {v!r}")
+            raise self.fail(k, f"expected a list of at least two [t, value] pairs, got "
+                               f"{self.raw(k)!r}")
         pts = tuple((float(a), float(b)) for a, b in v)
         if any(b[0] <= a[0] for a, b in zip(pts, pts[1:], strict=False)):
             raise self.fail(k, "the times must increase strictly")

@@ -295,8 +295,35 @@ def test_scene_values_take_unit_strings():
     assert s.end == pytest.approx(0.002, rel=1e-15) and s.step == pytest.approx(1e-5, rel=1e-15)
     assert s.motion.rate.rate == pytest.approx(600 * 2 * math.pi / 60, rel=1e-15)
     assert s.loads[0].force == (600.0, 0.0, 0.0)
-    with pytest.raises(SpecError, match=r"^motion\.rate: expected a number or a rate string"):
+    with pytest.raises(SpecError, match=r"^motion\.rate: wrong units: 'm' is a length unit"):
         parse(tomllib.loads(_scene('rate_profile = "constant"\nrate = "600 m"')))
+
+
+def test_scene_tables_take_unit_strings_exactly():
+    """A load table in ms and a rate table in ms and rpm give the same scene as the SI
+    one, float for float: "1.5 ms" is the float 0.0015 (decimal scaling, as in specs);
+    "600 rpm" = 600 · 2π/60 = 20π rad/s, written here as 20π to 16 digits
+    (20 × 3.14159265358979323846… = 62.8318530717958647…), "300 rpm" = 10π."""
+    from fxcb.scene.spec import parse
+
+    load = ('\nprofile = "table"\ntable = [[{t0}, 0], [{t1}, 1.0], [{t2}, 0.25]]\n')
+    rate = 'rate_profile = "table"\nrate_table = [[0, 0], [{t1}, {w1}], [{t2}, {w2}]]'
+
+    def scene(t0, t1, t2, w1, w2):
+        text = _scene(rate.format(t1=t1, t2=t2, w1=w1, w2=w2))
+        return parse(tomllib.loads(text.replace('force = ["0.6 kN", 0, 0]\n', 'force = '
+                                                '["0.6 kN", 0, 0]' + load.format(
+                                                    t0=t0, t1=t1, t2=t2))))
+
+    si = scene("0.0", "0.0015", "0.002", "31.41592653589793", "62.83185307179586")
+    mixed = scene('"0 s"', '"1.5 ms"', '"2 ms"', '"300 rpm"', '"600 rpm"')
+    assert si.loads[0].profile.table == ((0.0, 0.0), (0.0015, 1.0), (0.002, 0.25))
+    assert si.motion.rate.table[2] == (0.002, 62.83185307179586)
+    assert mixed == si                        # every field, exactly
+    with pytest.raises(SpecError) as info:    # the wrong dimension names the entry
+        scene("0.0", '"1.5 rpm"', "0.002", "1.0", "2.0")
+    assert str(info.value).startswith("loads[0].table[1][0]: wrong units: 'rpm' is a rate "
+                                      "unit, expected a time unit"), str(info.value)
 
 
 @pytest.mark.parametrize("motion, message", [

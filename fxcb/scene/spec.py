@@ -1,6 +1,10 @@
 """The scene file (TOML): what happens to a reduced flexible body.
 
-Sections (every key is checked; a bad one stops with a one-line error naming it)::
+Sections (every key is checked; a bad one stops with a one-line error naming it).
+A value marked with a unit below ([s], [rad/s], [Hz], [N], [N m], [m/s²]), also inside
+``table`` and ``rate_table`` pairs, is a number in SI or a string "<number> <unit>"
+(``"2 ms"``, ``"600 rpm"``, ``"0.6 kN"``; the units of :data:`fxcb.tomlread.SI_UNITS`),
+converted in decimal arithmetic as a spec's unit strings are::
 
     name = "paper_extended_step"
 
@@ -27,7 +31,7 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
     duration = 0.01          # ramp [s]
     frequency_hz = 50.0      # harmonic
     phase_deg = 0.0          # harmonic
-    table = [[0, 0], [0.1, 1]]   # (t [s], factor)
+    table = [[0, 0], [0.1, 1]]   # (t [s], factor); t may be "100 ms"
 
     [[loads]]
     kind = "gravity"
@@ -44,7 +48,7 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
     rate_profile = "spin-up" # constant | ramp | spin-up | table
     rate = 200.0             # final rate Ω_s [rad/s]
     ramp_time = 0.5          # [s]
-    rate_table = [[0, 0], [1, 10]]
+    rate_table = [[0, 0], [1, 10]]  # (t [s], Ω [rad/s]); also ["1 s", "600 rpm"]
     acceleration = [0, -9.81]   # base-acceleration: the frame's acceleration [m/s²]
     profile = "step"            # … times a load profile (keys as for loads)
 
@@ -214,7 +218,7 @@ def _profile(r: Table) -> Profile:
                        frequency_hz=r.number("frequency_hz", positive=True, unit="frequency"),
                        phase_deg=r.number("phase_deg", 0.0))
     if kind == "table":
-        return Profile("table", table=r.pairs("table"))
+        return Profile("table", table=r.pairs("table", ("time", None)))
     return Profile("step", start=start)
 
 
@@ -333,7 +337,7 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
             raise mo.fail("ramp_time", f"a {rk} rate profile has no ramp; use rate_profile "
                           "= \"ramp\" or \"spin-up\" with it, or remove ramp_time")
         if rk == "table":
-            rate = RateProfile("table", table=mo.pairs("rate_table"))
+            rate = RateProfile("table", table=mo.pairs("rate_table", ("time", "rate")))
         else:
             ramp = mo.number("ramp_time", positive=True, unit="time") \
                 if rk in ("ramp", "spin-up") else 0.0
