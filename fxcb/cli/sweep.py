@@ -4,7 +4,9 @@ point.
 Per point the CSV holds the DOFs, the time, the first frequencies (``f<i>_hz``, sorted
 at that point), the mode families tracked by MAC (``family<k>_hz``, the frequency of
 the mode that continues family k, ``family<k>_mode`` its index, ``family<k>_mac`` the
-MAC against the previous point; :mod:`fxcb.study.families`), the mass
+MAC against the previous point, ``families_by`` the correspondence between the two
+parts' nodes; :mod:`fxcb.study.families`; a warning below a MAC of 0.8; rigid-body
+modes, at round-off frequencies in any basis of their space, are not tracked), the mass
 (``mass_<unit>``) and the static compliance of the coupled (full) model at each
 interface DOF (``compliance_<I>.<dof>_<unit>``: length/N for translations,
 rad/(N·length) for rotations; 0 at a DOF held by a reference condition; none for a
@@ -89,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.gather import to_body
     from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
     from fxcb.modelio.xdmf import mode_shapes
-    from fxcb.study.families import track
+    from fxcb.study.families import LOW_MAC, track
     from fxcb.tomlread import read_toml
     from fxcb.vocabulary import ROD_KINDS
 
@@ -108,7 +110,9 @@ def run(args: argparse.Namespace) -> int:
         file_faces(s)
     out = ensure_dir(args.out)
     rows = []
-    shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, basis, f
+    shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, modes, f
+    cells: list[np.ndarray] = []
+    rigid: list[int] = []                      # rigid modes at each point (not tracked)
     cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
     said: set[str] = set()
     from fxcb.advice import spec_warnings
@@ -137,7 +141,13 @@ def run(args: argparse.Namespace) -> int:
                 unit = f"{units['length']}_per_N" if label[-2] == "u" \
                     else f"rad_per_N{units['length']}"
                 row[f"compliance_{label}_{unit}"] = float(c)
-        shapes.append((body.node_coordinates, body.node_basis, f))
+        # the natural modes at the nodes (for cb / improved-cb-1 node_basis holds CB
+        # coordinates), with the cells for the volume weights of the MAC
+        modes_at_nodes, f_body = mode_shapes(body)
+        n_rigid = int(cm.rigid_modes)          # families follow the elastic modes only
+        shapes.append((body.node_coordinates, modes_at_nodes[..., n_rigid:], f_body[n_rigid:]))
+        cells.append(body.cells)
+        rigid.append(n_rigid)
         if args.save_models:
             model = out / f"{s.name}_{key.replace('.', '_')}_{j + 1}.h5"
             modelio.write(body, model)
@@ -145,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         reason = reference1d.why_not(s)
         if not reason:                        # a rod with its joints on the 1D grid
             # the modes at the nodes (for cb / improved-cb-1 node_basis holds CB coordinates)
-            beam = reference1d.compare_to_beam(s, f, mode_shapes(body)[0])
+            beam = reference1d.compare_to_beam(s, f, modes_at_nodes)
             reason = beam.reason
             for i in range(min(N_REPORTED, beam.model_hz.size)):
                 row[f"in_plane{i + 1}_hz"] = float(beam.model_hz[i])
@@ -158,12 +168,19 @@ def run(args: argparse.Namespace) -> int:
     if not rows:                              # ranks other than 0 write nothing
         return 0
     count = min(N_REPORTED, *(b.shape[-1] for _, b, _ in shapes))
-    fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count)
+    fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count, cells)
     fam_hz = fam.values([f for _, _, f in shapes])
+    low = [(j, k) for j in range(1, len(rows)) for k in range(count) if fam.mac[j, k] < LOW_MAC]
+    if low:
+        j, k = low[0]
+        print(f"fxcb: warning: mode family {k + 1} has MAC {fam.mac[j, k]:.2f} between "
+              f"{key} = {values[j - 1]:g} and {values[j]:g} (below {LOW_MAC}): the families "
+              "may be mixed up there; sweep with more points", file=sys.stderr, flush=True)
     for j, row in enumerate(rows):
+        row["families_by"] = fam.correspondence[j]
         for k in range(count):
             row[f"family{k + 1}_hz"] = float(fam_hz[j, k])
-            row[f"family{k + 1}_mode"] = int(fam.modes[j, k]) + 1
+            row[f"family{k + 1}_mode"] = int(fam.modes[j, k]) + 1 + rigid[j]
             row[f"family{k + 1}_mac"] = float(fam.mac[j, k])
     name = f"sweep_{specs[0].name}_{key.replace('.', '_')}"
     columns = list(dict.fromkeys(k for r in rows for k in r))
