@@ -115,6 +115,31 @@ def test_group_maxima_equal_an_independent_evaluation(body):
     assert np.all(vals[:, 1] >= 0)                  # plane stress: σ_zz = 0 is principal
 
 
+def test_scene_records_the_group_maxima_of_its_modal_history(body):
+    body, path = body
+    scene = parse({
+        "model": {"file": str(path)},
+        "loads": [{"kind": "force", "at": "point1", "force": [0.0, -P]}],
+        "damping": {"modal_ratio": 0.9},
+        "time": {"end": 0.2, "step": 1e-4},
+        "output": {"points": ["point2"], "quantities": ["stress", "modal"], "every": 100,
+                   "groups": ["x=0.3048"]},
+    })
+    res = run(scene, body=body)
+    r = body.stress_shapes.shape[2]
+    p = np.column_stack([res.column(f"p{k + 1}") for k in range(r)])
+    vm, s1 = _independent_maxima(body, 2 * L / 3, p)
+    scale = np.abs(vm).max()
+    assert scale > 0
+    np.testing.assert_allclose(res.column("x=0.3048.max_von_mises"), vm, rtol=0,
+                               atol=1e-12 * scale)
+    np.testing.assert_allclose(res.column("x=0.3048.max_principal"), s1, rtol=0,
+                               atol=1e-12 * scale)
+    # the group's maximum is at most the body's
+    assert np.all(res.column("x=0.3048.max_von_mises") <= res.column("max_von_mises")
+                  * (1 + 1e-12))
+
+
 def test_group_maxima_name_the_key_on_bad_groups(body):
     import dataclasses
 
@@ -144,3 +169,20 @@ def test_scene_groups_key_is_checked(body, output, match):
     with pytest.raises(SpecError, match=match):
         parse({"model": {"file": str(body[1])}, "time": {"end": 0.1, "step": 0.01},
                "output": output})
+
+
+def test_simulate_refuses_an_unknown_group_before_writing(body, tmp_path, capsys):
+    from fxcb.cli import main
+
+    _, path = body
+    scene = tmp_path / "s.toml"
+    scene.write_text(f"""model = {{ file = "{path}" }}
+time = {{ end = 0.01, step = 1e-3 }}
+output = {{ quantities = ["stress"], groups = ["shank"] }}
+""")
+    out = tmp_path / "out"
+    assert main(["simulate", str(scene), "--out", str(out)]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("fxcb: ")]
+    assert len(err) == 1
+    assert err[0].startswith("fxcb: error: output.groups: no surface group 'shank'")
+    assert not out.exists()

@@ -33,7 +33,8 @@ def outputs(scene: Scene, system: Any, t: np.ndarray, eta: np.ndarray, eta_t: np
              ) -> tuple[tuple[str, ...], np.ndarray]:
     """The output histories the scene asks for, from the modal state η(t), η̇(t) (n + 1, r):
     displacements and velocities at the output points, the modal coordinates
-    p = T η, stresses (:func:`stress_outputs`), the strain energy ½ Σ ω² η², and the
+    p = T η, stresses (:func:`stress_outputs`; with ``output.groups`` the maxima over
+    surface groups, :func:`fxcb.scene.stress.group_maxima`), the strain energy ½ Σ ω² η², and the
     joint reactions (fixed frames; module docstring of :mod:`fxcb.scene.run`).
 
     Returns:
@@ -60,6 +61,12 @@ def outputs(scene: Scene, system: Any, t: np.ndarray, eta: np.ndarray, eta_t: np
         c, v = stress_outputs(system.body, scene.output.points, eta @ tm.T, system)
         cols += c
         vals.append(v)
+        if scene.output.groups:
+            from fxcb.scene.stress import group_maxima
+
+            c, v = group_maxima(system.body, scene.output.groups, eta @ tm.T)
+            cols += c
+            vals.append(v)
     if "strain_energy" in qs:
         cols.append("strain_energy")
         vals.append((0.5 * np.sum(system.omega2 * eta**2, axis=1))[:, None])

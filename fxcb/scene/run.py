@@ -174,6 +174,10 @@ def run(scene: Scene, body: FlexibleBody | None = None,
         reaction_conditions(system)
     for name in scene.output.points:
         system.location(name, "output.points")
+    if scene.output.groups:                                # checked before integrating
+        from fxcb.scene.stress import group_maxima
+
+        group_maxima(system.body, scene.output.groups, np.zeros((1, system.body.stiffness.shape[0])))
     n = scene.steps
     h = scene.step
     t = np.arange(n + 1) * h
