@@ -46,6 +46,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -222,10 +223,19 @@ def main(argv: list[str] | None = None) -> dict:
     report: dict = {"model": str(model), "quick": bool(args.quick),
                     "mesh_size_m": float(body.provenance["spec"]["mesh"]["size"]),
                     "coordinates": int(body.stiffness.shape[0]),
-                    "residual_vectors": body.static_completeness.residual_vectors}
+                    "residual_vectors": body.static_completeness.residual_vectors,
+                    "interface_surface_nodes": {k: len(v["mesh_nodes"])
+                                                for k, v in meta["interfaces"].items()}}
+    wall: dict[str, float] = {}
+
+    def timed(name: str, *a, **kw) -> dict:
+        t0 = time.perf_counter()
+        out = simulate(*a, **kw)
+        wall[name] = time.perf_counter() - t0
+        return out
 
     # 1. flexible rod at 3000 rpm: the pin force at TDC
-    res = simulate(cms, meta, 3000.0, end, step, ramp)
+    res = timed("3000 rpm", cms, meta, 3000.0, end, step, ramp)
     omega, length = res["omega"], res["length"]
     f_ref = M_PISTON * R_CRANK * omega**2 * (1 + R_CRANK / length)
     idx = tdc_indices(res)
@@ -235,7 +245,7 @@ def main(argv: list[str] | None = None) -> dict:
     report["tdc_force_rel_err"] = float(np.max(np.abs(f_tdc / f_ref - 1)))
 
     # 2. rigid limit: K̄ × 1e4; the piston position against the closed form
-    rig = simulate(cms, meta, 3000.0, end, step, ramp, stiffness_factor=1e4)
+    rig = timed("rigid limit", cms, meta, 3000.0, end, step, ramp, stiffness_factor=1e4)
     report["stroke_m"] = 2 * R_CRANK
     report["rigid_piston_max_err_m"] = _piston_error(rig)
     report["flexible_piston_max_dev_m"] = _piston_error(res)
@@ -247,7 +257,7 @@ def main(argv: list[str] | None = None) -> dict:
     curve, correction, opts = read_sn(ROOT / "examples" / "durability" / "sn_steel.toml")
     sweep = []
     for rpm in mode["rpm"]:
-        run = res if rpm == 3000.0 else simulate(cms, meta, rpm, end, step, ramp)
+        run = res if rpm == 3000.0 else timed(f"{rpm:g} rpm", cms, meta, rpm, end, step, ramp)
         w = rpm * 2 * np.pi / 60
         t = run["t"]
         one = (t >= t[-1] - 2 * np.pi / w)             # the last revolution
@@ -261,6 +271,7 @@ def main(argv: list[str] | None = None) -> dict:
     report["damage_sweep"] = sweep
     report["settings"] = {"step_s": step, "end_s": end, "ramp_s": ramp,
                           "rpm": list(mode["rpm"])}
+    report["simulation_wall_s"] = wall
     (args.out / "slider_crank.json").write_text(json.dumps(report, indent=1))
     _plot(res, rig, f_ref, report["mid_shank"], sweep, args.out / "slider_crank.png")
     print(json.dumps({k: v for k, v in report.items() if k != "mid_shank"}, indent=1))
