@@ -178,7 +178,9 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
     """The stored form of a matrix model's reduction (serial).
 
     The "nodes" are the grid points in the order of the nodes file (or GRID cards),
-    with the translations of each grid in each mode; the file has no cells
+    with the translations of each grid in each mode; the output points are the grids
+    of ``output.points`` (named ``grid<id>`` for scenes, their rows of the node
+    basis exactly, as a grid's translations are DOFs of K); the file has no cells
     (``cell_type`` "none", ``cells`` of shape (0, 1)), hence no XDMF.  Orthogonal
     modes are signed as for a mesh (largest nodal translation positive).
     """
@@ -194,6 +196,9 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
     inv = mc.invariants
     spec = mc.spec
     matrices = mc.reduction.coupled.model
+    grids = spec.output.grids                # output points by grid id: their rows
+    at = matrices.grid_index(np.array(grids, dtype=np.int64), "output.points") \
+        if grids else np.zeros(0, dtype=np.int64)
     return FlexibleBody(
         schema_version=SCHEMA_VERSION, name=spec.name, method=model.method.value,
         units=dict(UNITS[spec.units.system]), gdim=3,
@@ -206,7 +211,8 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
         interface_basis=mc.interface_modes * sign,
         reference_conditions=(MEAN_AXIS,) if spec.reference.mean_axis
         else tuple(spec.reference.conditions),
-        output_points=np.zeros((0, 3)), point_basis=np.zeros((0, 3, r)),
+        output_points=np.asarray(matrices.coordinates, float)[at].reshape(-1, 3),
+        point_basis=(basis * sign)[at].reshape(-1, 3, r),
         node_coordinates=np.asarray(matrices.coordinates, float), node_basis=basis * sign,
         cell_type="none", cells=np.zeros((0, 1), dtype=np.int64),
         inertia={
@@ -221,6 +227,7 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
             "spec": to_dict(spec),
             "matrices": {"source": matrices.source, "grids": int(matrices.grid_ids.size),
                          "grid_ids": [int(i) for i in matrices.grid_ids]},
+            "point_names": [f"grid{g}" for g in grids],
             "dofs": {"full": mc.full_dofs, "coupled": mc.coupled_dofs, "reduced": r},
             "solver": {"factorisation": spec.reduction.solver, "eigensolver":
                        "SLEPc Krylov-Schur, shift-and-invert", "second_stage": "SLEPc LAPACK",

@@ -55,7 +55,8 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
 
     [output]
     file = "results/extended_rod3d.h5" # default results/<name>.h5
-    points = [[0.1524, 0, 0]]          # output points (default none)
+    points = [[0.1524, 0, 0]]          # output points (default none); a matrix
+                                       # model: grid ids, points = [57, 103]
     xdmf = true                        # also write XDMF for ParaView (default true)
     stress = false                     # stage "stress": modal stress shapes in the
                                        # model file and the XDMF (default false)
@@ -414,6 +415,7 @@ class OutputSpec:
     xdmf: bool = True
     stress: bool = False
     prestress: bool = False
+    grids: tuple[int, ...] = ()       # a matrix model's output points, by grid id
 
 
 @dataclass(frozen=True)
@@ -1040,15 +1042,39 @@ class _Parser:
         if not _is_array(raw):
             raise self.error("output.points", f"expected an array of points, "
                                               f"got {_show(raw)}")
-        if raw and self.kind == MATRICES_KIND:
-            raise self.error("output.points", "a matrix model has no cells to interpolate "
-                                              "in; its grid points are in the model file")
-        points = tuple(self.point(p, f"output.points[{j}]") for j, p in enumerate(raw))
         xdmf = self.boolean(tbl.get("xdmf", True), "output.xdmf")
         stress = self.boolean(tbl.get("stress", False), "output.stress")
         prestress = self.boolean(tbl.get("prestress", False), "output.prestress")
+        if self.kind == MATRICES_KIND:
+            return OutputSpec(file=file, xdmf=xdmf, grids=self.output_grids(raw),
+                              stress=self.no_elements(stress, "output.stress",
+                                                      "to recover stresses in"),
+                              prestress=self.no_elements(prestress, "output.prestress",
+                                                         "to assemble the geometric "
+                                                         "stiffness of a prestress on"))
+        points = tuple(self.point(p, f"output.points[{j}]") for j, p in enumerate(raw))
         return OutputSpec(file=file, points=points, xdmf=xdmf, stress=stress,
                           prestress=prestress)
+
+    def output_grids(self, raw: Sequence[Any]) -> tuple[int, ...]:
+        """A matrix model's output points: grid ids (positive integers, each once)."""
+        grids = []
+        for j, g in enumerate(raw):
+            if isinstance(g, bool) or not isinstance(g, int) or g <= 0:
+                raise self.error(f"output.points[{j}]", "a matrix model's output points are "
+                                 f"grid ids (positive integers; it has no cells to locate "
+                                 f"a point in), got {_show(g)}")
+            if g in grids:
+                raise self.error(f"output.points[{j}]", f"grid {g} is listed twice")
+            grids.append(int(g))
+        return tuple(grids)
+
+    def no_elements(self, flag: bool, key: str, what: str) -> bool:
+        """``flag`` when false; a matrix model has no elements for what ``key`` asks."""
+        if flag:
+            raise self.error(key, f"a matrix model (geometry.kind = \"matrices\") has no "
+                                  f"elements {what}; leave {key} false")
+        return flag
 
 
 PHYSICAL_RANGE: dict[str, tuple[float, float, str]] = {
@@ -1273,7 +1299,8 @@ def to_dict(spec: ComponentSpec) -> dict:
            if spec.damping.kind != "none" else {}),
         "output": {
             "file": spec.output.file,
-            "points": [list(p) for p in spec.output.points],
+            "points": list(spec.output.grids) if spec.geometry.kind == MATRICES_KIND
+            else [list(p) for p in spec.output.points],
             "xdmf": spec.output.xdmf,
             "stress": spec.output.stress,
             "prestress": spec.output.prestress,

@@ -319,3 +319,34 @@ def test_every_method_of_a_matrices_spec(coarse, method, mean_axis):
     # on the scale of the largest frequency
     np.testing.assert_allclose(got.frequencies_hz, f_ref, rtol=FREQ_RTOL,
                                atol=FREQ_RTOL * f_ref.max())
+
+
+@pytest.mark.slow
+def test_output_points_by_grid_id(coarse):
+    """Output points of a matrix model are grid ids: the model file's point basis at
+    grids on the axis at x = L/2 and at the free end equals the meshed pipeline's point
+    basis at the same nodes' coordinates (there interpolation is the nodal value),
+    to 1e-12 of max |Φ| (the same operations on the same bits; the meshed side
+    interpolates in its cell: round-off of the P2 shape functions, measured 2.5e-15),
+    and the model file names them grid<id> for scenes."""
+    from dataclasses import replace
+
+    from fxcb.component import build_component, build_matrix_component
+    from fxcb.gather import matrices_to_body, to_body
+    from fxcb.spec import OutputSpec, parse
+    from fxcb.tomlread import tomllib
+
+    s, _, _, _, ids, xyz, files, interfaces = coarse
+    length = float(xyz[:, 0].max())
+    picks = [int(np.argmin(np.linalg.norm(xyz - p, axis=1)))
+             for p in ([length / 2, 0, 0], [length, 0, 0])]
+    grids = [int(ids[i]) for i in picks]
+    text = _matrices_spec(s, files, interfaces, "mtx") + f"[output]\npoints = {grids}\n"
+    mat = matrices_to_body(build_matrix_component(parse(tomllib.loads(text))))
+    points = tuple(tuple(float(v) for v in xyz[i]) for i in picks)
+    meshed = to_body(build_component(replace(s, output=OutputSpec(
+        file=s.output.file, points=points, xdmf=False)), prestress=False))
+    np.testing.assert_array_equal(mat.output_points, xyz[picks])
+    scale = np.abs(meshed.node_basis).max()
+    np.testing.assert_allclose(mat.point_basis, meshed.point_basis, rtol=0, atol=1e-12 * scale)
+    assert mat.provenance["point_names"] == [f"grid{g}" for g in grids]

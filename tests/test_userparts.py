@@ -76,11 +76,18 @@ def test_matrices_spec_errors(tmp_path):
             "reference": {"conditions": ["A.ux", "A.uy", "A.uz", "A.rx", "A.ry", "A.rz"]}}
     s = specmod.parse(base)
     assert s.mesh is None and s.material is None and s.interface("A").grids == (1, 2, 3)
+    with_points = specmod.parse({**base, "output": {"points": [7, 3]}})
+    assert with_points.output.grids == (7, 3) and with_points.output.points == ()
+    assert specmod.parse(specmod.to_dict(with_points)) == with_points
     cases = [
         ({"mesh": {"size": 1.0}}, 'mesh: not used by geometry.kind = "matrices"'),
         ({"interfaces": {"A": {"grids": [1, 1]}}}, "interfaces.A.grids: grid 1 is listed twice"),
         ({"interfaces": {"A": {"group": "x"}}}, "interfaces.A.group: not used by geometry.kind"),
-        ({"output": {"points": [[0, 0, 0]]}}, "output.points: a matrix model has no cells"),
+        ({"output": {"points": [[0, 0, 0]]}}, "output.points[0]: a matrix model's output "
+                                               "points are grid ids"),
+        ({"output": {"stress": True}}, 'output.stress: a matrix model (geometry.kind = '
+                                       '"matrices") has no elements to recover stresses in'),
+        ({"output": {"prestress": True}}, "output.prestress: a matrix model"),
         ({"geometry": {"kind": "matrices", "stiffnes": str(k)}},
          "geometry.stiffnes: unknown key for kind 'matrices' (did you mean 'stiffness'?)"),
         ({"geometry": {"kind": "matrices", "stiffness": str(k), "dofs_per_node": 4}},

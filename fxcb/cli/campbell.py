@@ -75,6 +75,11 @@ def run(args: argparse.Namespace) -> int:
     if args.modes < 1:
         raise ValueError(f"--modes: must be positive, got {args.modes}")
     body = modelio.load(args.model)
+    if not args.no_stiffening and not body.geometric_stiffness:
+        why = ("a matrix model has no elements to assemble it on" if body.cell_type == "none"
+               else "reduce its spec with [output] prestress = true")
+        raise ValueError(f"{args.model}: no geometric stiffness K_G ({why}); --no-stiffening "
+                         "gives the diagram with spin softening and Coriolis alone")
     c = campbell(body, args.rate, args.axis, args.about, stiffening=not args.no_stiffening,
                  softening=not args.no_softening, coriolis=not args.no_coriolis)
     k = min(args.modes, c.frequencies_hz.shape[1])

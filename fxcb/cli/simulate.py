@@ -74,20 +74,23 @@ def spec_key(spec: Any, method: str | None) -> str:
 
 
 def input_file_hashes(spec: Any) -> dict[str, str]:
-    """sha256 of the contents of every file the spec reads (its geometry file), so that
-    an edited file never reuses a model reduced from the old one.
+    """sha256 of the contents of every file the spec reads (its geometry file, or a
+    matrix model's K, M and nodes files), so that an edited file never reuses a model
+    reduced from the old one.
     """
     out = {}
     params = spec.geometry.as_dict()
-    path = params.get("path")
-    if path:
+    for key in ("path", "stiffness", "mass", "nodes"):   # a part's file; a matrix model's
+        path = params.get(key)
+        if not path:
+            continue
         digest = hashlib.sha256()
         try:
             with open(path, "rb") as fh:
                 for block in iter(lambda: fh.read(1 << 20), b""):
                     digest.update(block)
         except OSError as exc:
-            raise OSError(f"geometry.path: {path}: cannot read ({exc.strerror or exc})") from None
+            raise OSError(f"geometry.{key}: {path}: cannot read ({exc.strerror or exc})") from None
         out[str(path)] = digest.hexdigest()
     return out
 
@@ -103,9 +106,14 @@ def cached_model(spec_path: Path, method: str | None, cache: Path,
 
     from fxcb import modelio
     from fxcb import spec as specmod
-    from fxcb.vocabulary import Method
+    from fxcb.vocabulary import MATRICES_KIND, Method
 
     spec = specmod.load(spec_path)
+    if prestress and spec.geometry.kind == MATRICES_KIND:   # before anything is read
+        raise ValueError(f"effects.geometric_stiffening: the rotating frame stiffens the "
+                         f"body, but {spec_path} is a matrix model, which has no elements "
+                         "to assemble the geometric stiffness on; set "
+                         "effects.geometric_stiffening = false")
     if method is not None:
         spec = replace(spec, reduction=replace(spec.reduction, method=Method(method)))
     if modes is not None:                  # the scene's model.modes (in the key: the spec)
@@ -123,10 +131,16 @@ def cached_model(spec_path: Path, method: str | None, cache: Path,
         else:
             say(f"model: cached {path}")
             return body
-    from fxcb.component import build_component, to_body
-
     say(f"model: reducing {spec_path} ({spec.reduction.method}); cache {path}")
-    body = to_body(build_component(spec, progress=lambda s: say(f"  {s}")))
+    if spec.geometry.kind == MATRICES_KIND:
+        from fxcb.component import build_matrix_component
+        from fxcb.gather import matrices_to_body
+
+        body = matrices_to_body(build_matrix_component(spec, progress=lambda s: say(f"  {s}")))
+    else:
+        from fxcb.component import build_component, to_body
+
+        body = to_body(build_component(spec, progress=lambda s: say(f"  {s}")))
     modelio.write(body, path)
     return body
 

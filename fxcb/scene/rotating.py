@@ -106,9 +106,11 @@ class RotatingTerms:
         kg = np.zeros((body.stiffness.shape[0],) * 2)
         if stiffening:
             if not body.geometric_stiffness:
-                raise ValueError(f"model: {body.name} has no geometric stiffness (reduce it "
-                                 "with [output] prestress = true), or set "
-                                 "effects.geometric_stiffening = false")
+                how = ("a matrix model has no elements to assemble it on"
+                       if body.cell_type == "none"
+                       else "reduce it with [output] prestress = true")
+                raise ValueError(f"model: {body.name} has no geometric stiffness ({how}), or "
+                                 "set effects.geometric_stiffening = false")
             kg = combine(body.geometric_stiffness, gdim, omega=n, centre=c)
         return cls(coriolis=t.T @ j_of(2.0 * nt) @ t, softening=t.T @ j_of(nn) @ t,
                    stiffening=t.T @ kg @ t, euler=t.T @ j_of(nt) @ t,
