@@ -108,6 +108,8 @@ def build_matrix_component(spec: ComponentSpec,
                               k_name=opt("stiffness_name"), m_name=opt("mass_name"),
                               dofs_per_node=None if dpn is None else int(dpn),
                               units=spec.units.system)
+    if spec.output.grids:             # output points by grid id: known before reducing
+        model.grid_index(np.array(spec.output.grids, dtype=np.int64), "output.points")
     ifaces = [GridInterface(i.name, tuple(i.grids or ()), i.coupling,
                             None if i.node is None else
                             (float(i.node[0]), float(i.node[1]), float(i.node[2])))

@@ -332,8 +332,9 @@ def test_output_points_by_grid_id(coarse):
     and the model file names them grid<id> for scenes."""
     from dataclasses import replace
 
-    from fxcb.component import build_component, build_matrix_component
+    from fxcb.component import build_component
     from fxcb.gather import matrices_to_body, to_body
+    from fxcb.matrix_component import build_matrix_component
     from fxcb.spec import OutputSpec, parse
     from fxcb.tomlread import tomllib
 

@@ -106,14 +106,12 @@ def cached_model(spec_path: Path, method: str | None, cache: Path,
 
     from fxcb import modelio
     from fxcb import spec as specmod
-    from fxcb.vocabulary import MATRICES_KIND, Method
+    from fxcb.scene.run import body_of_spec, refuse_stiffening
+    from fxcb.vocabulary import Method
 
     spec = specmod.load(spec_path)
-    if prestress and spec.geometry.kind == MATRICES_KIND:   # before anything is read
-        raise ValueError(f"effects.geometric_stiffening: the rotating frame stiffens the "
-                         f"body, but {spec_path} is a matrix model, which has no elements "
-                         "to assemble the geometric stiffness on; set "
-                         "effects.geometric_stiffening = false")
+    if prestress:                             # before anything is read
+        refuse_stiffening(spec, spec_path)
     if method is not None:
         spec = replace(spec, reduction=replace(spec.reduction, method=Method(method)))
     if modes is not None:                  # the scene's model.modes (in the key: the spec)
@@ -132,15 +130,7 @@ def cached_model(spec_path: Path, method: str | None, cache: Path,
             say(f"model: cached {path}")
             return body
     say(f"model: reducing {spec_path} ({spec.reduction.method}); cache {path}")
-    if spec.geometry.kind == MATRICES_KIND:
-        from fxcb.component import build_matrix_component
-        from fxcb.gather import matrices_to_body
-
-        body = matrices_to_body(build_matrix_component(spec, progress=lambda s: say(f"  {s}")))
-    else:
-        from fxcb.component import build_component, to_body
-
-        body = to_body(build_component(spec, progress=lambda s: say(f"  {s}")))
+    body = body_of_spec(spec, progress=lambda s: say(f"  {s}"))
     modelio.write(body, path)
     return body
 

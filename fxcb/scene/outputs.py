@@ -89,8 +89,10 @@ def stress_outputs(body: FlexibleBody, points: tuple[str, ...], p: np.ndarray,
     from fxcb.durability.stress import history_chunks, von_mises
 
     if body.stress_shapes is None:
+        how = ("a matrix model has no elements to recover stress in" if body.cell_type == "none"
+               else "reduce it with output.stress = true")
         raise ValueError(f"output.quantities: stress needs a model with stress shapes "
-                         f"({body.name} has none; reduce it with output.stress = true)")
+                         f"({body.name} has none; {how})")
     cols: list[str] = []
     vals: list[np.ndarray] = []
     for name in points:

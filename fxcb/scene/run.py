@@ -103,9 +103,10 @@ def resolve_body(scene: Scene, load_spec_model: Callable | None = None) -> Flexi
 
         body = modelio.load(src.file)
         if needs_prestress(scene) and not body.geometric_stiffness:
+            how = ("a matrix model has no elements to assemble it on"
+                   if body.cell_type == "none" else "reduce it with [output] prestress = true")
             raise ValueError(f"model.file: {src.file}: no geometric stiffness for the rotating "
-                             "frame; reduce it with [output] prestress = true, or set "
-                             "effects.geometric_stiffening = false")
+                             f"frame ({how}); or set effects.geometric_stiffening = false")
         return body
     if src.beam is not None:
         from fxcb.scene.beam import beam_body
@@ -128,16 +129,49 @@ def reduce_spec(spec: Any, method: str | None = None, modes: int | None = None,
     """
     from dataclasses import replace
 
-    from fxcb.component import build_component, to_body
     from fxcb.vocabulary import Method
 
+    if prestress:
+        refuse_stiffening(spec, spec.source)
     if method is not None:
         spec = replace(spec, reduction=replace(spec.reduction, method=Method(method)))
     if modes is not None:
         spec = replace(spec, reduction=replace(spec.reduction, modes=modes))
     if prestress:
         spec = replace(spec, output=replace(spec.output, prestress=True))
-    return to_body(build_component(spec))
+    return body_of_spec(spec)
+
+
+def refuse_stiffening(spec: Any, source: Any) -> None:
+    """Stop (ValueError naming ``effects.geometric_stiffening``) when a rotating scene
+    would need the geometric stiffness of ``spec`` and it is a matrix model, which has
+    no elements to assemble it on.
+    """
+    from fxcb.vocabulary import MATRICES_KIND
+
+    if spec.geometry.kind == MATRICES_KIND:
+        raise ValueError(f"effects.geometric_stiffening: the rotating frame stiffens the "
+                         f"body, but {source} is a matrix model, which has no elements to "
+                         "assemble the geometric stiffness on; set "
+                         "effects.geometric_stiffening = false")
+
+
+def body_of_spec(spec: Any, progress: Callable[[str], None] | None = None) -> FlexibleBody:
+    """The reduced model of a component spec, meshed or a matrix model, in memory."""
+    from fxcb.gather import to_body
+    from fxcb.vocabulary import MATRICES_KIND
+
+    if spec.geometry.kind == MATRICES_KIND:
+        from fxcb.gather import matrices_to_body
+        from fxcb.matrix_component import build_matrix_component
+
+        return matrices_to_body(build_matrix_component(spec, progress=progress))
+    from fxcb.component import build_component
+
+    body = to_body(build_component(spec, progress=progress))
+    if body is None:                  # scenes run serially: rank 0 holds the body
+        raise RuntimeError("scene: the reduced model was gathered on another process")
+    return body
 
 
 def run(scene: Scene, body: FlexibleBody | None = None,

@@ -68,6 +68,11 @@ def _copy(model_dir: Path, tmp_path: Path) -> Path:
     return tmp_path
 
 
+def _all(expect: str | tuple[str, ...]) -> tuple[str, ...]:
+    """Every word the error line must contain."""
+    return expect if isinstance(expect, tuple) else (expect,)
+
+
 def _spec(**output) -> dict:
     data = json.loads(json.dumps(SPEC))
     data["output"].update(output)
@@ -88,14 +93,14 @@ def test_matrix_spec_refusals(case, data, expect, model_dir, tmp_path):
     (d / "spec.toml").write_text(dump_toml(data))
     before = snapshot(d)
     r = run_fxcb(["reduce", "spec.toml"], d)
-    check_failure(r, (expect,), watched=[d], before=before)
+    check_failure(r, _all(expect), watched=[d], before=before)
 
 
 def test_sweep_of_a_matrix_model(model_dir, tmp_path):
     d = _copy(model_dir, tmp_path)
     before = snapshot(d)
     r = run_fxcb(["sweep", "spec.toml", "--set", "reduction.modes=2:4:3", "--out", "s"], d)
-    check_failure(r, ("geometry.kind", "matrix model"), watched=[d], before=before)
+    check_failure(r, ("geometry.kind", "matrix model"), watched=[d], before=before)  # both
 
 
 def test_campbell_of_a_matrix_model(model_dir, tmp_path):
@@ -114,10 +119,10 @@ def test_campbell_of_a_matrix_model(model_dir, tmp_path):
     ("rotating-spec", {"motion": ROTATING},
      ("effects.geometric_stiffening", "matrix model")),
     ("rotating-file", {"motion": ROTATING, "model": {"file": "out/tiny.h5"}},
-     ("model.file", "effects.geometric_stiffening")),
+     ("model.file", "matrix model", "effects.geometric_stiffening")),
     ("stress-output", {"model": {"file": "out/tiny.h5"},
                        "output": {"points": ["grid15"], "quantities": ["stress"]}},
-     "output.quantities"),
+     ("output.quantities", "matrix model")),
     ("point-not-a-grid", {"model": {"file": "out/tiny.h5"}, "output": {"points": ["grid14"]}},
      ("output.points", "grid14")),
 ])
@@ -127,7 +132,7 @@ def test_matrix_scene_refusals(case, edits, expect, model_dir, tmp_path):
     (d / "scene.toml").write_text(dump_toml({**SCENE, **edits}))
     before = snapshot(d)
     r = run_fxcb(["simulate", "scene.toml", "--out", "o", "--cache", "cache"], d)
-    check_failure(r, (expect,), watched=[d], before=before)
+    check_failure(r, _all(expect), watched=[d], before=before)
 
 
 def test_scene_on_a_matrix_spec_with_grid_points(model_dir, tmp_path):
