@@ -739,6 +739,12 @@ class _Parser:
                 continue
             else:
                 params[k] = self.quantity(v, key, "length", positive=True)
+        if kind == "file" and "path" in params:     # a script or an unknown file type
+            from geometry.fromfile import unsupported
+
+            problem = unsupported(Path(str(params["path"])))
+            if problem:
+                raise self.error("geometry.path", problem)
         file_parameters: dict[str, float] = {}
         if "parameters" in tbl:
             ptbl = self.table(tbl["parameters"], "geometry.parameters")

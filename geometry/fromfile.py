@@ -58,6 +58,28 @@ from .filecheck import (  # noqa: F401  (re-exported)
 SUFFIXES = (".msh", ".geo", ".step", ".stp")
 """File types accepted by :func:`build_file`."""
 
+SCRIPTS = (".py",)
+"""Programs that are not read as parts (:func:`unsupported`)."""
+
+
+def unsupported(path: Path) -> str | None:
+    """Why ``path`` is not a part file (None when its type is accepted).
+
+    A gmsh-Python script is a program: running it would give it the user's rights, the
+    file system and the network, with no way for fxcb to bound what it does (a
+    ``.geo``'s few system directives can be refused token by token; Python's cannot).
+    fxcb does not run it; the script's own output (``gmsh.write``) is a part file.
+    """
+    suffix = path.suffix.lower()
+    if suffix in SCRIPTS:
+        return (f"{path}: a gmsh-Python script is a program, which fxcb does not run; run "
+                f"it yourself and give what it writes (gmsh.write(\"part.msh\") for the mesh "
+                f"as is, or \"part.step\"), or for parameters to sweep a .geo with "
+                f"DefineConstant[...]")
+    if suffix not in SUFFIXES:
+        return f"{path}: unsupported file type {path.suffix!r}; expected one of {', '.join(SUFFIXES)}"
+    return None
+
 FILE_KEYS = ("path", "thickness", "trust_geo_code", "length_unit")
 """Parameters of kind "file": ``path`` (str), the file to read, for a 2D body its
 plane-stress ``thickness`` (required in 2D), ``trust_geo_code`` (bool, default false:
@@ -112,8 +134,9 @@ def build_file(
         raise ValueError("geometry.cuts are not supported for kind 'file'; got " + repr(tuple(cuts)))
     path = Path(params["path"]).expanduser()
     suffix = path.suffix.lower()
-    if suffix not in SUFFIXES:
-        raise ValueError(f"{path}: unsupported file type {path.suffix!r}; expected one of {SUFFIXES}")
+    problem = unsupported(path)
+    if problem:
+        raise ValueError(problem)
     if not path.is_file():
         raise FileNotFoundError(f"geometry.path: no such file: {path}")
     trust = params.get("trust_geo_code", False)

@@ -234,8 +234,9 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None) -
     p = Path(path).expanduser().absolute()
     suffix = p.suffix.lower()
     if suffix not in SUFFIXES:
-        raise ValueError(f"{p}: unsupported file type {p.suffix!r}; expected one of "
-                         f"{', '.join(SUFFIXES)}")
+        from .fromfile import unsupported
+
+        raise ValueError(unsupported(p) or f"{p}: unsupported file type {p.suffix!r}")
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such file")
     fmt = {".stp": "step"}.get(suffix, suffix[1:])

@@ -350,9 +350,14 @@ CASES: list[Case] = [
     # ---- mesh files
     Case("file-missing-mesh", ("geometry.path", "{dir}/no_such_mesh.msh"),
          edit=_file_geometry("no_such_mesh.msh"), keep=True),
-    Case("file-unsupported-suffix", ("{dir}/mesh.txt",),
+    Case("file-unsupported-suffix", ("geometry.path", "{dir}/mesh.txt"),
          edit=all_of(_file_geometry("mesh.txt"), _group_interfaces),
-         setup=lambda d: (d / "mesh.txt").write_text("not a mesh\n"), late=True),
+         setup=lambda d: (d / "mesh.txt").write_text("not a mesh\n")),
+    # a gmsh-Python script is a program fxcb does not run: refused, saying what to give
+    Case("file-gmsh-python-script", ("geometry.path", "{dir}/part.py", "program",
+                                     "gmsh.write", ".geo"),
+         edit=all_of(_file_geometry("part.py"), _group_interfaces),
+         setup=lambda d: (d / "part.py").write_text("raise SystemExit('ran')\n")),
     Case("file-geo-syntax-error", ("{dir}/bad.geo",),
          edit=all_of(_file_geometry("bad.geo"), _group_interfaces),
          setup=lambda d: (d / "bad.geo").write_text("Point(1) = {0, 0, 0\n"), late=True),
