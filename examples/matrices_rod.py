@@ -2,7 +2,10 @@
 Matrix Market (with a nodes file), read back and reduced through the matrix path, next
 to the meshed pipeline's frequencies.
 
-Run:  OPENBLAS_NUM_THREADS=1 .venv/bin/python examples/matrices_rod.py [OUT_DIR]
+Run:  OPENBLAS_NUM_THREADS=1 .venv/bin/python examples/matrices_rod.py [OUT_DIR] [SPEC]
+
+(SPEC: a component spec with interfaces, by default the embedded extended rod,
+examples/extended_rod3d.toml.)
 
 A user with a Nastran model starts at ``load_matrices``: K and M from an OP4 file (plus
 a nodes file "grid x y z" per line) or from DMIG + GRID cards of a bulk-data file, the
@@ -29,7 +32,7 @@ out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/matrices")
 out.mkdir(parents=True, exist_ok=True)
 
 # 1. fxcb's own meshed pipeline on the default spec (examples/extended_rod3d.toml)
-spec = specmod.load(specmod.default_spec_path())
+spec = specmod.load(sys.argv[2] if len(sys.argv) > 2 else specmod.default_spec_path())
 cm = build_component(spec)
 xyz = cm.space.tabulate_dof_coordinates()[:, :3]
 grids = np.arange(1, len(xyz) + 1)                      # grid id = mesh node + 1
@@ -69,7 +72,10 @@ for i in interfaces:
               f"node = {list(i.position)}", ""]
 lines += ["[reference]", "conditions = [" + ", ".join(f'"{c}"' for c in spec.reference.conditions)
           + "]", "", "[reduction]", f'method = "{spec.reduction.method.value}"',
-          f"fixed_interface_modes = {spec.reduction.fixed_interface_modes}", "",
+          f"fixed_interface_modes = {spec.reduction.fixed_interface_modes}"]
+if spec.reduction.modes is not None:
+    lines.append(f"modes = {spec.reduction.modes}")
+lines += ["",
           "[output]", f'file = "{out / "rod_matrices.h5"}"', ""]
 (out / "rod_matrices.toml").write_text("\n".join(lines))
 print(f"wrote {out}/rod.op4, rod_k.mtx, rod_m.mtx, rod.nodes and rod_matrices.toml "

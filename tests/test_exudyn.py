@@ -149,8 +149,10 @@ def _exudyn():
 def test_exudyn_static_deflection_at_node5_matches_fxcb(exported):
     """Exudyn loads the export, joints at O (x, y, z, rx) and A (y, z) as the
     reference conditions, 600 N (−y) at the mesh node nearest node 5: its static
-    deflection there agrees with fxcb's K̄⁻¹Φᵀf to 1 %, and with fxcb's output point
-    node 5 (0.2 mm away, zero slope at mid-span) to 1 %."""
+    deflection there agrees with fxcb's K̄⁻¹Φᵀf to 1e-6 (the same reduced matrices;
+    Exudyn's static Newton iteration stops at its own tolerance: measured 1.6e-7), and
+    with fxcb's output point node 5 (0.2 mm away, zero slope at mid-span) to 1 %
+    (measured 1.0e-5)."""
     exu = _exudyn()
     from exudyn.FEM import ObjectFFRFreducedOrderInterface
     from exudyn.itemInterface import (
@@ -191,7 +193,7 @@ def test_exudyn_static_deflection_at_node5_matches_fxcb(exported):
     u_exu = mbs.GetObjectOutputSuperElement(ffrf, exu.OutputVariableType.Displacement, node)
     rows = body.node_basis[node]
     u_fx = rows @ np.linalg.solve(body.stiffness, rows.T @ np.array([0.0, -600.0, 0.0]))
-    assert abs(u_exu[1] - u_fx[1]) < 1e-2 * abs(u_fx[1])
+    assert abs(u_exu[1] - u_fx[1]) < 1e-6 * abs(u_fx[1])
     from fxcb.scene import system
 
     sy = system.build(body)

@@ -176,8 +176,10 @@ def run(args: argparse.Namespace) -> int:
     if low:
         j, k = low[0]
         print(f"fxcb: warning: mode family {k + 1} has MAC {fam.mac[j, k]:.2f} between "
-              f"{key} = {values[j - 1]:g} and {values[j]:g} (below {LOW_MAC}): the families "
-              "may be mixed up there; sweep with more points", file=sys.stderr, flush=True)
+              f"{key} = {values[j - 1]:g} and {values[j]:g} (below {LOW_MAC}): its mode may "
+              f"have left the {shapes[j][1].shape[-1]} elastic modes computed there (raise "
+              "reduction.modes) or the points are too far apart (sweep with more)",
+              file=sys.stderr, flush=True)
     for j, row in enumerate(rows):
         row["families_by"] = fam.correspondence[j]
         for k in range(count):
