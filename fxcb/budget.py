@@ -15,6 +15,15 @@ refused):
 * the pipeline needs about 36 kB per DOF for P2 tetrahedra (measured: 458 715 DOFs,
   16.7 GB peak on the connecting rod), 12 kB for P1 tetrahedra and 8 kB / 3 kB for P2 / P1
   triangles (fewer couplings per row);
+* the pipeline on the iterative path (``reduction.solver = "iterative"``, no
+  factorisation) needs about ITERATIVE_BYTES_PER_DOF (3D; measured on the connecting
+  rod, benchmarks/scale.py); a 3D mesh is refused only when even that does not fit,
+  since a factor that would not fit makes the reduction take the iterative path;
+* the MUMPS Cholesky factor of a 3D K_ii of n rows and nnz entries holds about
+  c · nnz · n^(1/3) entries of 8 bytes (nested-dissection fill grows as n^(4/3) in
+  3D, George 1973; c fitted to MUMPS's INFOG(29) on the connecting rod,
+  :data:`FACTOR_C`: fitted exponent of n 1.43 for P2), and MUMPS's workspace is
+  MUMPS_WORKSPACE times that;
 * a scene of n = end / step steps stores at least 8 bytes × 16 values per step;
 * a sweep of N points keeps a row of at least 1 kB per point.
 
@@ -30,6 +39,24 @@ NODES_PER_CELL: dict[tuple[int, int], float] = {(3, 1): 1.2, (3, 2): 8.0,
                                                 (2, 1): 1.2, (2, 2): 4.6}
 BYTES_PER_DOF: dict[tuple[int, int], float] = {(3, 1): 12e3, (3, 2): 36e3,
                                                (2, 1): 3e3, (2, 2): 8e3}
+#: The iterative path's need per DOF (3D; 2D meshes keep BYTES_PER_DOF, whose factor
+#: is small): measured peak RSS per DOF of the conrod on that path (benchmarks/scale.py).
+ITERATIVE_BYTES_PER_DOF: dict[tuple[int, int], float] = {(3, 1): 5e3, (3, 2): 10e3}
+#: Factor entries ≈ c · nnz(K_ii) · n^(1/3) (MUMPS Cholesky, its default ordering),
+#: fitted to INFOG(29) of K_ii of the connecting rod (examples/conrod3d.toml, mesh.size
+#: 8, 5, 3.5, 3 mm): P2 (74 entries per row) c = 0.117, 0.109, 0.119, 0.123 at 9 942,
+#: 28 545, 71 649 and 107 532 rows, and 110.9e6 entries at 204 168 DOFs
+#: (results/benchmarks/levers.json) against 107.6e6 predicted; P1 (39 per row)
+#: c = 0.184, 0.207 at 15 180 and 44 097 rows.  The larger of each, for rows denser
+#: than FACTOR_DENSE_ROW (P2) or not (P1).
+FACTOR_C: dict[bool, float] = {True: 0.125, False: 0.21}
+FACTOR_DENSE_ROW = 55.0
+#: MUMPS's memory (INFOG(22), all processes) per byte of factor entries: 1041 MB for
+#: 846 MB of entries at 204 168 DOFs (results/benchmarks/levers.json).
+MUMPS_WORKSPACE = 1.23
+#: Memory the direct path needs beside the factor, as a fraction of it (the checks'
+#: products, the basis, the Sturm count's second LDLᵀ made after the first is released).
+FACTOR_MARGIN = 1.25
 BYTES_PER_STEP = 8.0 * 16
 BYTES_PER_SWEEP_POINT = 1e3
 GMSH_RELATIVE_TOLERANCE = 1e-8
@@ -66,6 +93,41 @@ def _gb(x: float) -> str:
 def _over(what: str, need: float, have: float) -> str:
     return (f"{what} needs about {_gb(need)} or more, beyond this machine's {_gb(have)} "
             f"(set {ENV} on a bigger machine)")
+
+
+def resident_bytes() -> float:
+    """This process's resident memory now [bytes] (VmRSS; 0 where /proc is missing)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:       # pragma: no cover - Linux has /proc
+        pass
+    return 0.0
+
+
+def factor_bytes(n: float, nnz: float) -> float:
+    """Estimated MUMPS memory for the Cholesky factor of a 3D stiffness of ``n`` rows
+    and ``nnz`` stored entries [bytes]: MUMPS_WORKSPACE · 8 · c · nnz · n^(1/3), with
+    c = FACTOR_C by the entries per row.
+    """
+    c = FACTOR_C[nnz > FACTOR_DENSE_ROW * n]
+    return MUMPS_WORKSPACE * 8.0 * c * nnz * max(n, 1.0) ** (1.0 / 3.0)
+
+
+def factor_overflow(n: float, nnz: float, held: float) -> str | None:
+    """Why a factorisation of an ``n``-row matrix with ``nnz`` entries would not fit
+    beside the ``held`` bytes the processes hold now, or None when it fits
+    (:func:`factor_bytes` × FACTOR_MARGIN against :func:`memory_bytes`).
+    """
+    need = factor_bytes(n, nnz) * FACTOR_MARGIN
+    have = memory_bytes()
+    if held + need <= have:
+        return None
+    src = f"{ENV}={os.environ[ENV]}" if os.environ.get(ENV) else "physical memory"
+    return (f"the estimated factor of K_ii ({n:.3g} rows) needs about {_gb(need)} beside "
+            f"the {_gb(held)} held, more than the {_gb(have)} of memory ({src})")
 
 
 def estimated_dofs(extents: tuple[float, ...], fill: float, size: float, gdim: int,
@@ -109,7 +171,8 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
                          f"geometric tolerance ({GMSH_RELATIVE_TOLERANCE:g} of the body's "
                          f"extent {largest:g}, {largest_key}): a degenerate body")
     dofs = estimated_dofs(tuple(values), fill, size, gdim, order)
-    need = dofs * BYTES_PER_DOF[(gdim, order)]
+    # 3D: the iterative path (no factor) is taken when the factor would not fit
+    need = dofs * ITERATIVE_BYTES_PER_DOF.get((gdim, order), BYTES_PER_DOF[(gdim, order)])
     have = memory_bytes()
     if need > have:
         raise ValueError(f"{size_key}: {size:g} on a body {largest:g} across ({largest_key}) "

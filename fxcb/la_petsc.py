@@ -18,13 +18,28 @@ import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fxcb.vocabulary import SOLVERS
+from fxcb.errors import NumericalFailure
+from fxcb.vocabulary import ITERATIVE, SOLVERS
 
 #: Numeric factorisations done in this process, by kind ("kii" for the K_ii of the CB
 #: methods, "shift" for a shifted operator of an eigen solve, "sturm" for the LDLᵀ of a
 #: Sturm count, or the options prefix of another caller); read by sweeps and tests.
 FACTORISATIONS: Counter[str] = Counter()
 _KINDS = {"fxcb_kii_": "kii", "fxcb_shift_": "shift", "fxcb_sturm_": "sturm"}
+#: Krylov solves of the iterative path, by options prefix: right-hand sides and the
+#: conjugate-gradient iterations they took; read by benchmarks and tests.
+KRYLOV: Counter[str] = Counter()
+# Conjugate gradients stop at ‖r‖₂ ≤ ITERATIVE_RTOL ‖b‖₂ (relative, so scale-free).  The
+# error in energy norm is then ≤ √cond · 1e-10 relative and a Galerkin (Rayleigh–Ritz)
+# product of the static modes is off by its square: K̂ and the frequencies equal the
+# direct path's to ~1e-9 on the conrod at 10⁵ DOFs (tests/test_iterative.py); the
+# verification checks every eigenpair independently.
+ITERATIVE_RTOL = 1e-10
+# A solve that has not converged in this many iterations is a failure (exit 3), not a
+# result.  GAMG with the rigid-body near-nullspace takes 30–80 here; PETSc's options
+# (``-<prefix>ksp_max_it``, ``-<prefix>ksp_rtol``; e.g. the environment variable
+# PETSC_OPTIONS="-fxcb_kii_ksp_max_it 5") override both.
+ITERATIVE_MAX_IT = 2000
 
 
 def comm_of(a: Any) -> MPI.Comm:
@@ -127,11 +142,112 @@ def abs_product(a: Any, x: np.ndarray) -> tuple[np.ndarray, int]:
     return out, row_nnz
 
 
+def rigid_nullspace(a: Any, vectors: np.ndarray) -> Any:
+    """Attach the near-nullspace spanned by the columns of ``vectors`` (local rows of
+    ``a``, n_local × n_r: the rigid-body motions, 6 in 3D and 3 in 2D) to ``a``
+    (MatSetNearNullSpace), orthonormalised as PETSc requires (Cholesky-QR, summed over
+    the processes).  GAMG builds its coarse spaces from them.  Returns the NullSpace.
+    """
+    import scipy.linalg as sla
+
+    v = np.asarray(vectors, dtype=float)
+    comm = comm_of(a)
+    gram = allsum(comm, v.T @ v)
+    scale = np.sqrt(np.maximum(np.diag(gram), 1e-300))
+    v = v / scale
+    gram = gram / np.outer(scale, scale)
+    chol = np.linalg.cholesky(0.5 * (gram + gram.T))
+    q = sla.solve_triangular(chol, v.T, lower=True).T
+    vecs = []
+    for j in range(q.shape[1]):
+        x = a.createVecRight()
+        x.setArray(np.ascontiguousarray(q[:, j]))
+        vecs.append(x)
+    null = PETSc.NullSpace().create(vectors=vecs, comm=a.getComm())
+    a.setNearNullSpace(null)
+    return null
+
+
+def iterative_solver(a: Any, prefix: str = "fxcb_", rtol: float = ITERATIVE_RTOL,
+                     near_null: np.ndarray | None = None) -> Any:
+    """A KSP of conjugate gradients preconditioned by GAMG (smoothed aggregation) on
+    the SPD ``a``, stopping at ‖r‖₂ ≤ ``rtol`` ‖b‖₂; ``near_null`` (local rows,
+    n_local × n_r) are the rigid-body motions given to GAMG (:func:`rigid_nullspace`;
+    without them a near-nullspace already attached to ``a`` is used).  PETSc options
+    with ``prefix`` apply (``-<prefix>ksp_max_it``, ``-<prefix>pc_gamg_threshold``).
+    """
+    if near_null is not None and near_null.shape[1]:
+        rigid_nullspace(a, near_null)
+    a.setOption(PETSc.Mat.Option.SPD, True)
+    ksp = PETSc.KSP().create(comm=a.getComm())
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(a)
+    ksp.setType(PETSc.KSP.Type.CG)
+    ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
+    ksp.setTolerances(rtol=rtol, atol=0.0, max_it=ITERATIVE_MAX_IT)
+    pc = ksp.getPC()
+    pc.setType("gamg")
+    ksp.setFromOptions()
+    ksp.setUp()
+    return ksp
+
+
+def is_iterative(ksp: Any) -> bool:
+    """Whether ``ksp`` solves iteratively (not a ``preonly`` factorisation)."""
+    return isinstance(ksp, PETSc.KSP) and ksp.getType() != PETSc.KSP.Type.PREONLY
+
+
+def require_converged(ksp: Any) -> None:
+    """After ``ksp.solve``: count the solve of an iterative KSP in :data:`KRYLOV` and
+    raise :class:`fxcb.errors.NumericalFailure` unless it converged (a factorisation's
+    ``preonly`` KSP passes).
+    """
+    if not is_iterative(ksp):
+        return
+    prefix = ksp.getOptionsPrefix() or ""
+    reason, its = ksp.getConvergedReason(), ksp.getIterationNumber()
+    KRYLOV[prefix + "solves"] += 1
+    KRYLOV[prefix + "iterations"] += its
+    if reason <= 0:
+        rtol, _atol, _dtol, max_it = ksp.getTolerances()
+        raise NumericalFailure(
+            f"iterative solve ({prefix.strip('_')}): conjugate gradients + GAMG did not "
+            f"converge to rtol {rtol:.0e} (PETSc reason {reason}, {its} of {max_it} "
+            "iterations)")
+
+
+def krylov_solve(ksp: Any, x: np.ndarray) -> np.ndarray:
+    """A⁻¹ X for local rows X (n_local × m) by the iterative ``ksp``, one column at a
+    time, each from a zero initial guess.
+
+    Raises:
+        NumericalFailure: a column did not reach the KSP's tolerance (its reason and
+            iteration count named): no unconverged solution is returned.
+    """
+    a = ksp.getOperators()[0]
+    xin = np.asarray(x, dtype=float)
+    out = np.empty_like(xin)
+    b, y = a.createVecLeft(), a.createVecRight()
+    for j in range(xin.shape[1]):
+        b.setArray(np.ascontiguousarray(xin[:, j]))
+        y.set(0.0)
+        ksp.solve(b, y)
+        require_converged(ksp)
+        out[:, j] = y.getArray()
+    b.destroy()
+    y.destroy()
+    return out
+
+
 def factorize(a: Any, solver: str = "mumps-cholesky", prefix: str = "fxcb_") -> Any:
     """A KSP (preonly + MUMPS, Cholesky or LU by ``solver``, one of
     :data:`fxcb.vocabulary.SOLVERS`) holding the factorisation of ``a``; counted in
-    :data:`FACTORISATIONS` under the kind of ``prefix``.
+    :data:`FACTORISATIONS` under the kind of ``prefix``.  ``solver = "iterative"``
+    gives the CG + GAMG solver of :func:`iterative_solver` instead (no factorisation;
+    :func:`factor_solve` and ``KSP.solve`` accept either).
     """
+    if solver == ITERATIVE:
+        return iterative_solver(a, prefix)
     ksp = PETSc.KSP().create(comm=a.getComm())
     ksp.setOptionsPrefix(prefix)
     ksp.setOperators(a)
@@ -150,6 +266,8 @@ def factor_solve(solver: Any, x: np.ndarray) -> np.ndarray:
     KSP of :func:`factorize` or its factor matrix: one blocked MatMatSolve for all m
     columns → local rows.
     """
+    if is_iterative(solver):
+        return krylov_solve(solver, x)
     factor = solver.getPC().getFactorMatrix() if isinstance(solver, PETSc.KSP) else solver
     rows, glob = factor.getLocalSize()[0], factor.getSize()[0]
     xin = np.asarray(x, dtype=float)
@@ -199,6 +317,7 @@ def solve_restricted(ksp: Any, t_mat: Any, iset: Any, b_full: Any) -> Any:
     sub.copy(b_r)
     rhs_hat.restoreSubVector(iset, sub)
     ksp.solve(b_r, x_r)
+    require_converged(ksp)
     u_hat.set(0.0)
     sub = u_hat.getSubVector(iset)
     x_r.copy(sub)
@@ -231,6 +350,7 @@ def restricted_inverse_diagonal(a: Any, kept: np.ndarray, dofs: np.ndarray,
             b.setValue(int(p), 1.0)
         b.assemble()
         ksp.solve(b, x)
+        require_converged(ksp)
         mine = float(x.getArray()[p - lo]) if lo <= p < hi else 0.0
         out[j] = a.getComm().tompi4py().allreduce(mine)
     ksp.destroy()

@@ -81,11 +81,18 @@ RIGID_MOTIONS: MappingProxyType[int, int] = MappingProxyType({2: 3, 3: 6})
 #: Reference-condition word for the mean-axis (free-free) frame.
 MEAN_AXIS = "mean-axis"
 
-#: Sparse factorisations (MUMPS), by name → PETSc PC type.
+#: The K_ii solvers of ``reduction.solver``, by name → PETSc PC type: sparse
+#: factorisations (MUMPS Cholesky or LU), or "iterative" (no factorisation: conjugate
+#: gradients preconditioned by PETSc's algebraic multigrid GAMG with the rigid-body
+#: near-nullspace, and LOBPCG for the fixed-interface modes; :mod:`fxcb.reduce.petsc`).
 SOLVERS: MappingProxyType[str, str] = MappingProxyType({
     "mumps-cholesky": "cholesky",
     "mumps-lu": "lu",
+    "iterative": "gamg",
 })
+#: The solver that needs no factorisation (and the direct ones, which do).
+ITERATIVE = "iterative"
+DIRECT_SOLVERS: tuple[str, ...] = tuple(s for s in SOLVERS if s != ITERATIVE)
 
 #: Fixed-interface eigen solvers: "block" (block shift-invert Krylov–Schur on blocked
 #: MUMPS solves, :mod:`fxcb.reduce.blockeig`) or SLEPc's "krylov-schur" (one solve per

@@ -146,10 +146,11 @@ class Backend(Protocol):
         """
 
     def static_and_fixed_modes(self, k: Matrix, m: Matrix, partition: Partition,
-                               n_fixed: int) -> StaticAndFixed:
+                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib (local interior rows × n_b) and the ``n_fixed`` lowest
-        fixed-interface pairs of (K_ii, M_ii), from one factorisation of K_ii;
-        verified.
+        fixed-interface pairs of (K_ii, M_ii), from one factorisation of K_ii (or an
+        iterative solver, given the body's rigid-body motions ``rigid``, local rows of
+        K's coordinates, as its near-nullspace); verified.
         """
 
     def factorize(self, a: Matrix) -> Any:
@@ -187,7 +188,8 @@ class Backend(Protocol):
 
     def count_below(self, k: Matrix, m: Matrix, shift: float) -> int | None:
         """Number of eigenvalues of (K, M) below ``shift`` from the inertia of
-        K − shift·M (Sturm sequence); None when the backend cannot factor it so.
+        K − shift·M (Sturm sequence); None when the backend cannot factor it so
+        (a backend may say why in an attribute ``sturm_skipped``).
         """
 
 

@@ -6,7 +6,7 @@ Wang, Niu & Feng, Actuators 2023, 12, 65.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -79,10 +79,12 @@ def ritz(parts: CBParts) -> np.ndarray:
 
 
 def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
-             backend: Backend = SCIPY) -> CBParts:
+             backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> CBParts:
     """Static constraint modes Φ_c = −K_ii⁻¹ K_ib (Eq. 20) and the ``n_fixed`` lowest
     fixed-interface modes (K_ii − ω² M_ii) φ = 0 (Eq. 22), with one factorisation of
-    K_ii serving both (shift-invert about σ = 0).
+    K_ii serving both (shift-invert about σ = 0), or, on the PETSc backend's iterative
+    path, CG and LOBPCG with algebraic multigrid, to which ``rigid`` (local rows of K's
+    coordinates, n × n_r, the body's rigid-body motions) is the near-nullspace.
     """
     if partition.n != backend.size(k):
         raise ValueError(f"partition of {partition.n} DOFs for K of {backend.size(k)}")
@@ -92,18 +94,19 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
             f"{partition.n_interior} interior DOFs"
         )
     ask = min(n_fixed + CLUSTER_LOOKAHEAD, partition.n_interior) if n_fixed else 0
-    sf = backend.static_and_fixed_modes(k, m, partition, ask)
+    sf = backend.static_and_fixed_modes(k, m, partition, ask, rigid=rigid)
     lam = sf.pairs.omega2
     keep = complete_cluster(lam, n_fixed, float(np.abs(lam).max()) if lam.size else 1.0)
     if keep == ask and ask < partition.n_interior and n_fixed:
         raise ValueError(
             f"reduction.fixed_interface_modes: mode {n_fixed} lies in a cluster of repeated "
             f"frequencies wider than {CLUSTER_LOOKAHEAD} modes; request {ask} or more")
-    check = sf.check
+    check = replace(sf.check, solver=getattr(backend, "used_solver", None))
     if keep:
         sigma = sturm_shift(lam, keep)
-        check = with_sturm(check, sigma, backend.count_below(sf.k_ii, sf.m_ii, sigma),
-                           int(np.count_nonzero(lam < sigma)))
+        found = backend.count_below(sf.k_ii, sf.m_ii, sigma)
+        check = with_sturm(check, sigma, found, int(np.count_nonzero(lam < sigma)),
+                           skipped=getattr(backend, "sturm_skipped", None))
     return CBParts(partition, sf.static, sf.pairs.vectors[:, :keep], lam[:keep], check,
                    sf.row_range)
 
@@ -225,7 +228,7 @@ def craig_bampton(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
     rigid null space imposed (rigid motion of the body is exactly force-free, as a
     multibody code requires).
     """
-    parts = cb_parts(k, m, partition, n_fixed, backend)
+    parts = cb_parts(k, m, partition, n_fixed, backend, rigid)
     phi = ritz(parts)
     k_hat, m_hat = backend.galerkin(k, phi), backend.galerkin(m, phi)
     r_cb = None if rigid is None else boundary_rigid(rigid, partition, parts.row_range,
@@ -246,7 +249,7 @@ def cb_orthogonal(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
     [K̂ − ω² M̂] A = 0 (Eqs. 27–28); all n_b + k of them by default.  ``rigid`` as in
     :func:`craig_bampton`: the first n_r modes are then the rigid-body modes.
     """
-    parts = cb_parts(k, m, partition, n_fixed, backend)
+    parts = cb_parts(k, m, partition, n_fixed, backend, rigid)
     phi = ritz(parts)
     r_cb = None if rigid is None else boundary_rigid(rigid, partition, parts.row_range,
                                                      parts.fixed.shape[1], backend)
@@ -258,7 +261,7 @@ def cb_orthogonal(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 
 def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
-                  backend: Backend = SCIPY) -> ReducedModel:
+                  backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
     """Improved CB, method 1 (Eqs. 32–37): the reference conditions act on the identity
     block of Φ_CB, I_CB^r = B_CB^r I (Eq. 33).
 
@@ -268,6 +271,8 @@ def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
     and their static modes are zeroed together, and those zero columns are removed,
     since they would make M̃ (Eq. 36) singular.  The frequencies then follow from
     [K̃ − ω² M̃] A = 0 (Eq. 37).  The conditions must involve boundary DOFs only.
+    ``rigid`` (the body's rigid-body motions, local rows) serves the iterative K_ii
+    solver only (:func:`cb_parts`).
     """
     outside = np.setdiff1d(reference.involved(), partition.boundary)
     if outside.size:
@@ -275,7 +280,7 @@ def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
             f"reference '{reference.name}': improved-cb-1 imposes conditions on the "
             f"boundary identity block only, but DOFs {outside.tolist()} are interior"
         )
-    parts = cb_parts(k, m, partition, n_fixed, backend)
+    parts = cb_parts(k, m, partition, n_fixed, backend, rigid)
     phi_cb = ritz(parts)
     b_local = _boundary_basis(reference, partition)
     nb, kf = partition.n_boundary, parts.fixed.shape[1]
@@ -299,11 +304,13 @@ def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 
 def improved_cb_2(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
-                  backend: Backend = SCIPY) -> ReducedModel:
+                  backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
     """Improved CB, method 2 (Eqs. 38–43): the conditions act on K and M first,
     K^N = B_rᵀ K B_r, M^N = B_rᵀ M B_r (Eq. 38); then CB on the constrained pair
     (Eqs. 39–42) and orthogonalisation, Φ̄_CB^N = Φ_CB^N N^N (Eq. 43), returned in full
     coordinates B_r Φ̄_CB^N.  Constrained boundary DOFs leave the boundary set.
+    ``rigid`` (the body's rigid-body motions, local rows) serves the iterative K_ii
+    solver only (:func:`cb_parts`).
     """
     basis = reference.basis(protect=partition.boundary)
     b_red = basis.reduced_index(partition.boundary)
@@ -318,7 +325,7 @@ def improved_cb_2(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
         part_n = Partition(n=partition.n, boundary=boundary[order],
                            interior=np.setdiff1d(basis.kept, boundary),
                            boundary_labels=tuple(labels[i] for i in order))
-        parts = cb_parts(k, m, part_n, n_fixed, backend)
+        parts = cb_parts(k, m, part_n, n_fixed, backend, rigid)
         phi = ritz(parts)
         st = _second_stage(backend.galerkin(k, phi), backend.galerkin(m, phi), n_modes,
                            backend)
@@ -392,7 +399,8 @@ def reduce(k: Matrix, m: Matrix, method: Method | str, *,
         backend: the linear-algebra backend (default: numpy/scipy).
         rigid: the body's rigid-body motions (local rows of K's coordinates, n × n_r)
             for the methods whose problem is free-free (normal modes without
-            reference conditions, cb, cb-orthogonal); ignored by the others.
+            reference conditions, cb, cb-orthogonal), and the near-nullspace of the
+            iterative K_ii solver of every CB method.
     """
     meth = Method.parse(method)
     if meth is Method.NORMAL_MODES:
@@ -408,5 +416,5 @@ def reduce(k: Matrix, m: Matrix, method: Method | str, *,
     if reference is None:
         raise ValueError(f"{meth.value} needs reference conditions")
     if meth is Method.IMPROVED_CB_1:
-        return improved_cb_1(k, m, partition, n_fixed, reference, n_modes, backend)
-    return improved_cb_2(k, m, partition, n_fixed, reference, n_modes, backend)
+        return improved_cb_1(k, m, partition, n_fixed, reference, n_modes, backend, rigid)
+    return improved_cb_2(k, m, partition, n_fixed, reference, n_modes, backend, rigid)

@@ -40,14 +40,18 @@ from slepc4py import SLEPc
 from fxcb import timing
 from fxcb.la_petsc import (
     FACTORISATIONS,
+    KRYLOV,
     abs_product,
     allsum,
     comm_of,
     dense,
     factorize,
     from_scipy,
+    iterative_solver,
+    krylov_solve,
     matmul,
     owned_is,
+    rigid_nullspace,
 )
 from fxcb.reduce.backend import (
     COARSE_SHIFT_RTOL,
@@ -61,12 +65,12 @@ from fxcb.reduce.backend import (
 )
 from fxcb.reduce.blockeig import BlockEigenError, lowest_pairs, start_block
 from fxcb.reduce.verify import EigenCheckError, ModeCheck, PairMeasures, judge
-from fxcb.vocabulary import EIGENSOLVERS, SOLVERS
+from fxcb.vocabulary import EIGENSOLVERS, ITERATIVE, SOLVERS
 
 if TYPE_CHECKING:
     from fxcb.constrain import ConstraintBasis, Partition
 
-__all__ = ["BLOCK_STATS", "FACTORISATIONS", "PetscBackend", "from_scipy",
+__all__ = ["BLOCK_STATS", "FACTORISATIONS", "KRYLOV", "PetscBackend", "from_scipy",
            "reuse_factorisations"]
 #: Work of the block eigensolver in this process (right-hand sides, blocked solves, M
 #: products, restarts, and SLEPc fallbacks); read by benchmarks and tests.
@@ -96,6 +100,19 @@ BLOCK_KEEP_M = True
 BLOCK_MIN_DOFS = 2000
 # Rows per block of the CSR pass that forms |A||x| for the checks (bounds its copy).
 ABS_ROWS = 16384
+# Iterative path (reduction.solver = "iterative", or chosen when the factor would not
+# fit): the fixed-interface pairs by Krylov–Schur shift-invert about 0 whose inner
+# solves are CG + GAMG to ITERATIVE_RTOL ("sinvert", inexact shift-invert), or SLEPc
+# LOBPCG preconditioned by the same GAMG ("lobpcg").  Measured on this machine: on
+# the conrod (31 713 DOFs, 24 pairs) shift-invert converged all 24 in 23 s (residuals
+# 6e-14); LOBPCG reached 12 of 24 in 5000 iterations (673 s) at tolerance 1e-7, and at
+# 1e-9 stopped in a LAPACK failure (sygvd) on the 3D rod: "sinvert" it is.
+ITERATIVE_EIGEN = "sinvert"
+# LOBPCG stops at ‖K x − λ M x‖ ≤ LOBPCG_TOL |λ| (SLEPc's relative test, x of unit
+# M-norm); the eigenvalue error is quadratic in it, and the checks of verify.py
+# (backward residual < 1e-8, mode-relative residual < 1e-6) judge the pairs after.
+LOBPCG_TOL = 1e-9
+LOBPCG_MAX_IT = 5000
 
 
 _reuse: ContextVar[dict | None] = ContextVar("fxcb_reuse_factorisations", default=None)
@@ -194,6 +211,13 @@ class PetscBackend:
         #: is released before the Sturm count factorises again (memory).
         self.keep_static = keep_static
         self.last_static: tuple[Any, Partition, Any, np.ndarray] | None = None
+        #: The K_ii solver the last CB reduction used: the spec's, or "iterative" when
+        #: the estimated factor did not fit (:meth:`static_and_fixed_modes`).
+        self.used_solver = solver
+        #: Why the last Sturm count was skipped (None: it ran).
+        self.sturm_skipped: str | None = None
+        # (K, its rigid motions' local rows) of the last iterative reduction
+        self._rigid: tuple[Any, np.ndarray] | None = None
 
     # -- sizes and layouts -------------------------------------------------------
     def size(self, a: Any) -> int:
@@ -214,6 +238,12 @@ class PetscBackend:
             return table[key][1]
         iset = owned_is(a, basis.kept)
         sub = a.createSubMatrix(iset, iset)
+        held = self._rigid
+        if self.used_solver == ITERATIVE and held is not None and held[0] is a:
+            # the body's rigid motions on the kept rows: GAMG's near-nullspace for
+            # solves with this submatrix (static completeness)
+            lo, _ = a.getOwnershipRange()
+            rigid_nullspace(sub, held[1][np.asarray(iset.getIndices(), dtype=np.int64) - lo])
         if table is not None:
             table[key] = (a, sub)       # holding ``a`` keeps its id unique
         return sub
@@ -230,9 +260,10 @@ class PetscBackend:
     # -- factorisation and eigen solves -------------------------------------------
     def factorize(self, a: Any, prefix: str = "fxcb_") -> Any:
         """A KSP (preonly + MUMPS) holding the factorisation of ``a``
-        (:func:`fxcb.la_petsc.factorize`).
+        (:func:`fxcb.la_petsc.factorize`); on the iterative path (chosen or taken) a
+        CG + GAMG solver instead, with the near-nullspace :meth:`project` attached.
         """
-        return factorize(a, self.solver, prefix)
+        return factorize(a, self.used_solver, prefix)
 
     def _eps(self, k: Any, m: Any, count: int, shift: float, ksp: Any | None,
              tol: float = EPS_TOL, deflate: np.ndarray | None = None) -> EigenPairs:
@@ -285,6 +316,10 @@ class PetscBackend:
         them as its deflation space about σ = −DEFLATED_SHIFT_RTOL max_i K_ii/M_ii:
         one pass, no coarse estimate of λ_e.
         """
+        if self.solver == ITERATIVE:
+            raise ValueError('reduction.solver: "iterative" solves K_ii of the Craig–Bampton '
+                             "methods; normal-modes needs a factorisation (mumps-cholesky "
+                             "or mumps-lu)")
         n = self.size(k)
         check_count(count, n)
         if shift is None and rigid is not None and rigid.shape[1]:
@@ -318,14 +353,31 @@ class PetscBackend:
         return nneg == 0 and nzero == 0
 
     def static_and_fixed_modes(self, k: Any, m: Any, partition: Partition,
-                               n_fixed: int) -> StaticAndFixed:
+                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
         """Φ_c and the fixed-interface pairs from one MUMPS factorisation of K_ii.
 
         With the block eigensolver K_ii lives only for its factorisation; the pairs'
         products with K_ii and M_ii go through K and M (:class:`Restricted`), and the
         returned ``k_ii``/``m_ii`` are such restrictions, formed again only for the
         Sturm count (after this factor is released).
+
+        With ``solver = "iterative"``, or when the factor of K_ii would not fit in
+        memory (:func:`fxcb.budget.direct_fits`, one line on stderr says so), no
+        factorisation: :meth:`_iterative_static_and_fixed`; ``rigid`` (local rows of
+        K's coordinates, n × n_r) are then GAMG's near-nullspace.
         """
+        self.used_solver = self.solver
+        if self.solver != ITERATIVE:
+            reason = self._factor_too_large(k, partition.n_interior)
+            if reason:
+                if self.comm.rank == 0:
+                    import sys
+                    print(f"fxcb: note: reduction.solver: the iterative path (CG + GAMG, "
+                          f"LOBPCG) is used instead of {self.solver}: {reason}",
+                          file=sys.stderr, flush=True)
+                self.used_solver = ITERATIVE
+        if self.used_solver == ITERATIVE:
+            return self._iterative_static_and_fixed(k, m, partition, n_fixed, rigid)
         table = _reuse.get()
         # the block solver wants a Krylov space of several blocks; small problems take
         # SLEPc's (memory does not matter there)
@@ -367,6 +419,110 @@ class PetscBackend:
         del held
         check = self.check(k_r, m_r, pairs.vectors, pairs.omega2, "fixed-interface")
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
+
+    def _factor_too_large(self, k: Any, n_rows: int) -> str | None:
+        """Why a MUMPS factor of K restricted to ``n_rows`` of its rows would not fit
+        in memory (:func:`fxcb.budget.factor_overflow`: the estimated factor and its
+        workspace against the memory left beside what the processes hold now), or
+        None when it fits.  Collective; the same answer on every process.
+        """
+        from fxcb import budget
+
+        nnz = self.comm.allreduce(float(k.getInfo()["nz_used"]), op=MPI.SUM)
+        nnz_rows = nnz * n_rows / max(float(k.getSize()[0]), 1.0)   # K_ii's share
+        held = self.comm.allreduce(budget.resident_bytes(), op=MPI.SUM)
+        return budget.factor_overflow(n_rows, nnz_rows, held)
+
+    def sturm_skip_reason(self, k: Any) -> str | None:
+        """Why the Sturm count of ``k`` (a :class:`Restricted` K_ii or a matrix) is not
+        run on the iterative path: its LDLᵀ factor would not fit; None when it fits
+        (and always on the direct path, whose factor was made anyway).
+        """
+        if self.used_solver != ITERATIVE:
+            return None
+        parent = k.parent if isinstance(k, Restricted) else k
+        return self._factor_too_large(parent, int(k.getSize()[0]))
+
+    def _iterative_static_and_fixed(self, k: Any, m: Any, partition: Partition,
+                                    n_fixed: int, rigid: np.ndarray | None) -> StaticAndFixed:
+        """Φ_c = −K_ii⁻¹ K_ib by conjugate gradients with GAMG, given the rigid-body
+        motions of the interior rows as near-nullspace (MatSetNearNullSpace), each
+        column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by LOBPCG
+        preconditioned by the same GAMG (or, ITERATIVE_EIGEN = "sinvert", Krylov–Schur
+        on the CG solves).  No factorisation; verified as the direct path is
+        (residuals, orthonormality; the Sturm count where its factor fits).
+        """
+        is_i = owned_is(k, partition.interior)
+        is_b = owned_is(k, partition.boundary, columns=True)
+        k_r, m_r = Restricted(k, is_i), Restricted(m, is_i)
+        near = None
+        if rigid is not None and rigid.shape[1]:
+            near = np.ascontiguousarray(np.asarray(rigid)[k_r.local])
+            self._rigid = (k, np.asarray(rigid))
+        k_ii = k.createSubMatrix(is_i, is_i)
+        with timing.stage("preconditioner"):
+            ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near)
+        with timing.stage("static modes"):
+            static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
+        if self.keep_static:
+            self.last_static = (k, partition, ksp, static)
+        with timing.stage("fixed-interface eigen"):
+            if ITERATIVE_EIGEN == "sinvert":
+                m_ii = m.createSubMatrix(is_i, is_i)
+                pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
+                m_ii.destroy()
+            else:
+                pairs = self._lobpcg(k_ii, m, is_i, n_fixed, ksp)
+        check = self.check(k_r, m_r, pairs.vectors, pairs.omega2, "fixed-interface")
+        if not self.keep_static:
+            ksp.destroy()
+            k_ii.destroy()
+        return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
+
+    def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
+        """Φ_c = −K_ii⁻¹ K_ib by the iterative ``ksp``, one CG solve per boundary DOF."""
+        n_i_local = is_i.getLocalSize()
+        if not nb:
+            return np.zeros((n_i_local, 0))
+        import scipy.sparse as sp
+
+        k_ib = k.createSubMatrix(is_i, is_b)
+        ai, aj, av = k_ib.getValuesCSR()
+        rhs = -sp.csr_matrix((av, aj, ai), shape=(n_i_local, nb)).toarray()
+        k_ib.destroy()
+        return krylov_solve(ksp, rhs)
+
+    def _lobpcg(self, k_ii: Any, m: Any, is_i: Any, count: int, ksp: Any) -> EigenPairs:
+        """The ``count`` lowest pairs of (K_ii, M_ii) by SLEPc LOBPCG (ST ``precond``),
+        whose preconditioner is the GAMG of ``ksp`` (shared, not set up again).
+        """
+        n_local = k_ii.getLocalSize()[0]
+        if count == 0:
+            return EigenPairs(np.zeros(0), np.zeros((n_local, 0)))
+        m_ii = m.createSubMatrix(is_i, is_i)
+        eps = SLEPc.EPS().create(comm=k_ii.getComm())
+        eps.setOptionsPrefix("fxcb_lobpcg_")
+        eps.setOperators(k_ii, m_ii)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+        eps.setType(SLEPc.EPS.Type.LOBPCG)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.SMALLEST_REAL)
+        eps.setDimensions(count, PETSc.DECIDE)
+        eps.setTolerances(LOBPCG_TOL, LOBPCG_MAX_IT)
+        eps.setConvergenceTest(SLEPc.EPS.Conv.REL)
+        st = eps.getST()
+        st.setType(SLEPc.ST.Type.PRECOND)
+        inner = st.getKSP()
+        inner.setType(PETSc.KSP.Type.PREONLY)
+        inner.setPC(ksp.getPC())
+        eps.setFromOptions()
+        eps.solve()
+        KRYLOV["lobpcg_iterations"] += eps.getIterationNumber()
+        lam, vecs = _converged_pairs(eps, k_ii, count, "SLEPc LOBPCG")
+        order = np.argsort(lam)[:count]
+        out = EigenPairs(lam[order], self._m_orthonormalize(vecs[:, order], m_ii))
+        eps.destroy()
+        m_ii.destroy()
+        return out
 
     def _block_eigen(self, factor: Any, k_r: Restricted, m_r: Restricted,
                      count: int) -> EigenPairs:
@@ -460,6 +616,9 @@ class PetscBackend:
         of its own (ICNTL(13) = 1 keeps the root node out of ScaLAPACK so that MUMPS
         can count).
         """
+        self.sturm_skipped = self.sturm_skip_reason(k)
+        if self.sturm_skipped:
+            return None
         with timing.stage("verification"):
             if isinstance(k, Restricted):
                 a = k.form()

@@ -67,8 +67,10 @@ class ScipyBackend:
         return basis.expand(x)
 
     def static_and_fixed_modes(self, k: sp.spmatrix, m: sp.spmatrix, partition: Partition,
-                               n_fixed: int) -> StaticAndFixed:
-        """Φ_c = −K_ii⁻¹ K_ib and the fixed-interface pairs from one SuperLU factorisation."""
+                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
+        """Φ_c = −K_ii⁻¹ K_ib and the fixed-interface pairs from one SuperLU factorisation
+        (``rigid`` is not needed by a factorisation and is ignored).
+        """
         kc, mc = sp.csr_matrix(k), sp.csr_matrix(m)
         if mc.shape != kc.shape:
             raise ValueError(f"K {kc.shape} and M {mc.shape} differ in size")

@@ -101,6 +101,11 @@ class ModeCheck:
         mean_axis_error: max |Pᵀ M φ_e| over the elastic modes φ_e (P M-orthonormal):
             the mean-axis conditions ∫ρ φ dV = 0 and ∫ρ x × φ dV = 0 (None: no rigid
             vectors).
+        sturm_skipped: why the Sturm count was not run (the iterative path, whose
+            LDLᵀ factor would not fit in memory); None when it ran or was not asked.
+        solver: the K_ii solver that produced the pairs (``reduction.solver``'s value,
+            or "iterative" where it was chosen because the factor would not fit);
+            None where no K_ii was solved (dense stages).
     """
 
     stage: str
@@ -116,6 +121,8 @@ class ModeCheck:
     rigid_modes: int = 0
     rigid_coupling: float | None = None
     mean_axis_error: float | None = None
+    sturm_skipped: str | None = None
+    solver: str | None = None
 
     def as_dict(self) -> dict[str, float | int | str | list[str] | None]:
         """The figures as a plain dict (for JSON and the model file)."""
@@ -133,6 +140,8 @@ class ModeCheck:
             "rigid_modes": self.rigid_modes,
             "rigid_coupling": self.rigid_coupling,
             "mean_axis_error": self.mean_axis_error,
+            "sturm_skipped": self.sturm_skipped,
+            "solver": self.solver,
         }
 
     @property
@@ -226,10 +235,12 @@ def sturm_shift(omega2: np.ndarray, keep: int) -> float:
     return top + 1e-3 * max(abs(top), 1e-300)
 
 
-def with_sturm(check: ModeCheck, shift: float, found: int | None, expected: int) -> ModeCheck:
+def with_sturm(check: ModeCheck, shift: float, found: int | None, expected: int,
+               skipped: str | None = None) -> ModeCheck:
     """Record the Sturm-sequence count (inertia of K − σM) and require it to equal the
     number of computed eigenvalues below σ: no mode missed, none spurious.
-    ``found=None`` records that the backend could not count (no failure).
+    ``found=None`` records that the backend could not count (no failure), ``skipped``
+    why (e.g. its factor would not fit in memory).
     """
     failures = list(check.failures)
     if found is not None and found != expected:
@@ -237,7 +248,8 @@ def with_sturm(check: ModeCheck, shift: float, found: int | None, expected: int)
                            f"{expected} were found (a mode is "
                            f"{'missing' if found > expected else 'spurious'})", failures)
     return replace(check, sturm_shift=float(shift), sturm_count=found,
-                   sturm_expected=int(expected), failures=tuple(failures))
+                   sturm_expected=int(expected), failures=tuple(failures),
+                   sturm_skipped=skipped if found is None else None)
 
 
 def with_rigid(check: ModeCheck, n_rigid: int, mean_axis_error: float,
