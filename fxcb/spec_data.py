@@ -11,6 +11,7 @@ from fxcb.spec_geometry import GEOMETRY_PARAMS
 from fxcb.spec_types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ComponentSpec
 from fxcb.spec_values import is_array
 from fxcb.tomlread import SpecError, show, suggest
+from fxcb.vocabulary import MATRICES_KIND
 from geometry.select import CylinderQuery, NearestQuery
 
 __all__ = ["to_dict", "with_overrides"]
@@ -178,7 +179,8 @@ def to_dict(spec: ComponentSpec) -> dict:
            if spec.damping.kind != "none" else {}),
         "output": {
             "file": spec.output.file,
-            "points": [list(p) for p in spec.output.points],
+            "points": list(spec.output.grids) if spec.geometry.kind == MATRICES_KIND
+            else [list(p) for p in spec.output.points],
             "xdmf": spec.output.xdmf,
             "stress": spec.output.stress,
             "prestress": spec.output.prestress,

@@ -187,6 +187,7 @@ class OutputSpec:
     xdmf: bool = True
     stress: bool = False
     prestress: bool = False
+    grids: tuple[int, ...] = ()       # a matrix model's output points, by grid id
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from fxcb.study.sweep_rows import Family, SweepRow, column_patterns, csv_header
 # the column list of fxcb/cli/sweep.py's docstring, in its order
 DOCUMENTED = ("<key>", "dofs", "t_total_s", "f<i>_hz", "mass_<unit>",
               "compliance_<I>.<dof>_<unit>", "model", "in_plane<i>_hz", "ref1d_<i>_hz",
-              "family<k>_hz", "family<k>_mode", "family<k>_mac")
+              "families_by", "family<k>_hz", "family<k>_mode", "family<k>_mac")
 
 
 def test_fields_give_the_documented_columns_in_order():
@@ -27,13 +27,13 @@ def _row(**kw):
 def test_header_expands_each_pattern_in_field_order():
     row = _row(mass_unit="t", mass=2.0, compliance=(("O.ux_mm_per_N", 1e-6),
                                                     ("O.rz_rad_per_Nmm", 2e-9)),
-               model="m.h5", beam_hz=((10.0, 10.1), (20.0, 20.2)),
+               model="m.h5", beam_hz=((10.0, 10.1), (20.0, 20.2)), families_by="same place",
                families=(Family(10.0, 1, 1.0), Family(20.0, 2, 0.99)))
     # the documented patterns, expanded by hand for two modes, two DOFs and two families
     assert csv_header([row]) == [
         "geometry.length", "dofs", "t_total_s", "f1_hz", "f2_hz", "mass_t",
         "compliance_O.ux_mm_per_N", "compliance_O.rz_rad_per_Nmm", "model",
-        "in_plane1_hz", "ref1d_1_hz", "in_plane2_hz", "ref1d_2_hz",
+        "in_plane1_hz", "ref1d_1_hz", "in_plane2_hz", "ref1d_2_hz", "families_by",
         "family1_hz", "family1_mode", "family1_mac", "family2_hz", "family2_mode",
         "family2_mac"]
     d = row.as_dict()

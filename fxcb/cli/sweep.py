@@ -11,9 +11,11 @@ rotations; 0 at a DOF held by a reference condition; none for a free-free model;
 :func:`fxcb.completeness.interface_compliance`), the model file (``model``, with
 ``--save-models``), the in-plane modes against the embedded 1D beam
 (``in_plane<i>_hz``, ``ref1d_<i>_hz``, where it applies) and the mode families tracked
-by MAC (``family<k>_hz``, the frequency of the mode that continues family k,
+by MAC (``families_by``, the correspondence between the two points' nodes, then
+``family<k>_hz``, the frequency of the mode that continues family k,
 ``family<k>_mode`` its index, ``family<k>_mac`` the MAC against the previous point;
-:mod:`fxcb.study.families`).
+:mod:`fxcb.study.families`; a warning below a MAC of 0.8; rigid-body modes, at
+round-off frequencies in any basis of their space, are not tracked).
 Integer keys (``mesh.order``, ``reduction.modes``, ``reduction.fixed_interface_modes``)
 take integer points.
 """
@@ -101,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
     from fxcb.modelio.xdmf import mode_shapes
     from fxcb.prechecks import file_faces
-    from fxcb.study.families import track
+    from fxcb.study.families import LOW_MAC, track
     from fxcb.study.sweep_rows import Family, SweepRow, csv_header
     from fxcb.tomlread import read_toml
     from fxcb.vocabulary import ROD_KINDS
@@ -121,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
         file_faces(s)
     out = ensure_dir(args.out)
     rows: list[SweepRow] = []
-    shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, basis, f
+    shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, modes, f
+    cells: list[np.ndarray] = []
+    rigid: list[int] = []                      # rigid modes at each point (not tracked)
     cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
     said: set[str] = set()
     from fxcb.advice import spec_warnings
@@ -151,7 +155,13 @@ def run(args: argparse.Namespace) -> int:
                 compliance.append((f"{label}_{unit}", float(c)))
         row = replace(row, mass_unit=units["mass"], mass=float(body.inertia["mass"]),
                       compliance=tuple(compliance))
-        shapes.append((body.node_coordinates, body.node_basis, f))
+        # the natural modes at the nodes (for cb / improved-cb-1 node_basis holds CB
+        # coordinates), with the cells for the volume weights of the MAC
+        modes_at_nodes, f_body = mode_shapes(body)
+        n_rigid = int(cm.rigid_modes)          # families follow the elastic modes only
+        shapes.append((body.node_coordinates, modes_at_nodes[..., n_rigid:], f_body[n_rigid:]))
+        cells.append(body.cells)
+        rigid.append(n_rigid)
         if args.save_models:
             model = out / f"{s.name}_{key.replace('.', '_')}_{j + 1}.h5"
             modelio.write(body, model)
@@ -159,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         reason = reference1d.why_not(s)
         if not reason:                        # a rod with its joints on the 1D grid
             # the modes at the nodes (for cb / improved-cb-1 node_basis holds CB coordinates)
-            beam = reference1d.compare_to_beam(s, f, mode_shapes(body)[0])
+            beam = reference1d.compare_to_beam(s, f, modes_at_nodes)
             reason = beam.reason
             n_beam = min(N_REPORTED, beam.model_hz.size)
             row = replace(row, beam_hz=tuple((float(beam.model_hz[i]), float(beam.reference_hz[i]))
@@ -172,10 +182,20 @@ def run(args: argparse.Namespace) -> int:
     if not rows:                              # ranks other than 0 write nothing
         return 0
     count = min(N_REPORTED, *(b.shape[-1] for _, b, _ in shapes))
-    fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count)
+    fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count, cells)
     fam_hz = fam.values([f for _, _, f in shapes])
-    rows = [replace(row, families=tuple(Family(float(fam_hz[j, k]), int(fam.modes[j, k]) + 1,
-                                               float(fam.mac[j, k])) for k in range(count)))
+    low = [(j, k) for j in range(1, len(rows)) for k in range(count) if fam.mac[j, k] < LOW_MAC]
+    if low:
+        j, k = low[0]
+        print(f"fxcb: warning: mode family {k + 1} has MAC {fam.mac[j, k]:.2f} between "
+              f"{key} = {values[j - 1]:g} and {values[j]:g} (below {LOW_MAC}): its mode may "
+              f"have left the {shapes[j][1].shape[-1]} elastic modes computed there (raise "
+              "reduction.modes) or the points are too far apart (sweep with more)",
+              file=sys.stderr, flush=True)
+    rows = [replace(row, families_by=fam.correspondence[j],
+                    families=tuple(Family(float(fam_hz[j, k]),
+                                          int(fam.modes[j, k]) + 1 + rigid[j],
+                                          float(fam.mac[j, k])) for k in range(count)))
             for j, row in enumerate(rows)]
     name = f"sweep_{specs[0].name}_{key.replace('.', '_')}"
     buf = io.StringIO()

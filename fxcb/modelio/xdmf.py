@@ -9,7 +9,10 @@ reduced pair (K̄, M̄).  With stress shapes (``output.stress``) each step also 
 ``stress``, the full symmetric 3 × 3 tensor of the mode (row-major xx, xy, xz, yx, …;
 σ_zz = σ_xz = σ_yz = 0 in 2D plane stress) [stress unit of the model], and
 ``von_mises`` of that mode alone, for viewing only (von Mises is not linear in the
-modal coordinates).  Both files (and, through :func:`write_model_and_modes`, the model
+modal coordinates).  With strain shapes (schema 3) each step also holds ``strain``, the
+full symmetric 3 × 3 strain tensor of the mode (tensor components, same row-major
+order; in 2D plane stress ε_zz is the out-of-plane strain, ε_xz = ε_yz = 0) [1].
+Both files (and, through :func:`write_model_and_modes`, the model
 file) are one set: written to temporaries, then all renamed.
 """
 from __future__ import annotations
@@ -118,6 +121,9 @@ def modes_members(body: FlexibleBody, path: str | Path
                             functools.partial(_stress_tensor, body, c_j)),
                      _Field("von_mises", "Scalar", f"von_mises_{j:03d}",
                             functools.partial(_stress_von_mises, body, c_j))]
+        if body.strain_shapes is not None:
+            step.append(_Field("strain", "Tensor", f"strain_{j:03d}",
+                               functools.partial(_strain_tensor, body, coeff[:, j])))
         steps.append(step)
     h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step])
     h5 = escape(h5_target.name)
@@ -246,17 +252,31 @@ def _stress_of_mode(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
     return np.einsum("nvr,r->nv", body.stress_shapes, coeff)
 
 
-def _stress_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
-    """(N, 9) full symmetric tensor, row-major, of the mode Σ_r coeff_r σ_r."""
-    s = _stress_of_mode(body, coeff)
+#: Voigt position → (row, column) of the 3 × 3 tensor, by number of components:
+#: 6 (3D xx, yy, zz, yz, xz, xy), 3 (plane stress xx, yy, xy), 4 (plane-stress strain
+#: xx, yy, zz, xy).
+_PAIRS = {6: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)],
+          3: [(0, 0), (1, 1), (0, 1)],
+          4: [(0, 0), (1, 1), (2, 2), (0, 1)]}
+
+
+def _tensor(s: np.ndarray) -> np.ndarray:
+    """(N, 9) full symmetric tensors, row-major, of (N, n_c) Voigt components."""
     t = np.zeros((s.shape[0], 3, 3))
-    if s.shape[1] == 6:               # xx, yy, zz, yz, xz, xy
-        pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
-    else:                             # plane stress xx, yy, xy
-        pairs = [(0, 0), (1, 1), (0, 1)]
-    for c, (a, b) in enumerate(pairs):
+    for c, (a, b) in enumerate(_PAIRS[s.shape[1]]):
         t[:, a, b] = t[:, b, a] = s[:, c]
     return t.reshape(-1, 9)
+
+
+def _stress_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+    """(N, 9) full symmetric tensor, row-major, of the mode Σ_r coeff_r σ_r."""
+    return _tensor(_stress_of_mode(body, coeff))
+
+
+def _strain_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+    """(N, 9) full symmetric strain tensor, row-major, of the mode Σ_r coeff_r ε_r."""
+    assert body.strain_shapes is not None
+    return _tensor(np.einsum("nvr,r->nv", body.strain_shapes, coeff))
 
 
 def _stress_von_mises(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:

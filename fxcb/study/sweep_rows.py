@@ -4,8 +4,8 @@ from the record's fields.
 Each field is one column, or one group of columns, named by the field's ``column``
 pattern (in field order, which is the CSV's): ``<key>`` (the swept value), ``dofs``,
 ``t_total_s``, ``f<i>_hz``, ``mass_<unit>``, ``compliance_<I>.<dof>_<unit>``,
-``model``, ``in_plane<i>_hz`` and ``ref1d_<i>_hz`` (interleaved per i), and
-``family<k>_hz``, ``family<k>_mode``, ``family<k>_mac`` (interleaved per k).  A field
+``model``, ``in_plane<i>_hz`` and ``ref1d_<i>_hz`` (interleaved per i),
+``families_by``, and ``family<k>_hz``, ``family<k>_mode``, ``family<k>_mac`` (interleaved per k).  A field
 that is empty (or None) at a point gives no column there; the header is the union of
 the points' columns in first-seen order.
 """
@@ -55,6 +55,9 @@ class SweepRow:
         model: the model file written for the point (``--save-models``), or None.
         beam_hz: (in-plane mode, 1D beam reference) frequency pairs [Hz]
             (:func:`fxcb.reference1d.compare_to_beam`; empty where it does not apply).
+        families_by: the correspondence between this point's nodes and the previous
+            point's that the tracking used ("" at the first point; None until
+            :func:`fxcb.study.families.track` has run).
         families: the tracked mode families (empty until :func:`fxcb.study.families.track`
             has run over all points).
     """
@@ -71,6 +74,7 @@ class SweepRow:
     model: str | None = field(default=None, metadata={"column": "model"})
     beam_hz: tuple[tuple[float, float], ...] = field(
         default=(), metadata={"column": ("in_plane<i>_hz", "ref1d_<i>_hz")})
+    families_by: str | None = field(default=None, metadata={"column": "families_by"})
     families: tuple[Family, ...] = field(
         default=(), metadata={"column": ("family<k>_hz", "family<k>_mode", "family<k>_mac")})
 
