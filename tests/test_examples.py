@@ -25,7 +25,7 @@ EXAMPLES = ROOT / "examples"
 RUN_ELSEWHERE = {"base_excitation_scene.toml", "paper_extended_step.toml",
                  "spinup_beam_scene.toml", "extended_rod3d_step_scene.toml"}   # test_scene.py
 SCENES = sorted(p for p in EXAMPLES.rglob("*.toml") if "\n[model]" in "\n" + p.read_text())
-COARSE = {"mesh": {"size": 8e-3, "order": 1}}      # a few thousand DOFs
+COARSE = {"mesh": {"size": 1.2e-2, "order": 1}}    # about a thousand DOFs
 
 
 def _toml(data: dict, prefix: str = "") -> str:
@@ -102,7 +102,7 @@ def test_matrices_example(tmp_path):
     third as long, joint A at 2/3 of it, mesh size 2 r): the OP4 and Matrix
     Market round trips reduce to the meshed pipeline's frequencies, 0 or round-off with
     the PETSc backend (1e-10) and within 2e-9 with scipy's (tests/test_matrices.py: the
-    conditioning floor of the slender rod), and the spec it writes reduces."""
+    conditioning floor of the slender rod), and the spec it writes is valid."""
     spec = tomllib.loads((EXAMPLES / "extended_rod3d.toml").read_text())
     length = spec["geometry"]["length"] / 3
     spec["geometry"]["length"] = length
@@ -118,9 +118,8 @@ def test_matrices_example(tmp_path):
     assert len(got) == 4, r.stdout
     for backend, value in got:
         assert float(value) <= (1e-10 if backend == "PETSc" else 2e-9), (backend, value)
-    r = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(tmp_path / "m" /
-                                                                   "rod_matrices.toml"),
-                        "--out", str(tmp_path / "rm.h5"), "--json"],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert len(json.loads(r.stdout)["frequencies_hz"]) == spec["reduction"]["modes"]
+    # the spec it writes (reduced by `fxcb reduce` in tests/test_matrices.py) parses
+    from fxcb import spec as specmod
+
+    written = specmod.load(tmp_path / "m" / "rod_matrices.toml")
+    assert written.geometry.kind == "matrices" and written.reduction.modes == 12

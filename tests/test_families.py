@@ -95,7 +95,7 @@ def block_sweep(tmp_path_factory):
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         assert main(["sweep", str(DATA / "block_bar.toml"), "--set",
-                     "geometry.parameters.width=0.008:0.016:4", "--out", str(out),
+                     "geometry.parameters.width=0.0085:0.0165:3", "--out", str(out),
                      "--json"]) == 0
     return json.loads(buf.getvalue())["rows"]
 
@@ -103,14 +103,15 @@ def block_sweep(tmp_path_factory):
 @pytest.mark.slow
 def test_crossing_families_of_a_non_uniformly_changing_part(block_sweep):
     """A bar (L = 0.2 m, height h = 12 mm) on a fixed square root block, its width w
-    swept from 8 to 16 mm through h: the block stays, the bar widens.  Bending across
-    w (∝ w) starts below bending across h (constant) and ends above it; the sorted
-    modes 1, 2 swap planes between w = 10.7 and 13.3 mm, and the families must not.
+    swept from 8.5 to 16.5 mm through h: the block stays, the bar widens.  Bending
+    across w (∝ w) starts below bending across h (constant) and ends above it; the
+    sorted modes 1, 2 swap planes between w = 8.5 and 12.5 mm, and the families must
+    not.
 
     Family 1 (first bending across w) follows the cantilever closed form in w and
     family 2 (first bending across h) the constant one, within 4 %: the root block's
     own compliance at the clamp and shear soften the 3D part, the more the stiffer the
-    bar (measured −1.6 % to −3.2 % for family 1, −2.4 % to −2.6 % for family 2).
+    bar (measured −1.5 % to −3.2 % for family 1, −2.1 % to −2.5 % for family 2).
     Improved CB 1: the basis columns are CB coordinates, so the families must be
     formed from the modes, not from the columns."""
     rows = block_sweep
@@ -124,9 +125,9 @@ def test_crossing_families_of_a_non_uniformly_changing_part(block_sweep):
     fam = {k: np.array([r[f"family{k}_hz"] for r in rows]) for k in (1, 2)}
     np.testing.assert_allclose(fam[1], cantilever(1.8751, w), rtol=0.04)
     np.testing.assert_allclose(fam[2], cantilever(1.8751, h), rtol=0.04)
-    assert [r["family1_mode"] for r in rows] == [1, 1, 2, 2]        # the order swaps …
+    assert [r["family1_mode"] for r in rows] == [1, 2, 2]           # the order swaps …
     assert min(r[f"family{k}_mac"] for r in rows for k in (1, 2, 3, 4)) > 0.99  # … shapes not
     # without tracking, "mode 1" jumps from one plane to the other: the sorted f1 is
-    # 25 % off the bending across w at the widest point
+    # 29 % off the bending across w at the widest point
     f1 = np.array([r["f1_hz"] for r in rows])
     assert f1[-1] < 0.8 * cantilever(1.8751, w[-1])

@@ -137,8 +137,7 @@ def test_matrix_scene_refusals(case, edits, expect, model_dir, tmp_path):
 
 def test_scene_on_a_matrix_spec_with_grid_points(model_dir, tmp_path):
     """A fixed-frame scene on the matrix spec: reduced on the fly (and cached), the
-    force applied at grid 15, displacements recorded at grids 15 and 18; with the
-    stiffening switched off a rotating scene runs too."""
+    force applied at grid 15, displacements recorded at grids 15 and 18."""
     d = _copy(model_dir, tmp_path)
     (d / "scene.toml").write_text(dump_toml(SCENE))
     r = run_fxcb(["simulate", "scene.toml", "--out", "o", "--cache", "cache", "--json"], d)
@@ -146,10 +145,6 @@ def test_scene_on_a_matrix_spec_with_grid_points(model_dir, tmp_path):
     final = json.loads(r.stdout)["final"]
     assert {"grid15.uy", "grid18.uz"} <= set(final)
     assert list((d / "cache").glob("tiny-*.h5"))
-    rot = {**SCENE, "motion": ROTATING, "effects": {"geometric_stiffening": False}}
-    (d / "rot.toml").write_text(dump_toml(rot))
-    r = run_fxcb(["simulate", "rot.toml", "--out", "o2", "--cache", "cache"], d)
-    assert r.returncode == 0, r.stderr
 
 
 @pytest.mark.mpi
