@@ -1,6 +1,10 @@
 """The scene file (TOML): what happens to a reduced flexible body.
 
-Sections (every key is checked; a bad one stops with a one-line error naming it)::
+Sections (every key is checked; a bad one stops with a one-line error naming it).
+A value marked with a unit below ([s], [rad/s], [Hz], [N], [N m], [m/s²]), also inside
+``table`` and ``rate_table`` pairs, is a number in SI or a string "<number> <unit>"
+(``"2 ms"``, ``"600 rpm"``, ``"0.6 kN"``; the units of :data:`fxcb.tomlread.SI_UNITS`),
+converted in decimal arithmetic as a spec's unit strings are::
 
     name = "paper_extended_step"
 
@@ -27,7 +31,7 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
     duration = 0.01          # ramp [s]
     frequency_hz = 50.0      # harmonic
     phase_deg = 0.0          # harmonic
-    table = [[0, 0], [0.1, 1]]   # (t [s], factor)
+    table = [[0, 0], [0.1, 1]]   # (t [s], factor); t may be "100 ms"
 
     [[loads]]
     kind = "gravity"
@@ -44,7 +48,7 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
     rate_profile = "spin-up" # constant | ramp | spin-up | table
     rate = 200.0             # final rate Ω_s [rad/s]
     ramp_time = 0.5          # [s]
-    rate_table = [[0, 0], [1, 10]]
+    rate_table = [[0, 0], [1, 10]]  # (t [s], Ω [rad/s]); also ["1 s", "600 rpm"]
     acceleration = [0, -9.81]   # base-acceleration: the frame's acceleration [m/s²]
     profile = "step"            # … times a load profile (keys as for loads)
 
@@ -59,6 +63,10 @@ Sections (every key is checked; a bad one stops with a one-line error naming it)
                                     # the mesh node nearest each point, Voigt
                                     # components and von Mises, plus the maximum von
                                     # Mises over all nodes)
+    groups = ["small_end"]   # with "stress": per step, the maximum von Mises and the
+                             # maximum principal stress σ₁ over the nodes of each
+                             # surface group of the model (<group>.max_von_mises,
+                             # <group>.max_principal) [stress unit of the model, Pa]
     every = 10               # store every n-th step
 
     [effects]                # optional overrides of the automatic choice
@@ -130,10 +138,13 @@ class Motion:
 
 @dataclass(frozen=True)
 class Output:
-    """What the scene records: output locations, quantities and the history stride."""
+    """What the scene records: output locations, quantities, the history stride and
+    the surface groups whose maximum stress is recorded (with ``stress``).
+    """
     points: tuple[str, ...] = ()
     quantities: tuple[str, ...] = ("displacement",)
     every: int = 1
+    groups: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,7 +204,7 @@ KNOWN = {
     "motion": ("kind", "joint", "axis", "rate_profile", "rate", "ramp_time", "rate_table",
                "acceleration", *PROFILE_KEYS),
     "time": ("end", "step"),
-    "output": ("points", "quantities", "every"),
+    "output": ("points", "quantities", "every", "groups"),
     "effects": (*EFFECT_SWITCHES, "integrator"),
 }
 """Every key of each scene table (suggestions for a misspelt one name any of them)."""
@@ -214,7 +225,7 @@ def _profile(r: Table) -> Profile:
                        frequency_hz=r.number("frequency_hz", positive=True, unit="frequency"),
                        phase_deg=r.number("phase_deg", 0.0))
     if kind == "table":
-        return Profile("table", table=r.pairs("table"))
+        return Profile("table", table=r.pairs("table", ("time", None)))
     return Profile("step", start=start)
 
 
@@ -333,7 +344,7 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
             raise mo.fail("ramp_time", f"a {rk} rate profile has no ramp; use rate_profile "
                           "= \"ramp\" or \"spin-up\" with it, or remove ramp_time")
         if rk == "table":
-            rate = RateProfile("table", table=mo.pairs("rate_table"))
+            rate = RateProfile("table", table=mo.pairs("rate_table", ("time", "rate")))
         else:
             ramp = mo.number("ramp_time", positive=True, unit="time") \
                 if rk in ("ramp", "spin-up") else 0.0
@@ -384,6 +395,14 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
     every = orr.integer("every", 1, minimum=1)
     if any(q in ("displacement", "velocity") for q in qs) and not pts:
         raise orr.fail("points", "displacement/velocity outputs need at least one point")
+    groups = orr.raw("groups", [])
+    if not isinstance(groups, list) or not all(isinstance(g, str) and g for g in groups):
+        raise orr.fail("groups", f"expected a list of surface-group names, got {groups!r}")
+    if len(set(groups)) != len(groups):
+        raise orr.fail("groups", "a group is named twice")
+    if groups and "stress" not in qs:
+        raise orr.fail("groups", 'the maximum stress over a group needs "stress" in '
+                                 "output.quantities")
     orr.finish(KNOWN["output"])
 
     er = top.table("effects")
@@ -401,7 +420,7 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
     top.finish(KNOWN[""])
     return Scene(name=name, model=model, loads=tuple(loads), gravity=gravity,
                  damping=Damping(ratio, rayleigh), motion=motion, end=end, step=step,
-                 output=Output(tuple(pts), tuple(qs), every),
+                 output=Output(tuple(pts), tuple(qs), every, tuple(groups)),
                  effects=Effects(tuple(switches), integrator), source=source)
 
 
