@@ -17,8 +17,9 @@ time, fxcb's stage times, the peak memory of all ranks together (the sum of the
 resident sets of the process tree, sampled every 0.25 s), the verification figures
 (and whether the Sturm count ran), the first frequencies, and the load average before
 and after.  A run whose memory passes ``--limit-gb`` (or that leaves less than 1.5 GB
-of the machine available) is stopped, recorded as such, and no larger size of that
-series is tried.  Writes OUT/scale.json (all points of every invocation, merged by
+of the machine available) is stopped and recorded as such; no larger size of that
+series is tried, unless it was on the direct path (a larger one takes the iterative
+path).  Writes OUT/scale.json (all points of every invocation, merged by
 key), scale.md and scale.png (wall time and peak memory against DOFs, log-log, with
 the fitted growth exponents per path and rank count).
 """
@@ -179,6 +180,8 @@ def run_point(dofs: float, ranks: int, order: int, k: int, limit: float, solver:
         })
     else:
         point["error"] = (err.strip().splitlines() or ["(no output)"])[-1]
+        point["path"] = "iterative" if "iterative path" in err else \
+            (solver if solver != "auto" else "direct (auto)")
     return point
 
 
@@ -296,6 +299,11 @@ def main() -> None:
                                                         "error")}), flush=True)
                 report(args.out, list(points.values()))
                 if p.get("stopped") or p["returncode"] != 0:
+                    # a direct point that did not fit does not end the series: a larger
+                    # one takes the iterative path (the factor estimate grows faster)
+                    if p.get("path") == "direct (auto)":
+                        log.write(f"direct path did not fit: {p.get('stopped') or p.get('error')}\n")
+                        continue
                     log.write(f"series stopped: {p.get('stopped') or p.get('error')}\n")
                     break
 

@@ -42,7 +42,8 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # improved-cb-1 | improved-cb-2 (default)
     fixed_interface_modes = 20         # >= 0 (default 20)
     modes = 12                         # retained modes, > 0 (default: see below)
-    solver = "mumps-cholesky"          # or "mumps-lu"
+    solver = "mumps-cholesky"          # or "mumps-lu", or "iterative" (CG + GAMG, no
+                                       # factor; taken when the factor would not fit)
     residual_vectors = true            # static correction modes for the interface DOFs
                                        # and output points (default: = output.stress)
 
