@@ -160,7 +160,10 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
             "element": {"family": "Lagrange", "order": cm.order,
                         "geometry_order": cm.mesh_statistics.get("geometry_order")},
             "dofs": {"full": cm.full_dofs, "coupled": cm.coupled_dofs, "reduced": r},
-            "solver": {"factorisation": spec.reduction.solver, "eigensolver":
+            # the K_ii solver used: the spec's, or "iterative" where the factor did not fit
+            "solver": {"factorisation": next((c.solver for c in model.checks if c.solver),
+                                             spec.reduction.solver),
+                       "requested": spec.reduction.solver, "eigensolver":
                        "SLEPc Krylov-Schur, shift-and-invert (sigma = 0 fixed-interface; "
                        "-lambda_e/100 free-free)", "second_stage": "SLEPc LAPACK",
                        "fixed_interface_modes": int(model.fixed_interface_omega2.size)},

@@ -118,6 +118,12 @@ def test_iterative_path_is_chosen_when_the_factor_does_not_fit(tmp_path):
     assert fixed["sturm_count"] is None
     assert "factor of K_ii" in fixed["sturm_skipped"]
     assert not fixed["failures"]
+    from fxcb.modelio import load
+
+    body = load(tmp_path / "out" / "c.h5")
+    assert body.provenance["solver"]["factorisation"] == ITER
+    assert body.provenance["solver"]["requested"] == DIRECT
+    assert body.verification[0]["sturm_skipped"] == fixed["sturm_skipped"]
     ref = run_fxcb(["reduce", spec, "--json"], tmp_path)
     assert ref.returncode == 0, ref.stderr[-2000:]
     direct = json.loads(ref.stdout)
