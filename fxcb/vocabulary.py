@@ -84,7 +84,8 @@ MEAN_AXIS = "mean-axis"
 #: The K_ii solvers of ``reduction.solver``, by name → PETSc PC type: sparse
 #: factorisations (MUMPS Cholesky or LU), or "iterative" (no factorisation: conjugate
 #: gradients preconditioned by PETSc's algebraic multigrid GAMG with the rigid-body
-#: near-nullspace, and LOBPCG for the fixed-interface modes; :mod:`fxcb.reduce.petsc`).
+#: near-nullspace, and shift-invert on those CG solves for the fixed-interface modes;
+#: :mod:`fxcb.reduce.petsc`).
 SOLVERS: MappingProxyType[str, str] = MappingProxyType({
     "mumps-cholesky": "cholesky",
     "mumps-lu": "lu",

@@ -83,7 +83,7 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
     """Static constraint modes Φ_c = −K_ii⁻¹ K_ib (Eq. 20) and the ``n_fixed`` lowest
     fixed-interface modes (K_ii − ω² M_ii) φ = 0 (Eq. 22), with one factorisation of
     K_ii serving both (shift-invert about σ = 0), or, on the PETSc backend's iterative
-    path, CG and LOBPCG with algebraic multigrid, to which ``rigid`` (local rows of K's
+    path, CG with algebraic multigrid (and shift-invert on it), to which ``rigid`` (local rows of K's
     coordinates, n × n_r, the body's rigid-body motions) is the near-nullspace.
     """
     if partition.n != backend.size(k):

@@ -372,8 +372,8 @@ class PetscBackend:
             if reason:
                 if self.comm.rank == 0:
                     import sys
-                    print(f"fxcb: note: reduction.solver: the iterative path (CG + GAMG, "
-                          f"LOBPCG) is used instead of {self.solver}: {reason}",
+                    print(f"fxcb: note: reduction.solver: the iterative path (CG + GAMG) "
+                          f"is used instead of {self.solver}: {reason}",
                           file=sys.stderr, flush=True)
                 self.used_solver = ITERATIVE
         if self.used_solver == ITERATIVE:
@@ -447,10 +447,11 @@ class PetscBackend:
                                     n_fixed: int, rigid: np.ndarray | None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib by conjugate gradients with GAMG, given the rigid-body
         motions of the interior rows as near-nullspace (MatSetNearNullSpace), each
-        column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by LOBPCG
-        preconditioned by the same GAMG (or, ITERATIVE_EIGEN = "sinvert", Krylov–Schur
-        on the CG solves).  No factorisation; verified as the direct path is
-        (residuals, orthonormality; the Sturm count where its factor fits).
+        column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by Krylov–Schur
+        shift-invert about 0 on the same CG solves (ITERATIVE_EIGEN = "sinvert"; or
+        LOBPCG preconditioned by the same GAMG, "lobpcg", measured less reliable).  No
+        factorisation; verified as the direct path is (residuals, orthonormality; the
+        Sturm count where its factor fits).
         """
         is_i = owned_is(k, partition.interior)
         is_b = owned_is(k, partition.boundary, columns=True)
