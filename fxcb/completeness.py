@@ -149,9 +149,18 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
         lo, hi = k_hat.getOwnershipRange()
         kept = basis.kept
         rows = kept[(kept >= lo) & (kept < hi)] - lo
-        if model.method.value == "improved-cb-2" and cb is not None \
-                and cb[0].getSize()[0] == kept.size:
-            x_n = _condensed_solve(cb, f[rows], gram)
+        if model.method.value != "improved-cb-2":
+            cb = None
+        n_cb = cb[0].getSize()[0] if cb is not None else -1
+        if cb is not None and n_cb == kept.size:    # the reduction ran on K̂_ff
+            x_n = _refined_condensed_solve(cb, f[rows], gram, np.arange(f[rows].shape[0]))
+        elif cb is not None and n_cb == k_hat.getSize()[0] and \
+                cb[1].interior.size + cb[1].boundary.size == kept.size:
+            # the reduction ran on K̂ itself, the constrained DOFs in neither set: the
+            # same condensation, with zero load (and response) on the constrained rows
+            f_kept = np.zeros_like(f)
+            f_kept[rows] = f[rows]
+            x_n = _refined_condensed_solve(cb, f_kept, gram, rows)[rows]
         else:
             k_ff = backend.project(k_hat, basis)
             ksp = backend.factorize(k_ff, prefix="fxcb_static_")
@@ -178,6 +187,22 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     comp = Completeness(labels=labels, full=full, reduced=reduced, before=before,
                         residual_vectors=n_res, point_nodes=where)
     return model, comp, dict(clock.t)
+
+
+def _refined_condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
+                             gram: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                             rows: np.ndarray) -> np.ndarray:
+    """:func:`_condensed_solve` with one step of iterative refinement,
+    x = x₀ + K⁻¹(f − K x₀) on the local ``rows`` of the unconstrained DOFs: the dense
+    condensed system S amplifies round-off by its condition (~1e-9 relative seen on
+    the 2D rod), the refinement brings it back to that of the factorisation.
+    """
+    from fxcb.la_petsc import matmul
+
+    x = _condensed_solve(cb, f, gram)
+    r = np.zeros_like(f)
+    r[rows] = (f - matmul(cb[0], x))[rows]
+    return x + _condensed_solve(cb, r, gram)
 
 
 def _condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,

@@ -100,6 +100,21 @@ def test_full_compliance_matches_an_independent_static_solve(with_rv):
                                rtol=1e-9)
 
 
+def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypatch):
+    # improved-cb-2 reduces K̂ with the constrained DOFs in neither set; the static
+    # responses then come from its K_ii factorisation by condensation (no second
+    # factorisation), and equal the independent scipy solve (as above, 1e-9)
+    import fxcb.completeness as C
+
+    calls = []
+    orig = C._condensed_solve
+    monkeypatch.setattr(C, "_condensed_solve", lambda *a: calls.append(1) or orig(*a))
+    cm = build_component(_spec())
+    assert len(calls) == 2                      # the solve and one refinement step
+    f, x, _, _ = _static(cm)
+    np.testing.assert_allclose(cm.completeness.full, np.einsum("ij,ij->j", f, x), rtol=1e-9)
+
+
 def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
     from fxcb.assemble.stress import recover
     from fxcb.la_petsc import matmul
