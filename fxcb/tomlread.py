@@ -156,6 +156,7 @@ SI_UNITS: dict[str, dict[str, Decimal]] = {
              "min": Decimal(60)},
     "rate": {"rad/s": Decimal(1), "rpm": _PI / 30, "deg/s": _PI / 180},
     "frequency": {"Hz": Decimal(1), "kHz": Decimal("1e3")},
+    "inverse time": {"1/s": Decimal(1), "1/ms": Decimal("1e3")},
     "force": {"N": Decimal(1), "kN": Decimal("1e3"), "mN": Decimal("1e-3")},
     "moment": {"N m": Decimal(1), "N*m": Decimal(1), "Nm": Decimal(1),
                "kN m": Decimal("1e3"), "N mm": Decimal("1e-3")},
@@ -182,19 +183,23 @@ def si_value(v: Any, dimension: str) -> Any:
         return v
     units = SI_UNITS[dimension]
     valid = ", ".join(units)
+
+    def a(word: str) -> str:
+        return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
+
     m = _QUANTITY.fullmatch(v)
     if m is None:
-        raise ValueError(f"expected a number or a {dimension} string such as "
+        raise ValueError(f"expected a number or {a(dimension)} string such as "
                          f"'1 {next(iter(units))}' (units: {valid}), got {v!r}")
     number, unit = m.group(1), " ".join(m.group(2).split())
     if not unit:
         raise ValueError(f"wrong units: no unit in {v!r} (write a plain number in SI, "
-                         f"or a {dimension} unit: {valid})")
+                         f"or {a(dimension)} unit: {valid})")
     if unit not in units:
         other = [d for d, us in SI_UNITS.items() if unit in us]
-        what = (f"{unit!r} is a {other[0]} unit" if other
+        what = (f"{unit!r} is {a(other[0])} unit" if other
                 else f"unknown unit {unit!r} in {v!r}")
-        raise ValueError(f"wrong units: {what}, expected a {dimension} unit ({valid})"
+        raise ValueError(f"wrong units: {what}, expected {a(dimension)} unit ({valid})"
                          + suggest(unit, units, list_all=False))
     with localcontext() as ctx:
         ctx.prec = 28
@@ -287,18 +292,21 @@ class Table:
         return v
 
     def vector(self, k: str, sizes: tuple[int, ...] = (2, 3), default: Any = None,
-               unit: str | None = None) -> Any:
+               unit: str | tuple[str, ...] | None = None) -> Any:
         """A list of finite numbers of one of the ``sizes`` as a tuple of floats; with
-        ``unit`` each may be a unit string of that dimension, converted to SI.
+        ``unit`` (one dimension for all, or one per element) each may be a unit string
+        of its dimension, converted to SI.
         """
         v = self.raw(k, default)
         if v is None:
             return None
         if unit is not None and isinstance(v, list):
-            try:
-                v = [si_value(x, unit) for x in v]
-            except ValueError as exc:
-                raise self.fail(k, str(exc)) from None
+            dims = unit if isinstance(unit, tuple) else (unit,) * len(v)
+            if len(dims) == len(v):
+                try:
+                    v = [si_value(x, d) for x, d in zip(v, dims, strict=True)]
+                except ValueError as exc:
+                    raise self.fail(k, str(exc)) from None
         if not isinstance(v, list) or len(v) not in sizes or not all(map(_finite_number, v)):
             want = " or ".join(str(s) for s in sizes)
             raise self.fail(k, f"expected a list of {want} finite numbers, got {v!r}")

@@ -327,6 +327,11 @@ def test_scene_tables_take_unit_strings_exactly():
     assert si.loads[0].profile.table == ((0.0, 0.0), (0.0015, 1.0), (0.002, 0.25))
     assert si.motion.rate.table[2] == (0.002, 62.83185307179586)
     assert mixed == si                        # every field, exactly
+    damped = parse(tomllib.loads(_scene() + '[damping]\nrayleigh = ["2 1/s", "10 us"]\n'))
+    assert damped.damping.rayleigh == (2.0, 1e-5)            # α [1/s], β [s]: "10 us" = 1e-5
+    with pytest.raises(SpecError, match=r"^damping\.rayleigh: wrong units: 'us' is a time "
+                                        r"unit, expected an inverse time unit"):
+        parse(tomllib.loads(_scene() + '[damping]\nrayleigh = ["10 us", "2 1/s"]\n'))
     with pytest.raises(SpecError) as info:    # the wrong dimension names the entry
         scene("0.0", '"1.5 rpm"', "0.002", "1.0", "2.0")
     assert str(info.value).startswith("loads[0].table[1][0]: wrong units: 'rpm' is a rate "

@@ -1,10 +1,11 @@
 """The scene file (TOML): what happens to a reduced flexible body.
 
 Sections (every key is checked; a bad one stops with a one-line error naming it).
-A value marked with a unit below ([s], [rad/s], [Hz], [N], [N m], [m/s²]), also inside
-``table`` and ``rate_table`` pairs, is a number in SI or a string "<number> <unit>"
-(``"2 ms"``, ``"600 rpm"``, ``"0.6 kN"``; the units of :data:`fxcb.tomlread.SI_UNITS`),
-converted in decimal arithmetic as a spec's unit strings are::
+A value marked with a unit below ([s], [rad/s], [Hz], [N], [N m], [m/s²], [1/s]), also
+inside ``table`` and ``rate_table`` pairs and the two Rayleigh coefficients, is a
+number in SI or a string "<number> <unit>" (``"2 ms"``, ``"600 rpm"``, ``"0.6 kN"``;
+the units of :data:`fxcb.tomlread.SI_UNITS`), converted in decimal arithmetic as a
+spec's unit strings are::
 
     name = "paper_extended_step"
 
@@ -39,7 +40,7 @@ converted in decimal arithmetic as a spec's unit strings are::
 
     [damping]                # one of
     modal_ratio = 0.03       # ζ of every mode
-    rayleigh = [0.0, 1e-5]   # C = α M + β K: [α 1/s, β s]
+    rayleigh = [0.0, 1e-5]   # C = α M + β K: [α 1/s, β s]; also ["0 1/s", "10 us"]
 
     [motion]
     kind = "fixed"           # fixed | rotation | base-acceleration
@@ -322,7 +323,8 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
     ratio = dr.number("modal_ratio", nonnegative=True) if dr.has("modal_ratio") else None
     if ratio is not None and ratio >= 1.0:
         raise dr.fail("modal_ratio", f"must be below 1 (critical damping), got {ratio!r}")
-    rayleigh = dr.vector("rayleigh", (2,)) if dr.has("rayleigh") else None
+    rayleigh = dr.vector("rayleigh", (2,), unit=("inverse time", "time")) \
+        if dr.has("rayleigh") else None
     if rayleigh is not None and min(rayleigh) < 0:
         raise dr.fail("rayleigh", f"α and β must not be negative, got {list(rayleigh)}")
     dr.finish(KNOWN["damping"])
