@@ -467,14 +467,17 @@ class PetscBackend:
             static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
         if self.keep_static:
             self.last_static = (k, partition, ksp, static)
+        m_ii = m.createSubMatrix(is_i, is_i)
         with timing.stage("fixed-interface eigen"):
             if ITERATIVE_EIGEN == "sinvert":
-                m_ii = m.createSubMatrix(is_i, is_i)
                 pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
-                m_ii.destroy()
             else:
                 pairs = self._lobpcg(k_ii, m, is_i, n_fixed, ksp)
-        check = self.check(k_r, m_r, pairs.vectors, pairs.omega2, "fixed-interface")
+        # serial: the checks read K's rows in blocks (no copy); distributed they need
+        # K_ii and M_ii formed, which are at hand here (no second copy)
+        ck, cm = (k_r, m_r) if self.comm.size == 1 else (k_ii, m_ii)
+        check = self.check(ck, cm, pairs.vectors, pairs.omega2, "fixed-interface")
+        m_ii.destroy()
         if not self.keep_static:
             ksp.destroy()
             k_ii.destroy()
