@@ -465,8 +465,9 @@ class PetscBackend:
             ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near)
         with timing.stage("static modes"):
             static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
-        if self.keep_static:
-            self.last_static = (k, partition, ksp, static)
+        # no last_static here: the completeness stage then solves with a CG + GAMG of its
+        # own (project() attaches the near-nullspace), and K_ii with its GAMG hierarchy
+        # are released before it (memory)
         m_ii = m.createSubMatrix(is_i, is_i)
         with timing.stage("fixed-interface eigen"):
             if ITERATIVE_EIGEN == "sinvert":
@@ -478,9 +479,8 @@ class PetscBackend:
         ck, cm = (k_r, m_r) if self.comm.size == 1 else (k_ii, m_ii)
         check = self.check(ck, cm, pairs.vectors, pairs.omega2, "fixed-interface")
         m_ii.destroy()
-        if not self.keep_static:
-            ksp.destroy()
-            k_ii.destroy()
+        ksp.destroy()
+        k_ii.destroy()
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
     def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
