@@ -122,7 +122,7 @@ def write_spec(folder: Path, h: float, order: int, k: int, solver: str) -> Path:
 
 
 def run_point(dofs: float, ranks: int, order: int, k: int, limit: float, solver: str,
-              log) -> dict:
+              log, wait_free: float = 0.0) -> dict:
     h = mesh_size(dofs, order)
     with tempfile.TemporaryDirectory(prefix="fxcb_scale_") as tmp:
         spec = write_spec(Path(tmp), h, order, k, solver)
@@ -135,6 +135,10 @@ def run_point(dofs: float, ranks: int, order: int, k: int, limit: float, solver:
         cmd += exe
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
                "FXCB_MEMORY_GB": f"{limit / 1e9:g}"}
+        waited = time.perf_counter()
+        while _available() < wait_free and time.perf_counter() - waited < 1800:
+            time.sleep(5)       # the machine is shared: start when there is room
+        waited = time.perf_counter() - waited
         load0 = os.getloadavg()
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -145,10 +149,13 @@ def run_point(dofs: float, ranks: int, order: int, k: int, limit: float, solver:
             while proc.poll() is None:
                 rss = _rss(_tree(proc.pid))
                 peak[0] = max(peak[0], rss)
-                if not stopped[0] and (rss > limit or _available() < 1.5e9):
+                avail = _available()
+                if not stopped[0] and (rss > limit or avail < 1.5e9):
                     stopped[0] = (f"stopped at {rss / 1e9:.1f} GB (limit {limit / 1e9:g} GB, "
-                                  f"{_available() / 1e9:.1f} GB available)")
+                                  f"{avail / 1e9:.1f} GB of the machine available)")
                     os.killpg(proc.pid, signal.SIGTERM)
+                elif stopped[0] and avail < 0.8e9:
+                    os.killpg(proc.pid, signal.SIGKILL)   # SIGTERM waits for a PETSc call
                 time.sleep(0.25)
 
         th = threading.Thread(target=watch, daemon=True)
@@ -162,7 +169,7 @@ def run_point(dofs: float, ranks: int, order: int, k: int, limit: float, solver:
     point = {"target_dofs": dofs, "h": h, "order": order, "ranks": ranks, "k": k,
              "solver_asked": solver, "wall_s": wall, "peak_gb": peak[0] / 1e9,
              "returncode": proc.returncode, "load_before": load0, "load_after": load1,
-             "stopped": stopped[0] or None}
+             "stopped": stopped[0] or None, "waited_for_memory_s": waited}
     if proc.returncode == 0 and out.strip():
         res = json.loads(out)
         ver = res["verification"]
@@ -278,6 +285,9 @@ def main() -> None:
     ap.add_argument("--solver", default="auto")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks" / "scale")
     ap.add_argument("--tag", default="scale")
+    ap.add_argument("--wait-free-gb", type=float, default=0.0,
+                    help="before each point, wait (up to 30 min) until the machine has this "
+                         "much memory available")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "scale.json"
@@ -292,7 +302,7 @@ def main() -> None:
                           f"load {os.getloadavg()}\n")
                 log.flush()
                 p = run_point(dofs, ranks, args.order, args.k, args.limit_gb * 1e9,
-                              args.solver, log)
+                              args.solver, log, args.wait_free_gb * 1e9)
                 points[key(p)] = p
                 print(json.dumps({k: p.get(k) for k in ("ranks", "dofs", "path", "wall_s",
                                                         "peak_gb", "verified", "stopped",
