@@ -104,6 +104,12 @@ def test_repeated_residue_where_fatpack_join_would_miscount():
     # Miner per repetition (Basquin, no correction): 1/N(1) + 1/N(2.5), exact ranges
     d = fatigue.history_damage(np.array([-1.0, 3.0, -2.0, 1.0, 0.0]) * 100.0, CURVE, "MPa")
     assert d == pytest.approx(1 / basquin(100.0) + 1 / basquin(250.0), rel=RTOL)
+    # what fatpack's own join would count (the README quotes it): ranges 1 and 5
+    import fatpack
+
+    rest = np.array([-1.0, 3.0, -2.0, 1.0, 0.0])
+    wrong, _ = fatpack.find_rainflow_cycles(fatpack.concatenate_reversals(rest, rest))
+    assert sorted(np.abs(np.diff(np.asarray(wrong).reshape(-1, 2), axis=1)).ravel()) == [1.0, 5.0]
     # ASTM half cycles of the same residue: ranges 4, 5, 3, 1, each ½
     half = fatigue.rainflow(np.array([-1.0, 3.0, -2.0, 1.0, 0.0]), residue="half")
     np.testing.assert_array_equal(half.ranges, [4.0, 5.0, 3.0, 1.0])
