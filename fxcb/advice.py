@@ -14,7 +14,9 @@ Rules (each gives at most one line):
 * **Retained modes near the cut-off.**  A CB basis represents modes well only well
   below its highest fixed-interface mode: a warning when the highest retained
   frequency exceeds :data:`CUTOFF_FRACTION` × the highest fixed-interface frequency
-  (raise ``reduction.fixed_interface_modes``).
+  (raise ``reduction.fixed_interface_modes``).  The residual vectors of a
+  residual-augmented basis (the top ``completeness.residual_vectors`` coordinates)
+  are static corrections, not modes, and are left out of the rule.
 * **cb with listed reference conditions.**  The original Craig–Bampton basis keeps
   every interface DOF as a coordinate: the listed conditions are not applied (the
   model is free-free; the paper's point, Wang, Niu & Feng 2023, Sec. 3), and
@@ -25,6 +27,8 @@ from __future__ import annotations
 
 import math
 from typing import Any
+
+import numpy as np
 
 from fxcb.spec import ComponentSpec
 from fxcb.vocabulary import Method
@@ -98,7 +102,15 @@ def model_warnings(cm: Any) -> list[str]:
     if fixed is None or len(fixed) == 0 or len(freqs) == 0:
         return []
     f_cut = math.sqrt(max(float(max(fixed)), 0.0)) / (2.0 * math.pi)
-    f_top = float(max(freqs))
+    # The top n_res coordinates of a residual-augmented basis are static corrections,
+    # not modes (their "frequencies" are Rayleigh quotients of the residual vectors):
+    # the rule applies to the modes below them.
+    completeness = getattr(cm, "completeness", None)
+    n_res = completeness.residual_vectors if completeness is not None else 0
+    modes = np.sort(np.asarray(freqs, dtype=float))[:len(freqs) - n_res]
+    if modes.size == 0:
+        return []
+    f_top = float(modes[-1])
     if f_cut > 0 and f_top > CUTOFF_FRACTION * f_cut:
         return [f"warning: the highest retained mode ({f_top:.4g} Hz) is above "
                 f"{CUTOFF_FRACTION:g} × the highest fixed-interface mode ({f_cut:.4g} Hz): "

@@ -1039,6 +1039,16 @@ def test_cutoff_warning_and_cb_note_and_modes(tmp_path):
     assert len(lines) == 1 and "fixed-interface mode" in lines[0]
     _, lines = run(lambda d: d["reduction"].update(modes=3, fixed_interface_modes=20))
     assert lines == []
+    # Residual vectors are static corrections stored above the modes: their Rayleigh
+    # quotients lie far above the cut-off and must not raise the rule (they did), while
+    # the modes below them still do.
+    out, lines = run(lambda d: d["reduction"].update(modes=3, fixed_interface_modes=20,
+                                                     residual_vectors=True))
+    assert len(out["frequencies_hz"]) > 3                 # the residual vectors are stored
+    assert lines == []
+    _, lines = run(lambda d: d["reduction"].update(modes=8, fixed_interface_modes=6,
+                                                   residual_vectors=True))
+    assert len(lines) == 1 and "fixed-interface mode" in lines[0]
     out, lines = run(lambda d: d["reduction"].update(method="cb", modes=4,
                                                      fixed_interface_modes=20))
     assert len(lines) == 1 and "not applied" in lines[0]
