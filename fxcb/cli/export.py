@@ -15,10 +15,11 @@ def add_parser(sub: Any) -> None:
         "export",
         help="export a reduced model for a multibody code (Exudyn)",
         description=(
-            "Export a reduced-model file.  --to exudyn writes DIR/<name>.exudyn.hdf5, the "
+            "Export a reduced-model file.  --to exudyn writes DIR/<stem>.exudyn.hdf5 (<stem>: the "
+            "model file's name without .h5), the "
             "data of Exudyn's FEM.ObjectFFRFreducedOrderInterface (load it with "
             "cms.LoadFromFile and add it with cms.AddObjectFFRFreducedOrder), computed from "
-            "the model's inertia invariants, and DIR/<name>.exudyn.json with the interface "
+            "the model's inertia invariants, and DIR/<stem>.exudyn.json with the interface "
             "surface nodes, the axes the reference conditions constrain and the output "
             "points' nearest mesh nodes."
         ),
