@@ -372,8 +372,8 @@ class PetscBackend:
             if reason:
                 if self.comm.rank == 0:
                     import sys
-                    print(f"fxcb: note: reduction.solver: the iterative path (CG + GAMG, "
-                          f"LOBPCG) is used instead of {self.solver}: {reason}",
+                    print(f"fxcb: note: reduction.solver: the iterative path (CG + GAMG) "
+                          f"is used instead of {self.solver}: {reason}",
                           file=sys.stderr, flush=True)
                 self.used_solver = ITERATIVE
         if self.used_solver == ITERATIVE:
@@ -447,10 +447,11 @@ class PetscBackend:
                                     n_fixed: int, rigid: np.ndarray | None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib by conjugate gradients with GAMG, given the rigid-body
         motions of the interior rows as near-nullspace (MatSetNearNullSpace), each
-        column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by LOBPCG
-        preconditioned by the same GAMG (or, ITERATIVE_EIGEN = "sinvert", Krylov–Schur
-        on the CG solves).  No factorisation; verified as the direct path is
-        (residuals, orthonormality; the Sturm count where its factor fits).
+        column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by Krylov–Schur
+        shift-invert about 0 on the same CG solves (ITERATIVE_EIGEN = "sinvert"; or
+        LOBPCG preconditioned by the same GAMG, "lobpcg", measured less reliable).  No
+        factorisation; verified as the direct path is (residuals, orthonormality; the
+        Sturm count where its factor fits).
         """
         is_i = owned_is(k, partition.interior)
         is_b = owned_is(k, partition.boundary, columns=True)
@@ -464,19 +465,22 @@ class PetscBackend:
             ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near)
         with timing.stage("static modes"):
             static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
-        if self.keep_static:
-            self.last_static = (k, partition, ksp, static)
+        # no last_static here: the completeness stage then solves with a CG + GAMG of its
+        # own (project() attaches the near-nullspace), and K_ii with its GAMG hierarchy
+        # are released before it (memory)
+        m_ii = m.createSubMatrix(is_i, is_i)
         with timing.stage("fixed-interface eigen"):
             if ITERATIVE_EIGEN == "sinvert":
-                m_ii = m.createSubMatrix(is_i, is_i)
                 pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
-                m_ii.destroy()
             else:
                 pairs = self._lobpcg(k_ii, m, is_i, n_fixed, ksp)
-        check = self.check(k_r, m_r, pairs.vectors, pairs.omega2, "fixed-interface")
-        if not self.keep_static:
-            ksp.destroy()
-            k_ii.destroy()
+        # serial: the checks read K's rows in blocks (no copy); distributed they need
+        # K_ii and M_ii formed, which are at hand here (no second copy)
+        ck, cm = (k_r, m_r) if self.comm.size == 1 else (k_ii, m_ii)
+        check = self.check(ck, cm, pairs.vectors, pairs.omega2, "fixed-interface")
+        m_ii.destroy()
+        ksp.destroy()
+        k_ii.destroy()
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
     def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
