@@ -14,6 +14,7 @@ import numpy as np
 
 from fxcb.constrain.interfaces import unconstrained_rigid_motions
 from fxcb.spec import ComponentSpec
+from fxcb.vocabulary import UNITS
 
 __all__ = [
     "FileFaces", "add_groups", "check_at_inside", "cuts_and_groups", "early_reference_check",
@@ -46,7 +47,10 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
     facet group gets a new group ``face_<tag>``; a face that shares a group with faces
     not chosen is an error (the mesh cannot tell them apart).  The interfaces'
     ``group`` names (and their dimension) and the output points (inside the file's
-    bounding box) are checked on the same merged file.
+    bounding box) are checked on the same merged file.  Every length is compared in the
+    spec's unit system: a STEP file is read in its length unit (as the builder converts
+    it), a ``.geo``/``.msh`` as it stands (the builder takes its coordinates as spec
+    units); the tolerances are relative.
 
     Raises:
         ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*`` or
@@ -61,7 +65,7 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
     if not queries and not values and not groups and not spec.output.points:
         return FileFaces()
     return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
-                       queries, groups, spec.output.points)
+                       queries, groups, spec.output.points, UNITS[spec.units.system]["length"])
 
 
 def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
@@ -96,7 +100,7 @@ def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
 @functools.lru_cache(maxsize=8)
 def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
-                points: tuple[tuple[float, ...], ...] = ()) -> FileFaces:
+                points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m") -> FileFaces:
     from geometry.inspect import inspect_file
     from geometry.parameters import resolve
     from geometry.select import select_faces
@@ -104,7 +108,7 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
     resolved = resolve(path, dict(values)) if values else {}
     if not queries and not groups and not points:
         return FileFaces(parameters=tuple(sorted(resolved.items())))
-    report = inspect_file(path, dict(values) if values else None)
+    report = inspect_file(path, dict(values) if values else None, length_unit)
     _check_groups_and_points(report, groups, points)
     if not queries:
         return FileFaces(parameters=tuple(sorted(resolved.items())))

@@ -6,10 +6,14 @@ result's groups contain "body".  A STEP file has no physical groups, so "body" i
 all its volumes (faces for a 2D STEP) and each boundary face (curve) becomes
 "surface_<tag>" ("curve_<tag>").
 
-Units: STEP files carry their length unit, and are converted on import into the
-spec's unit system (metres for "SI", millimetres for "mm-t-s"; gmsh's
-``Geometry.OCCTargetUnit``).  ``.geo`` and ``.msh`` files are unitless: their
-coordinates are taken in the spec's unit system as they stand.
+Units: STEP files carry their length unit.  They are read in metres (gmsh's
+``Geometry.OCCTargetUnit``), meshed there with ``mesh.size`` converted to metres, and
+the mesh's nodes are then scaled into the spec's length unit (``length_unit``: "m" for
+"SI", "mm" for "mm-t-s").  gmsh's meshing is not scale-invariant (the bracket's STEP
+meshed in millimetres at size 4 and in metres at size 0.004 gives 942 and 943 nodes),
+so this makes a spec in mm-t-s mesh exactly the SI mesh, scaled.  ``.geo`` and ``.msh``
+files are unitless: their coordinates are taken in the spec's unit system as they
+stand.
 
 Mesh size: for ``.geo`` and STEP, ``mesh.size`` is the largest element size
 (``Mesh.MeshSizeMax``); the sizes a ``.geo`` sets itself (point sizes, size fields)
@@ -31,6 +35,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import gmsh
+
+from fxcb.vocabulary import LENGTH_SCALE, UNITS
 
 from .common import (
     CELL_GROUP,
@@ -87,6 +93,9 @@ allow a ``.geo`` to run the directives of :data:`GEO_UNSAFE`) and ``length_unit`
 ("m" or "mm", the spec's unit system, set by the caller; default "m")."""
 
 
+
+CAD_SCALE = {UNITS[s]["length"]: LENGTH_SCALE[s] for s in UNITS}
+"""Spec length units (``length_unit``) per metre, the unit a STEP file is meshed in."""
 
 GEO_REFINEMENT = 4.0
 """How much finer than ``mesh.size`` a file's own sizes may make the mesh."""
@@ -147,14 +156,16 @@ def build_file(
         raise ValueError(f"geometry.length_unit must be 'm' or 'mm', got {unit!r}")
     check_file(path, trust)
 
-    start_model(path.stem or "file", mesh_size)
     is_step = suffix in (".step", ".stp")
-    _merge(path, is_step, unit)
+    # spec length units per unit of the gmsh model (a STEP is read in metres)
+    scale = CAD_SCALE[unit] if is_step else 1.0
+    start_model(path.stem or "file", mesh_size / scale)
+    _merge(path, is_step)
 
     gdim = gmsh.model.getDimension()
     if gdim not in (2, 3):
         raise ValueError(f"{path}: expected a 2D or 3D model, got dimension {gdim}")
-    box = gmsh.model.getBoundingBox(-1, -1)
+    box = tuple(scale * v for v in gmsh.model.getBoundingBox(-1, -1))
     tol = geometric_tolerance((box[0], box[3]), max(box[4] - box[1], box[5] - box[2]))
     if gdim == 2 and max(abs(box[2]), abs(box[5])) > tol:
         raise ValueError(f"{path}: a 2D model must lie in the plane z = 0 (z from {box[2]:g} to {box[5]:g})")
@@ -174,13 +185,13 @@ def build_file(
         if not mesh_size > 0.0:
             raise ValueError("mesh.size: required for a .geo or STEP file")
         _check_budget(path, box, gdim, mesh_size, order)
-        set_mesh_options(mesh_size)
+        set_mesh_options(mesh_size / scale)
         # mesh.size caps every size; a .geo's own sizes refine down to mesh.size / 4
         # (see the module docstring); a STEP file has none: mesh.size alone
         if is_step:
             gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         else:
-            gmsh.option.setNumber("Mesh.MeshSizeMin", mesh_size / GEO_REFINEMENT)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", mesh_size / scale / GEO_REFINEMENT)
         gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
         gmsh.option.setNumber("Mesh.ElementOrder", 1)
         gmsh.model.mesh.clear()
@@ -189,6 +200,8 @@ def build_file(
         finally:
             gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
             gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 1)
+        if scale != 1.0:
+            _scale_nodes(scale)
         _check_nodes(path)
 
     groups, subdomains = _collect_groups(path, gdim)
@@ -210,12 +223,12 @@ def build_file(
     )
 
 
-def _merge(path: Path, is_step: bool, unit: str = "m") -> None:
+def _merge(path: Path, is_step: bool) -> None:
     """gmsh.merge the file; gmsh errors become ValueError naming the path.  STEP is
-    converted to ``unit``.
+    converted to metres.
     """
     if is_step:
-        gmsh.option.setString("Geometry.OCCTargetUnit", unit.upper())
+        gmsh.option.setString("Geometry.OCCTargetUnit", "M")
     try:
         errors = run_gmsh(lambda: gmsh.merge(str(path)))
     except Exception as exc:  # gmsh raises plain Exception
@@ -225,6 +238,18 @@ def _merge(path: Path, is_step: bool, unit: str = "m") -> None:
             gmsh.option.setString("Geometry.OCCTargetUnit", "")
     if errors:
         raise ValueError(f"{path}: gmsh could not read the file: {_first(errors[0])}")
+
+
+def _scale_nodes(scale: float) -> None:
+    """Multiply every mesh node's coordinates by ``scale`` (the CAD stays as read: only
+    the mesh is used after this).
+    """
+    import numpy as np
+
+    tags, xyz, _ = gmsh.model.mesh.getNodes(returnParametricCoord=False)
+    x = np.asarray(xyz, float).reshape(-1, 3) * scale
+    for t, p in zip(tags.tolist(), x.tolist(), strict=True):
+        gmsh.model.mesh.setNode(t, p, [])
 
 
 def _first(text: str) -> str:

@@ -1,9 +1,12 @@
 """What a geometry or mesh file holds: physical groups, faces by shape, volumes.
 
-:func:`inspect_file` reads a ``.step``/``.stp`` (lengths converted to metres, as
-``geometry.build("file", ...)`` does), a ``.geo`` (after a refusal of the directives
-that reach outside the model, see :func:`geometry.filecheck.check_geo`) or a ``.msh`` into a fresh
-gmsh model and describes it:
+:func:`inspect_file` reads a ``.step``/``.stp`` (lengths converted to the length unit
+asked for, metres by default, as ``geometry.build("file", ...)`` converts them to the
+spec's), a ``.geo`` (after a refusal of the directives that reach outside the model, see
+:func:`geometry.filecheck.check_geo`) or a ``.msh`` into a fresh gmsh model and
+describes it.  A ``.geo`` or ``.msh`` is unitless: its coordinates are reported as they
+stand, in the unit asked for (the spec's, in which the builder takes them).  Every
+length below is in :attr:`FileReport.unit` ("m" or "mm"; written [m] for short):
 
 * the physical groups: dimension, name, tag and number of entities;
 * every boundary entity of the CAD (faces of a 3D model, curves of a 2D one): its
@@ -38,6 +41,9 @@ import numpy as np
 
 SUFFIXES = (".step", ".stp", ".geo", ".msh")
 """File types :func:`inspect_file` reads."""
+
+LENGTH_UNITS = ("m", "mm")
+"""Length units a report can be in (those of the spec's unit systems)."""
 
 FIT_SAMPLES = 9
 """Samples per parametric direction for the cylinder / circle fits."""
@@ -164,7 +170,8 @@ class FileReport:
         path: The file (absolute).
         format: "step", "geo" or "msh".
         dimension: Model dimension (2 or 3).
-        unit: Length unit of every number: "m".
+        unit: Length unit of every number: "m" or "mm" (the ``length_unit`` of
+            :func:`inspect_file`; the [m] of the other docstrings stands for it).
         groups: The physical groups, by (dim, tag).
         shapes: The boundary entities (faces in 3D, curves in 2D), by tag.
         cells: The cell entities, by tag.
@@ -211,13 +218,17 @@ def _list(v: Any) -> list[float] | None:
 # --------------------------------------------------------------------------- reading
 
 
-def inspect_file(path: str | Path, parameters: dict[str, float] | None = None) -> FileReport:
+def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
+                 length_unit: str = "m") -> FileReport:
     """Read ``path`` into a fresh gmsh model and describe it (see the module docstring).
 
     Args:
         path: A ``.step``/``.stp``, ``.geo`` or ``.msh`` file.
         parameters: For a ``.geo``: values of its ``DefineConstant`` parameters (see
             :func:`geometry.parameters.set_parameters`).
+        length_unit: "m" or "mm": the unit a STEP file is converted to (the spec's
+            length unit, ``geometry.build("file", ...)``'s ``length_unit``), and the
+            unit the report states for the unitless ``.geo``/``.msh``.
 
     Returns:
         The report; gmsh's current model is left holding the file.
@@ -231,6 +242,9 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None) -
 
     from .common import ensure_session, run_gmsh
 
+    if length_unit not in LENGTH_UNITS:
+        raise ValueError(f"length unit must be one of {', '.join(LENGTH_UNITS)}, got "
+                         f"{length_unit!r}")
     p = Path(path).expanduser().absolute()
     suffix = p.suffix.lower()
     if suffix not in SUFFIXES:
@@ -253,7 +267,7 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None) -
     try:
         with onelab_values(p, values):
             if fmt == "step":
-                gmsh.option.setString("Geometry.OCCTargetUnit", "M")
+                gmsh.option.setString("Geometry.OCCTargetUnit", length_unit.upper())
             try:
                 errors = run_gmsh(lambda: gmsh.merge(str(p)))
             finally:
@@ -269,12 +283,13 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None) -
     if dimension not in (2, 3):
         raise ValueError(f"{p}: expected a 2D or 3D model, got dimension {dimension}")
     try:
-        return _describe(p, fmt, dimension, geo_parameters)
+        return _describe(p, fmt, dimension, geo_parameters, length_unit)
     except Exception as exc:
         raise ValueError(f"{p}: could not describe the model: {exc}") from None
 
 
-def _describe(p: Path, fmt: str, dimension: int, parameters: tuple[Any, ...]) -> FileReport:
+def _describe(p: Path, fmt: str, dimension: int, parameters: tuple[Any, ...],
+              unit: str) -> FileReport:
     import gmsh
 
     groups = []
@@ -294,7 +309,7 @@ def _describe(p: Path, fmt: str, dimension: int, parameters: tuple[Any, ...]) ->
         shapes.append(_shape(dimension - 1, int(tag), cad, tuple(names_of.get((dimension - 1, tag), ())),
                              samples.get(int(tag), np.zeros((0, 3))), fmt == "msh"))
     cells = [_cell(dimension, int(tag), cad) for _, tag in gmsh.model.getEntities(dimension)]
-    return FileReport(path=str(p), format=fmt, dimension=dimension, unit="m",
+    return FileReport(path=str(p), format=fmt, dimension=dimension, unit=unit,
                       groups=tuple(groups), shapes=tuple(shapes), cells=tuple(cells),
                       bbox=box, parameters=parameters)  # type: ignore[arg-type]
 

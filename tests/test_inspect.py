@@ -243,6 +243,26 @@ def test_cli_json_and_table(conrod_step):
     assert table.returncode == 0 and "Cylinder" in table.stdout and "r = 0.025" in table.stdout
 
 
+def test_cli_units_of_an_mm_spec(conrod_step, tmp_path):
+    """``--units mm-t-s``: the STEP's lengths in millimetres (the STEP records metres:
+    the bores of ROD × 1e3, to the 1e-6 of RTOL) and the JSON says so; a unitless
+    .geo is reported as it stands, labelled in the unit asked for."""
+    out = _cli(conrod_step, "--json", "--units", "mm-t-s")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["unit"] == "mm" and data["units"] == "mm-t-s"
+    radii = sorted(s["radius"] for s in data["shapes"] if "radius" in s)
+    for r in (ROD["rs"], ROD["rb"]):
+        assert any(abs(x - 1e3 * r) <= RTOL * 1e3 * r for x in radii), (r, radii)
+    geo = tmp_path / "sq.geo"
+    geo.write_text('SetFactory("OpenCASCADE");\nRectangle(1) = {0, 0, 0, 30, 10};\n'
+                   'Physical Surface("body") = {1};\n')
+    mm = json.loads(_cli(geo, "--json", "--units", "mm-t-s").stdout)
+    si = json.loads(_cli(geo, "--json").stdout)
+    assert (mm["unit"], si["unit"]) == ("mm", "m") and mm["bbox"] == si["bbox"]
+    assert "lengths in mm" in _cli(conrod_step, "--units", "mm-t-s").stdout
+
+
 @pytest.mark.parametrize("name, content", [
     ("missing.step", None), ("corrupt.step", "ISO-10303-21;\nnot a step file\n"),
     ("part.iges", "x"), ("bad.geo", "SystemCall \"ls\";\n"),

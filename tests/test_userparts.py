@@ -22,6 +22,7 @@ from fxcb.spec import SpecError
 ROOT = Path(__file__).resolve().parents[1]
 CONROD = ROOT / "examples" / "isection_conrod.toml"
 BAR = ROOT / "examples" / "bar_geo.toml"
+BRACKET = ROOT / "examples" / "bracket_step.toml"
 
 
 def _data(path: Path) -> dict:
@@ -164,6 +165,74 @@ def test_shape_and_parameter_errors_come_before_meshing(monkeypatch):
     with pytest.raises(ValueError, match=r"^output\.points\[1\]: point \(0\.5, 0\.0, 0\.0\) "
                                          r"lies outside the body"):
         build_component(specmod.parse(d, str(CONROD)))
+
+
+def _bracket_mm() -> dict:
+    """examples/bracket_step.toml in mm-t-s: every length × 1e3, given as plain numbers
+    in millimetres (the material's unit strings convert themselves)."""
+    d = _data(BRACKET)
+    d["units"] = {"system": "mm-t-s"}
+    d["mesh"]["size"] = 4.0
+    d["interfaces"]["left"]["cylinder"] = {"radius": 6, "axis": [0, 0, 1], "near": [15, 20, 0]}
+    d["interfaces"]["right"]["cylinder"] = {"radius": 6, "axis": [0, 0, 1],
+                                            "near": [85, 20, 0]}
+    return d
+
+
+def test_step_shapes_and_points_in_mm_before_meshing():
+    """An mm-t-s spec's shape queries and output points are compared with the STEP in
+    millimetres (the plate is 100 × 40 × 8 mm with bores of 6 mm at x = 15, 85 mm;
+    examples/parts/make_parts.py): the bores are the reader's surface_7/8, a point on
+    the plate is inside, one 50 mm beyond its end is outside."""
+    from fxcb.prechecks import file_faces
+
+    d = _bracket_mm()
+    d["output"]["points"] = [[100, 20, 4]]
+    faces = file_faces(specmod.parse(d, str(BRACKET)))
+    assert dict(faces.surfaces) == {"left": ("surface_7",), "right": ("surface_8",)}
+    d["output"]["points"] = [[50, 20, 4], [150, 20, 4]]
+    with pytest.raises(ValueError, match=r"^output\.points\[1\]: point \(150\.0, "):
+        file_faces(specmod.parse(d, str(BRACKET)))
+
+
+def test_step_wrong_radius_in_mm_is_refused_in_mm(tmp_path):
+    """A radius matching no bore of the mm spec: exit 2 before meshing, one line naming
+    the key, listing the file's bores in millimetres (r 6), nothing written."""
+    import subprocess
+    import sys
+
+    from adversarial.helpers import dump_toml
+
+    d = _bracket_mm()
+    d["interfaces"]["left"]["cylinder"]["radius"] = 6.5
+    d["geometry"]["path"] = str(ROOT / "examples" / "parts" / "bracket.step")
+    d["output"]["file"] = str(tmp_path / "out.h5")
+    spec = tmp_path / "bracket_mm.toml"
+    spec.write_text(dump_toml(d))
+    out = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(spec)],
+                         capture_output=True, text=True, timeout=120)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1, out.stderr
+    assert lines[0].startswith("fxcb: error: interfaces.left.cylinder: no face matches "
+                               "radius 6.5")
+    assert "7: r 6, axis (0, 0, 1) through (15, 20, 4)" in lines[0]
+    assert not list(tmp_path.glob("out*"))
+
+
+@pytest.mark.slow
+def test_step_in_mm_reduces_like_si():
+    """The bracket in mm-t-s is the SI bracket scaled: the STEP is meshed in metres and
+    the nodes scaled, so the frequencies agree to round-off of the two assemblies
+    (1e-6 relative: far above the measured 1e-11, far below any change of the mesh,
+    which moves them by 1e-3)."""
+    from fxcb.component import build_component
+
+    si = build_component(specmod.load(BRACKET), prestress=False)
+    mm = build_component(specmod.parse(_bracket_mm(), str(BRACKET)), prestress=False)
+    assert [i.group for i in mm.interfaces] == [i.group for i in si.interfaces]
+    np.testing.assert_allclose(mm.frequencies_hz, si.frequencies_hz, rtol=1e-6)
+    np.testing.assert_allclose([i.position[0] for i in mm.interfaces],
+                               [1e3 * i.position[0] for i in si.interfaces], rtol=1e-6)
 
 
 def test_face_shared_with_other_faces_is_refused(tmp_path):

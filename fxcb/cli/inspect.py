@@ -8,6 +8,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from fxcb.vocabulary import UNIT_SYSTEMS, UNITS
+
 
 def add_parser(sub: Any) -> None:
     """Register ``fxcb inspect`` on the sub-command parser ``sub``."""
@@ -15,16 +17,22 @@ def add_parser(sub: Any) -> None:
         "inspect",
         help="list the groups, faces and volumes of a .step/.stp, .geo or .msh file",
         description=(
-            "Read a geometry or mesh file as 'geometry.kind = \"file\"' would (STEP in "
-            "metres) and print its physical groups (dimension, tag, entity count), every "
-            "face (curve in 2D) with its type, area (length), centre and, for cylinders "
-            "(circles), radius and axis, and every volume (surface in 2D) with its "
-            "measure and centre of mass.  For a .geo, also its DefineConstant "
-            "parameters.  Lengths are in the file's unit after import: metres."
+            "Read a geometry or mesh file as 'geometry.kind = \"file\"' would and print "
+            "its physical groups (dimension, tag, entity count), every face (curve in 2D) "
+            "with its type, area (length), centre and, for cylinders (circles), radius "
+            "and axis, and every volume (surface in 2D) with its measure and centre of "
+            "mass.  For a .geo, also its DefineConstant parameters.  Lengths are in the "
+            "length unit of --units (metres for SI, the default; millimetres for "
+            "mm-t-s), the unit the spec's shape queries are written in: a STEP file is "
+            "converted to it, a .geo or .msh (unitless) is read as it stands.  The text "
+            "names the unit in its first line, the JSON in \"unit\" and \"units\"."
         ),
     )
     p.add_argument("path", type=Path, metavar="PATH", help="a .step/.stp, .geo or .msh file")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.add_argument("--units", choices=UNIT_SYSTEMS, default=UNIT_SYSTEMS[0],
+                   help="the spec's unit system, whose length unit the report is in "
+                        f"(default {UNIT_SYSTEMS[0]})")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a .geo parameter value (DefineConstant), repeatable")
     p.set_defaults(func=run)
@@ -48,9 +56,10 @@ def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.path`` (text or ``--json``); returns the exit code."""
     from geometry.inspect import format_report, inspect_file
 
-    report = inspect_file(args.path, _parse_set(args.set))
+    report = inspect_file(args.path, _parse_set(args.set), UNITS[args.units]["length"])
     if args.json:
-        print(json.dumps(report.as_dict(), indent=1, allow_nan=False))
+        print(json.dumps({"units": args.units, **report.as_dict()}, indent=1,
+                         allow_nan=False))
     else:
         print(format_report(report))
     return 0
