@@ -84,3 +84,72 @@ def test_unknown_key_is_named(capsys):
     assert main(["sweep", str(EXAMPLE), "--set", "geometry.lenght=0.3:0.6:3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "geometry.lenght" in err[0]
+
+
+ROD2D_JOINT = """
+name = "rod2d_joint"
+[geometry]
+kind = "rod2d"
+length = 0.2
+height = 0.01
+thickness = 0.01
+[mesh]
+size = 0.005
+order = 2
+[material]
+youngs_modulus = 2.1e11
+poissons_ratio = 0.3
+density = 7850
+[interfaces.O]
+at = [0.0, 0.0]
+[interfaces.M]
+at = [0.1, 0.0]
+[interfaces.B]
+group = "end_xL"
+[reference]
+conditions = ["O.ux", "O.uy", "B.uy"]
+[reduction]
+method = "improved-cb-2"
+modes = 6
+fixed_interface_modes = 10
+"""
+
+
+def test_sweep_plot_with_the_1d_comparison_at_some_points(tmp_path):
+    """A joint at x = 0.1 of a rod of length 0.2 falls on the 1D grid (12 elements);
+    at L = 0.2137 it falls on none of at most 240 (0.1/0.2137 is no k/n for n ≤ 240,
+    reference1d.why_not): the sweep writes its CSV and two-panel plot, the 1D columns
+    at the first point only."""
+    import contextlib
+    import csv
+    import io
+
+    spec = tmp_path / "rod.toml"
+    spec.write_text(ROD2D_JOINT)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["sweep", str(spec), "--set", "geometry.length=0.2:0.2137:2",
+                     "--out", str(tmp_path), "--json"]) == 0
+    result = json.loads(buf.getvalue())
+    rows = list(csv.DictReader(open(result["csv"])))
+    assert rows[0]["ref1d_1_hz"] and not rows[1]["ref1d_1_hz"]
+    assert_png(Path(result["png"]), (1320, 540))
+
+
+def test_sweep_plot_leaves_gaps_where_no_comparison_exists():
+    """The plot's in-plane curves hold NaN (a gap) at a point without the comparison
+    and beyond the in-plane modes found at a point, whichever point comes first."""
+    from fxcb.cli.sweep import _plot
+    from fxcb.study.sweep_rows import Family, SweepRow
+
+    fam = tuple(Family(hz, k + 1, 1.0) for k, hz in enumerate((10.0, 40.0)))
+    rows = [SweepRow(key="geometry.length", value=v, dofs=1, t_total_s=0.0,
+                     frequencies_hz=(10.0, 40.0), beam_hz=beam, families=fam)
+            for v, beam in ((0.2, ()), (0.3, ((10.0, 11.0), (40.0, 41.0))),
+                            (0.4, ((9.0, 10.0),)))]
+    fig = _plot(rows, "geometry.length", "rod")
+    ax, bx = fig.axes
+    mode1, mode2 = (ln.get_ydata() for ln in bx.get_lines()[:2])
+    np.testing.assert_array_equal(np.isnan(mode1), [True, False, False])
+    np.testing.assert_array_equal(np.isnan(mode2), [True, False, True])
+    assert 100 * (9.0 / 10.0 - 1) == pytest.approx(mode1[2])

@@ -235,26 +235,46 @@ def axis_label(key: str, system: str) -> str:
 
 
 def _plot(rows: Sequence[SweepRow], key: str, name: str, label: str | None = None) -> Any:
+    """The sweep's figure: the tracked mode families against the swept value, or, when
+    the 1D beam comparison applies at some point, the in-plane modes beside the 1D
+    frequencies and their difference (a gap at each point where it does not apply, or
+    where fewer in-plane modes were found).
+    """
     from fxcb.plots import _figure
 
     x = np.array([r.value for r in rows])
-    plain = not rows[0].beam_hz
+    plain = not any(r.beam_hz for r in rows)
     fig = _figure(figsize=(11.0 if not plain else 7.5, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 1 if plain else 2, 1)
-    bx = None if plain else fig.add_subplot(1, 2, 2)
-    for i in range(N_REPORTED):
-        if i >= len(rows[0].families if plain else rows[0].beam_hz):
-            break
-        f = np.array([r.families[i].hz if plain else r.beam_hz[i][0] for r in rows])
+    bx = None if plain else fig.add_subplot(1, 2, 2, sharex=ax)
+    curves = max(len(r.families) if plain else len(r.beam_hz) for r in rows)
+
+    def at(r: SweepRow, i: int, j: int) -> float:
+        """Family i's frequency, or in-plane mode i's (j = 0) / its 1D one (j = 1); NaN
+        (a gap) where the row has none.
+        """
+        if plain:
+            return r.families[i].hz if i < len(r.families) else np.nan
+        return r.beam_hz[i][j] if i < len(r.beam_hz) else np.nan
+
+    for i in range(min(N_REPORTED, curves)):
+        f = np.array([at(r, i, 0) for r in rows])
         line, = ax.semilogy(x, f, marker="o",
                             label=f"{'family' if plain else 'in-plane mode'} {i + 1}")
         if bx is not None:
-            fr = np.array([r.beam_hz[i][1] for r in rows])
-            ax.semilogy(x, fr, ls="--", color=line.get_color(), lw=1)
+            fr = np.array([at(r, i, 1) for r in rows])
+            ax.semilogy(x, fr, ls="--", marker="x", ms=4, color=line.get_color(), lw=1)
             bx.plot(x, 100 * (f / fr - 1), marker="o", color=line.get_color(),
                     label=f"in-plane mode {i + 1}")
     if bx is not None:
-        ax.plot([], [], ls="--", color="k", lw=1, label="1D Euler–Bernoulli reference")
+        ax.plot([], [], ls="--", marker="x", ms=4, color="k", lw=1,
+                label="1D Euler–Bernoulli reference")
+        if any(not r.beam_hz for r in rows):
+            # where the comparison does not apply, the model's modes are still shown
+            for i in range(min(N_REPORTED, max(len(r.families) for r in rows))):
+                ax.semilogy(x, [r.families[i].hz if i < len(r.families) else np.nan
+                                for r in rows], color="0.6", lw=0.8, marker=".",
+                            zorder=1, label="mode families (every point)" if i == 0 else None)
         bx.axhline(0.0, color="0.6", lw=0.8)
         bx.set_xlabel(label or key)
         bx.set_ylabel("(f − f_1D) / f_1D  [%]")
