@@ -11,31 +11,29 @@ from collections.abc import Mapping, Sequence
 from decimal import Decimal
 from typing import Any
 
-from fxcb.tomlread import SpecError, error, show, suggest
+from fxcb.tomlread import SPEC_DIMENSIONS, SpecError, error, show, suggest
+from fxcb.tomlread import UNITS as TOML_UNITS
+from fxcb.vocabulary import UNITS as SYSTEM_UNIT_NAMES
 
 __all__ = ["NAME_MAX", "PATH_MAX", "SYSTEM_EXP", "UNITS", "ValueReader", "is_array",
            "join_key", "path_problem"]
 
-# unit -> (dimension, power of ten of the unit in SI)
+# unit -> (dimension, power of ten of the unit in SI), of the spec's dimensions of the
+# one unit table, fxcb.tomlread.UNITS (whose factors there are powers of ten)
 UNITS: dict[str, tuple[str, int]] = {
-    "m": ("length", 0),
-    "cm": ("length", -2),
-    "mm": ("length", -3),
-    "um": ("length", -6),
-    "Pa": ("pressure", 0),
-    "kPa": ("pressure", 3),
-    "MPa": ("pressure", 6),
-    "GPa": ("pressure", 9),
-    "N/mm^2": ("pressure", 6),
-    "kg/m^3": ("density", 0),
-    "g/cm^3": ("density", 3),
-    "t/mm^3": ("density", 12),
-}
+    u: (d, f.adjusted()) for d in SPEC_DIMENSIONS for u, f in TOML_UNITS[d].items()}
+
+
+def _system_unit(system: str, dimension: str) -> str:
+    """The unit of ``dimension`` in the unit ``system`` (:data:`fxcb.vocabulary.UNITS`)."""
+    names = SYSTEM_UNIT_NAMES[system]
+    return {"length": names["length"], "pressure": names["stress"],
+            "density": f"{names['mass']}/{names['length']}^3"}[dimension]
+
+
 # unit system -> dimension -> power of ten of the system's unit in SI
 SYSTEM_EXP: dict[str, dict[str, int]] = {
-    "SI": {"length": 0, "pressure": 0, "density": 0},
-    "mm-t-s": {"length": -3, "pressure": 6, "density": 12},
-}
+    s: {d: UNITS[_system_unit(s, d)][1] for d in SPEC_DIMENSIONS} for s in SYSTEM_UNIT_NAMES}
 UNIT_EXAMPLE = {"length": "3 mm", "pressure": "206.8 GPa", "density": "7840 kg/m^3"}
 QUANTITY = re.compile(
     r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*")

@@ -148,10 +148,17 @@ def _finite_number(x: Any) -> bool:
 
 _PI = Decimal("3.14159265358979323846264338327950288")
 
-#: SI units a scene value may be written in ("<number> <unit>"), by dimension:
-#: unit → factor to the SI unit (s, rad/s, Hz, N, N m, m/s², m), as exact decimals
-#: (π to 36 digits for rpm and deg/s).
-SI_UNITS: dict[str, dict[str, Decimal]] = {
+#: Every unit a value of fxcb's TOML inputs may be written in ("<number> <unit>"), by
+#: dimension: unit → factor to the SI unit (m, Pa, kg/m³, s, rad/s, Hz, 1/s, N, N m,
+#: m/s²), as exact decimals (π to 36 digits for rpm and deg/s).  A component spec reads
+#: the :data:`SPEC_DIMENSIONS` (into its unit system, :mod:`fxcb.spec_values`), a scene
+#: the :data:`SI_UNITS` (into SI, :func:`si_value`).
+UNITS: dict[str, dict[str, Decimal]] = {
+    "length": {"m": Decimal(1), "cm": Decimal("1e-2"), "mm": Decimal("1e-3"),
+               "um": Decimal("1e-6")},
+    "pressure": {"Pa": Decimal(1), "kPa": Decimal("1e3"), "MPa": Decimal("1e6"),
+                 "GPa": Decimal("1e9"), "N/mm^2": Decimal("1e6")},
+    "density": {"kg/m^3": Decimal(1), "g/cm^3": Decimal("1e3"), "t/mm^3": Decimal("1e12")},
     "time": {"s": Decimal(1), "ms": Decimal("1e-3"), "us": Decimal("1e-6"),
              "min": Decimal(60)},
     "rate": {"rad/s": Decimal(1), "rpm": _PI / 30, "deg/s": _PI / 180},
@@ -162,8 +169,16 @@ SI_UNITS: dict[str, dict[str, Decimal]] = {
                "kN m": Decimal("1e3"), "N mm": Decimal("1e-3")},
     "acceleration": {"m/s^2": Decimal(1), "mm/s^2": Decimal("1e-3"),
                      "g": Decimal("9.80665")},
-    "length": {"m": Decimal(1), "mm": Decimal("1e-3"), "cm": Decimal("1e-2")},
 }
+
+#: The dimensions of a component spec's values (material and lengths; every factor a
+#: power of ten, so that a spec's conversion is exact: :mod:`fxcb.spec_values`).
+SPEC_DIMENSIONS: tuple[str, ...] = ("length", "pressure", "density")
+
+#: The units a scene value may be written in, by dimension (those of :data:`UNITS`
+#: but the material's).
+SI_UNITS: dict[str, dict[str, Decimal]] = {
+    d: u for d, u in UNITS.items() if d not in ("pressure", "density")}
 _QUANTITY = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*")
 
 

@@ -363,6 +363,26 @@ def _scene(extra_motion: str = 'rate_profile = "constant"\nrate = 100.0', model:
             '[output]\npoints = ["A"]\n')
 
 
+def test_spec_and_scene_read_units_from_one_table():
+    """A length unit string is the same number in a spec (SI) and in a scene: both
+    read fxcb.tomlread.UNITS.  Reference: the SI prefixes (c = 1e-2, m = 1e-3,
+    u = 1e-6), exact in decimal, rounded once to the float."""
+    from decimal import Decimal
+
+    from fxcb.spec_values import UNITS as SPEC_UNITS
+    from fxcb.spec_values import ValueReader
+    from fxcb.tomlread import UNITS, si_value
+
+    # the spec converts by powers of ten (exact): each of its factors is one
+    assert all(UNITS[d][u] == Decimal(1).scaleb(e) for u, (d, e) in SPEC_UNITS.items())
+    reader = ValueReader("<test>")
+    for unit, exp in (("m", 0), ("cm", -2), ("mm", -3), ("um", -6)):
+        text = f"12.5 {unit}"
+        expected = float(Decimal("12.5").scaleb(exp))
+        assert reader.unit_string(text, "k", "length") == expected
+        assert si_value(text, "length") == expected
+
+
 def test_scene_values_take_unit_strings():
     """"2 ms" = 0.002 s, "600 rpm" = 600 · 2π / 60 rad/s, "0.6 kN" = 600 N (SI)."""
     from fxcb.scene.spec import parse
