@@ -228,6 +228,18 @@ def _interrupted(exc: KeyboardInterrupt) -> int:
     return 128 + int(signum)
 
 
+def _reader_gone() -> int:
+    """Standard output's reader closed the pipe (``fxcb inspect … | head``): no error
+    line, the status of a process ended by SIGPIPE (128 + 13), and the interpreter's
+    final flush of stdout sent to /dev/null so that it cannot fail again.
+    """
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 128 + 13
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``fxcb`` with ``argv``; the exit code (see README "Exit statuses")."""
     _install_signal_handlers()
@@ -252,6 +264,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
+    except BrokenPipeError:
+        return _reader_gone()
     except SystemExit:
         raise
     except BaseException as exc:  # every library error becomes one line and a status

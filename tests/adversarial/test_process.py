@@ -202,3 +202,22 @@ def test_mpi_input_error_once(case, tmp_path):
     assert r.returncode == 2, r.stderr
     check_failure(r, (expect,), watched=[tmp_path])
     assert "MPI_ABORT" not in r.stderr
+
+
+def test_reader_closing_the_pipe_is_not_an_error(tmp_path):
+    """`fxcb inspect part.step | head -1`: the reader goes away before fxcb has written
+    its table.  Standard output here is a pipe whose read end is already closed, so the
+    first write fails with EPIPE: no error line, the status of a SIGPIPE death (141)."""
+    from adversarial.helpers import ROOT
+
+    r_fd, w_fd = os.pipe()
+    os.close(r_fd)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "fxcb", "inspect", str(ROOT / "examples/parts/bracket.step")],
+            cwd=tmp_path, env=env(), stdout=w_fd, stderr=subprocess.PIPE, text=True,
+            timeout=120)
+    finally:
+        os.close(w_fd)
+    assert proc.stderr == ""
+    assert proc.returncode == 128 + signal.SIGPIPE
