@@ -288,12 +288,24 @@ def main() -> None:
     ap.add_argument("--wait-free-gb", type=float, default=0.0,
                     help="before each point, wait (up to 30 min) until the machine has this "
                          "much memory available")
+    ap.add_argument("--merge", type=Path, nargs="+", default=[],
+                    help="only merge the points of these scale.json files into OUT's and "
+                         "write the report again (runs that overlapped in time)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "scale.json"
     points: dict[str, dict] = {}
     if store.exists():
         points = {key(p): p for p in json.loads(store.read_text())["points"]}
+    if args.merge:
+        for extra in args.merge:
+            for p in json.loads(extra.read_text())["points"]:
+                old = points.get(key(p))
+                # a completed point wins over a stopped one of the same key
+                if old is None or not old.get("verified") or p.get("verified"):
+                    points[key(p)] = p
+        report(args.out, list(points.values()))
+        return
     with open(args.out / f"{args.tag}.log", "a") as log:
         for ranks in args.ranks:
             for dofs in args.dofs:
