@@ -174,9 +174,9 @@ def test_step_in_si_and_mm_t_s(tmp_path):
     """9.6: units.system = "mm-t-s" with a STEP file read the geometry in metres (511 868
     Hz instead of 501 Hz).  The same 0.2 × 0.02 × 0.03 m steel box, free-free normal
     modes, in SI and in mm-t-s (lengths ×1e3, E in MPa, ρ in t/mm³): the frequencies
-    in Hz agree to 1e-6 (at this size gmsh gives the same 20 tetrahedra up to the scale,
-    checked node by node; the unit systems are consistent, so only round-off separates
-    them; at some other sizes gmsh's absolute tolerances give different meshes)."""
+    in Hz agree to 1e-6 (a STEP file is meshed in metres and its nodes scaled to the
+    spec's unit, so both runs have the same tetrahedra up to the scale; the unit systems
+    are consistent, so only round-off separates them)."""
     step = tmp_path / "box.step"
     _box_step(step)
     common = {"reference": {"conditions": "mean-axis"},
