@@ -40,9 +40,10 @@ NODES_PER_CELL: dict[tuple[int, int], float] = {(3, 1): 1.2, (3, 2): 8.0,
 BYTES_PER_DOF: dict[tuple[int, int], float] = {(3, 1): 12e3, (3, 2): 36e3,
                                                (2, 1): 3e3, (2, 2): 8e3}
 #: The iterative path's need per DOF (3D; 2D meshes keep BYTES_PER_DOF, whose factor
-#: is small): P2 from the conrod on that path, 9.9 GB resident at 980 000 DOFs in the
-#: fixed-interface solve (benchmarks/scale.py, results/benchmarks/scale); P1 scaled by
-#: its entries per row (39 against 74), not measured.
+#: is small): P2 from the conrod on that path, 9.6 GB resident in the fixed-interface
+#: solve and 13.0 GB peak at 1 015 047 DOFs (benchmarks/scale.py,
+#: results/benchmarks/scale; low side, as every estimate here); P1 scaled by its entries
+#: per row (39 against 74), not measured.
 ITERATIVE_BYTES_PER_DOF: dict[tuple[int, int], float] = {(3, 1): 5e3, (3, 2): 10e3}
 #: Factor entries ≈ c · nnz(K_ii) · n^(1/3) (MUMPS Cholesky, its default ordering),
 #: fitted to INFOG(29) of K_ii of the connecting rod (examples/conrod3d.toml, mesh.size
