@@ -144,7 +144,7 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     with clock.stage("residual"):
         f, labels, where = _unit_loads(coupled, spec, comm)
         cb = getattr(backend, "last_static", None) if backend is not None else None
-        backend = backend or PetscBackend(spec.reduction.solver, comm=comm)
+        backend = backend or PetscBackend(model.solver_used(spec.reduction.solver), comm=comm)
         basis = coupled.reference.basis()
         lo, hi = k_hat.getOwnershipRange()
         kept = basis.kept
@@ -251,5 +251,5 @@ def interface_compliance(cm: ComponentModel) -> np.ndarray | None:
     free = np.isin(idx, kept)
     out = np.zeros(idx.size)
     out[free] = restricted_inverse_diagonal(coupled.k_hat, kept, idx[free],
-                                            cm.spec.reduction.solver)
+                                            cm.reduced.solver_used(cm.spec.reduction.solver))
     return out

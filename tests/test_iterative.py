@@ -162,3 +162,39 @@ def test_factor_estimate_against_measured_mumps_factors():
     n = 204168.0
     est = budget.factor_bytes(n, 74.6 * n)
     assert 0.9 < est / (1041 * 2**20) < 1.3
+
+
+@pytest.mark.slow
+def test_stages_after_an_automatic_iterative_reduction_factorise_nothing(tmp_path,
+                                                                         monkeypatch):
+    """A model the factor did not fit for (FXCB_MEMORY_GB = 0.2) must not be factorised
+    by the stages after the reduction either: the prestress (K_G) solves, the
+    completeness solves and the interface compliance use the path the reduction took
+    (they used the spec's MUMPS solver).  Reference: the same stages on the direct path
+    of the same spec, to 1e-6 (an independent solve)."""
+    from fxcb import spec as specmod
+    from fxcb.component import build_component
+    from fxcb.completeness import interface_compliance
+    from fxcb.la_petsc import FACTORISATIONS
+
+    spec = specmod.load(_conrod_spec(tmp_path))
+    direct = build_component(spec, prestress=True)
+    c_direct = interface_compliance(direct)
+    monkeypatch.setenv("FXCB_MEMORY_GB", "0.2")
+    before = dict(FACTORISATIONS)
+    cm = build_component(spec, prestress=True)
+    c_iter = interface_compliance(cm)
+    assert cm.reduced.solver_used(spec.reduction.solver) == ITER
+    assert dict(FACTORISATIONS) == before, "a stage factorised after the iterative path"
+    np.testing.assert_allclose(cm.reduced.frequencies_hz, direct.reduced.frequencies_hz,
+                               rtol=RTOL)
+    assert c_direct is not None and c_iter is not None
+    np.testing.assert_allclose(c_iter, c_direct, rtol=RTOL)
+    # K_G is in modal coordinates, each mode known up to its sign: align the signs by
+    # the modes' overlap (no two of these modes are degenerate), K_G → S K_G S.
+    sign = np.sign(np.einsum("ij,ij->j", cm.full_modes, direct.full_modes))
+    assert np.all(sign != 0)
+    for key, kg in direct.prestress.items():
+        scale = np.abs(kg).max()
+        np.testing.assert_allclose(sign[:, None] * cm.prestress[key] * sign[None, :], kg,
+                                   rtol=0, atol=RTOL * scale)

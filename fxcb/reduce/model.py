@@ -57,3 +57,12 @@ class ReducedModel:
     def size(self) -> int:
         """r, the number of generalized coordinates."""
         return int(self.transform.shape[1])
+
+    def solver_used(self, requested: str) -> str:
+        """The K_ii solver that produced this model's pairs: ``requested`` (the spec's
+        ``reduction.solver``), or ``"iterative"`` where the reduction took the iterative
+        path because the factor would not fit.  Later stages that solve with K̂
+        (prestress, completeness, compliance) use it, so that a model the factor did
+        not fit for is not factorised after all.
+        """
+        return next((c.solver for c in self.checks if c.solver), requested)
