@@ -173,8 +173,8 @@ def test_stages_after_an_automatic_iterative_reduction_factorise_nothing(tmp_pat
     (they used the spec's MUMPS solver).  Reference: the same stages on the direct path
     of the same spec, to 1e-6 (an independent solve)."""
     from fxcb import spec as specmod
-    from fxcb.component import build_component
     from fxcb.completeness import interface_compliance
+    from fxcb.component import build_component
     from fxcb.la_petsc import FACTORISATIONS
 
     spec = specmod.load(_conrod_spec(tmp_path))
