@@ -70,6 +70,7 @@ def test_block_path_equals_slepc_and_scipy(problem):
     assert check.max_orthonormality_error < 1e-12
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_improved_cb_2_without_constrained_copies_equals_scipy(problem):
     """Method 2 on K, M directly (the constrained DOFs in neither set) gives the
     frequencies of the scipy backend, which projects B_rᵀ K B_r explicitly."""

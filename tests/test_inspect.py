@@ -243,6 +243,7 @@ def test_cli_json_and_table(conrod_step):
     assert table.returncode == 0 and "Cylinder" in table.stdout and "r = 0.025" in table.stdout
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_cli_units_of_an_mm_spec(conrod_step, tmp_path):
     """``--units mm-t-s``: the STEP's lengths in millimetres (the STEP records metres:
     the bores of ROD × 1e3, to the 1e-6 of RTOL) and the JSON says so; a unitless

@@ -143,6 +143,7 @@ def test_unconverged_iterative_solve_is_exit_3_and_writes_nothing(tmp_path):
     assert not (tmp_path / "out" / "c.h5").exists()
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_normal_modes_refuse_the_iterative_solver(tmp_path):
     """normal-modes shift-inverts the constrained K by a factorisation; the iterative
     path serves the K_ii solves of the CB methods only: exit 2, one line naming the key."""

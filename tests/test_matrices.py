@@ -85,6 +85,7 @@ def coarse(tmp_path_factory):
     return (s, cm, *_export(cm, tmp))
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_round_trips_bit_for_bit(coarse):
     """The files, and the models read from them, give back exactly what was written."""
     from scipy.io import mmread

@@ -62,6 +62,7 @@ def problems(draw):
 @example((BeamSection(length=1.90087890625, density=500.0, youngs_modulus=1e9,
                       area=0.009780883789062519, second_moment=1.366025348392697e-12,
                       elements=16), [0, 1, 2, 48, 49, 50], [0, 1, 49], 0))
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_engine_invariants(problem):
     section, boundary, fixed, n_fixed = problem
     beam = assemble(section)

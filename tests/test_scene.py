@@ -235,6 +235,7 @@ def _frequency(t: np.ndarray, v: np.ndarray) -> float:
     return 2 * np.pi / float(np.mean(np.diff(up)))
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_spinup_without_stiffening_grows_without_bound():
     """Without the centrifugal stiffening the linear model has ω₁² − Ω² < 0 once Ω
     passes ω₁ (Kane, Ryan & Banerjee 1987): the tip deflection grows exponentially
@@ -489,6 +490,7 @@ def test_shipped_paper_step_scene_settles_on_the_paper_statics():
     assert final["A.Fy"] == pytest.approx(300.0, rel=1e-3)
 
 
+@pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_shipped_spinup_scene_stretches_the_blade_like_its_axial_mode():
     """Spin-up to ω = 205.7 rad/s about the root: the centrifugal load ρAω²x stretches
     the cantilever quasi-statically (first axial mode c/4L = 2.8 kHz against a 0.5 s
