@@ -32,9 +32,13 @@ Configurations (``--only`` selects):
                 own high-water mark (VmHWM reset at its start), above the process
                 before K̂, M̂ existed (freed heap returned by malloc_trim first);
   memory-before the same phases with the BEFORE_REV modules;
-  blocked       not a reduction: single-RHS solves against MatMatSolve blocks of 6, 24,
-                48 right-hand sides on the K_ii factor, and the static modes as the old
-                column loop against one blocked solve.
+  blocked       not a reduction: single-RHS solves against MatMatSolve blocks of 6, 8,
+                12, 24, 48 right-hand sides on the K_ii factor, and the static modes as
+                the old column loop against one blocked solve;
+  widths        not a reduction: the fixed-interface eigen solve alone (the backend's
+                block Krylov–Schur, k + look-ahead pairs, k kept) at block widths
+                6, 8, 12, 24 on one K_ii factor: right-hand sides, blocked solves, M
+                products, seconds, and eigen / factorisation.
 """
 from __future__ import annotations
 
@@ -57,7 +61,8 @@ DEFAULT_SPEC = ROOT / "examples" / "conrod3d.toml"
 H0, N0, P = 0.004, 54150, 2.7       # as in peers.py: DOFs ≈ N0 (H0 / h)^P
 REF_BLAS = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3"
 CONFIGS = ("baseline", "before", "krylov-schur", "two-factors", "lu", "refblas", "1thread",
-           "2ranks", "blocked", "memory", "memory-before")
+           "2ranks", "blocked", "widths", "memory", "memory-before")
+WIDTHS = (6, 8, 12, 24)
 #: the reduce layer before the block eigensolver and the memory levers (its
 #: fxcb/reduce/petsc.py and methods.py; the rest of the package is the current one).
 BEFORE_REV = "c89bdf9"
@@ -232,6 +237,8 @@ def worker(folder: Path, config: str, k: int) -> dict:
                 wrap(name)
     if config == "blocked":
         return _blocked(backend, k_hat, part, comm)
+    if config == "widths":
+        return _widths(backend, pb, k_hat, m_hat, part, comm, k)
     need_km = comm.allreduce(_mat_bytes(k_hat) + _mat_bytes(m_hat))
     r0 = comm.allreduce(_status("VmRSS"))
     ev = ("MatCholFctrNum", "MatCholFctrSym", "MatLUFactorNum", "MatLUFactorSym", "MatSolve",
@@ -328,7 +335,7 @@ def _blocked(backend, k_hat, part, comm) -> dict:
 
     out["single_ms_per_rhs"] = 1e3 * best(lambda: ksp.solve(b, x), 5)
     rng = np.random.default_rng(0)
-    for m in (6, 24, 48):
+    for m in (6, 8, 12, 24, 48):
         bm = dense(k_ii.getComm(), rng.standard_normal((n_loc, m)), (n_loc, n))
         xm = dense(k_ii.getComm(), np.zeros((n_loc, m)), (n_loc, n))
         out[f"block{m}_ms_per_rhs"] = 1e3 * best(lambda bm=bm, xm=xm: f.matSolve(bm, xm)) / m
@@ -355,6 +362,42 @@ def _blocked(backend, k_hat, part, comm) -> dict:
     diff = np.abs(holder["a"] - holder["b"]).max() / np.abs(holder["a"]).max()
     out["static_max_rel_diff"] = float(comm.allreduce(diff, op=__import__("mpi4py").MPI.MAX))
     out["n_boundary"] = nb
+    return out
+
+
+def _widths(backend, pb, k_hat, m_hat, part, comm, k: int) -> dict:
+    """The block eigen solve alone at several widths, on one K_ii factorisation."""
+    from fxcb.reduce.backend import CLUSTER_LOOKAHEAD
+
+    is_i = pb.owned_is(k_hat, part.interior)
+    k_ii = k_hat.createSubMatrix(is_i, is_i)
+    comm.barrier()
+    t = time.perf_counter()
+    ksp = backend.factorize(k_ii, prefix="fxcb_kii_")
+    t_f = time.perf_counter() - t
+    f = ksp.getPC().getFactorMatrix()
+    k_r, m_r = pb.Restricted(k_hat, is_i), pb.Restricted(m_hat, is_i)
+    count = k + CLUSTER_LOOKAHEAD
+    out: dict = {"config": "widths", "processes": comm.size, "factorise_s": t_f,
+                 "count": count, "kept": k, "widths": {}}
+    saved = pb.BLOCK_SIZE
+    try:
+        for w in WIDTHS:
+            pb.BLOCK_SIZE = w
+            pb.BLOCK_STATS.clear()
+            comm.barrier()
+            t = time.perf_counter()
+            pairs = backend._block_eigen(f, k_r, m_r, count, k)
+            comm.barrier()
+            te = time.perf_counter() - t
+            out["widths"][str(w)] = {"seconds": te, "eigen_over_factorise": te / t_f,
+                                     **{a: int(b) for a, b in pb.BLOCK_STATS.items()},
+                                     "omega2": pairs.omega2[:k].tolist()}
+    finally:
+        pb.BLOCK_SIZE = saved
+    ref = np.array(out["widths"][str(WIDTHS[0])]["omega2"])
+    for r in out["widths"].values():
+        r["max_rel_diff"] = float(np.max(np.abs(np.array(r.pop("omega2")) / ref - 1)))
     return out
 
 
@@ -408,10 +451,19 @@ def main(argv: list[str] | None = None) -> int:
             if cfg == "blocked":
                 say(f"  blocked  single solve {r['single_ms_per_rhs']:.1f} ms/RHS; MatMatSolve "
                     + ", ".join(f"{m} RHS {r[f'block{m}_ms_per_rhs']:.1f} ms/RHS"
-                                for m in (6, 24, 48))
+                                for m in (6, 8, 12, 24, 48))
                     + f"; static modes ({r['n_boundary']} RHS): loop {r['static_loop_s']:.3f} s,"
                       f" blocked {r['static_blocked_s']:.3f} s "
                       f"(max rel. diff {r['static_max_rel_diff']:.1e})")
+                continue
+            if cfg == "widths":
+                say(f"  widths   factorise {r['factorise_s']:.2f} s; {r['count']} pairs, "
+                    f"{r['kept']} kept:")
+                for w, x in r["widths"].items():
+                    say(f"    width {w:>2s}: {x['solves']} RHS in {x['blocks']} blocked solves, "
+                        f"{x['products']} M products, {x['restarts']} restarts, "
+                        f"{x['seconds']:.2f} s = {x['eigen_over_factorise']:.2f} factorisations"
+                        f" (max rel. diff {x['max_rel_diff']:.1e})")
                 continue
             for ph in r.get("phases", []):
                 say(f"    {ph['phase']:14s} peak {ph['hwm_mb']:7.0f} MB, after {ph['rss_after_mb']:7.0f} MB"
@@ -431,7 +483,7 @@ def main(argv: list[str] | None = None) -> int:
     ratios = {}
     if base:
         for cfg, r in results.items():
-            if cfg not in ("baseline", "blocked"):
+            if cfg not in ("baseline", "blocked", "widths"):
                 ratios[f"{cfg}_over_baseline"] = round(r["seconds"] / base["seconds"], 3)
                 f0, f1 = np.array(base["frequencies_hz"]), np.array(r["frequencies_hz"])
                 ratios[f"{cfg}_max_rel_freq_diff"] = float(np.max(np.abs(f1 / f0 - 1)))

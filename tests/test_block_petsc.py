@@ -4,8 +4,12 @@ stack) on the same matrices.
 
 Problem: a 3D 7-point Laplacian K on a 22 × 19 × 17 grid with the consistent 1D mass
 tensor product M (both SPD), boundary = the 6 DOFs of one corner region.  Tolerance
-1e-10 relative on the eigenvalues: each solver converges its pairs far below that
-(eigenvalue error quadratic in the residual), and the pencil is mild (κ ≈ 1e3).
+1e-10 relative on the fixed-interface eigenvalues: each solver converges its pairs far
+below that (eigenvalue error quadratic in the residual), and the pencil is mild
+(κ ≈ 1e3).  The reduced model's eigenvalues are Rayleigh–Ritz values over the CB
+basis, which is not an invariant subspace: they move with the kept vectors' own error
+(the block solver converges them to ‖T x − θ x‖_M ≤ 1e-8 θ, then smooths them once),
+1.3e-10 measured against SLEPc at 1e-12; asserted to 1e-9.
 """
 from __future__ import annotations
 
@@ -63,7 +67,7 @@ def test_block_path_equals_slepc_and_scipy(problem):
         np.testing.assert_allclose(blk.fixed_interface_omega2, other.fixed_interface_omega2,
                                    rtol=1e-10)
         elastic = other.omega2 > 1e-8 * other.omega2.max()
-        np.testing.assert_allclose(blk.omega2[elastic], other.omega2[elastic], rtol=1e-10)
+        np.testing.assert_allclose(blk.omega2[elastic], other.omega2[elastic], rtol=1e-9)
     check = blk.checks[0]
     assert check.stage == "fixed-interface" and check.verified
     assert check.sturm_count == check.sturm_expected
@@ -73,13 +77,15 @@ def test_block_path_equals_slepc_and_scipy(problem):
 @pytest.mark.slow   # > 1.3 s: keeps the fast tier under 90 s
 def test_improved_cb_2_without_constrained_copies_equals_scipy(problem):
     """Method 2 on K, M directly (the constrained DOFs in neither set) gives the
-    frequencies of the scipy backend, which projects B_rᵀ K B_r explicitly."""
+    frequencies of the scipy backend, which projects B_rᵀ K B_r explicitly (to 1e-9:
+    the reduced eigenvalues move with the kept vectors' own error, see the module
+    docstring; 1.3e-10 measured)."""
     k, m, part = problem
     ref_conditions = fixed_dofs(k.shape[0], [0, 1, 2])
     ref = improved_cb_2(k, m, part, 20, ref_conditions)
     ours = improved_cb_2(from_scipy(k), from_scipy(m), part, 20, ref_conditions,
                          backend=PetscBackend())
-    np.testing.assert_allclose(ours.omega2, ref.omega2, rtol=1e-10)
+    np.testing.assert_allclose(ours.omega2, ref.omega2, rtol=1e-9)
     assert ours.transform.shape == ref.transform.shape
     assert np.all(ours.transform[[0, 1, 2]] == 0.0)          # the fixed DOFs stay fixed
 

@@ -85,3 +85,58 @@ def test_too_few_restarts_is_an_error():
     k = _laplacian(61, 47, 0.01)
     with pytest.raises(BlockEigenError, match="converged after 0 restarts"):
         _solve(k, sp.identity(k.shape[0], format="csc"), 24, 8, max_basis=48, max_restarts=0)
+
+
+def test_look_ahead_pairs_converge_to_their_eigenvalues_only():
+    """``accurate``: the first 20 of 24 pairs with their vectors, the last 4 for their
+    eigenvalues (VALUE_RTOL = 1e-10 by the Kato–Temple bound); all 24 against the
+    closed form, the vectors' residuals of the 20 kept ones < 1e-8."""
+    nx, ny, h = 61, 47, 0.01
+    k = _laplacian(nx, ny, h)
+    m = sp.identity(nx * ny, format="csc")
+    exact = _closed_form(nx, ny, h, 24)
+    full = _solve(k, m, 24, 8)
+    res = _solve(k, m, 24, 8, accurate=lambda lam: 20)
+    assert np.max(np.abs(res.omega2 / exact - 1)) < 1e-9
+    x = res.vectors[:, :20]
+    r = np.linalg.norm(k @ x - x * res.omega2[:20], axis=0) / res.omega2[:20]
+    assert r.max() < 1e-8
+    assert np.max(np.abs(x.T @ x - np.eye(20))) < 1e-12
+    assert res.solves < full.solves          # the point of it: less work
+    # and the look-ahead vectors really were left unconverged (measured: 5e-6 for #24)
+    y = res.vectors[:, 20:]
+    assert (np.linalg.norm(k @ y - y * res.omega2[20:], axis=0) / res.omega2[20:]).max() > 1e-8
+
+
+def test_a_double_eigenvalue_across_the_accurate_count_converges_with_vectors():
+    """On a square grid λ_12 = λ_21 (closed form).  Three pairs asked, two wanted with
+    their vectors: the third, the other half of the double eigenvalue, has no
+    Kato–Temple gap (see the next test), so it converges with its vector (residual
+    < 1e-9 for the default tol 1e-12), and the cluster rule of
+    fxcb.reduce.backend.kept_count keeps all three."""
+    from fxcb.reduce.backend import kept_count
+
+    n, h = 41, 0.01
+    k = _laplacian(n, n, h)
+    m = sp.identity(n * n, format="csc")
+    exact = _closed_form(n, n, h, 3)
+    assert abs(exact[1] / exact[2] - 1) < 1e-12          # the double eigenvalue
+    res = _solve(k, m, 3, 2, accurate=lambda lam: 2)
+    assert kept_count(res.omega2, 2) == 3
+    x = res.vectors
+    r = np.linalg.norm(k @ x - x * res.omega2, axis=0) / res.omega2
+    assert r.max() < 1e-9
+    assert np.max(np.abs(res.omega2 / exact - 1)) < 1e-10
+
+
+def test_an_eigenvalue_without_a_gap_is_not_converged_by_its_value():
+    """The Kato–Temple test |θ − θ*| ≤ ‖r‖²/δ: θ = (1, 0.5, 0.5 + 1e-9) with residuals
+    1e-6: for θ = 0.5 the gap to the other Ritz values is 1e-9, less the residual
+    negative — no bound, not converged; θ = 1 with gap 0.5: 1e-12/0.5 = 2e-12 ≤ 1e-10."""
+    from fxcb.reduce.blockeig import _value_converged
+
+    theta = np.array([1.0, 0.5, 0.5 + 1e-9])
+    res = np.full(3, 1e-6)
+    assert list(_value_converged(theta, res, 0, 3)) == [True, False, False]
+    # the same residual and a gap of 1e-3: bound 1e-9 > 1e-10 θ → not yet
+    assert not _value_converged(np.array([1.0, 1.0 - 1e-3]), np.full(2, 1e-6), 0, 1)[0]

@@ -7,7 +7,10 @@ stress of the static load case; a basis with residual vectors spans x, so the mo
 stress Σ q_j σ_j of the reduced static solution q = (ΨᵀK̂Ψ)⁻¹Ψᵀf must equal it to
 1e-8 relative (issue 12: both sides are direct solves, ~1e-12 apart in round-off).
 The Galerkin property (C̄ ≤ C) holds for any basis; with residual vectors C̄ = C to
-1e-9 (round-off of the projections).  tests/data/model_v1.h5 was written by the
+5e-9: measured 0.3–2.2e-9 below 1 whatever solves the fixed-interface modes (SLEPc
+Krylov–Schur at tolerance 1e-12: 1.3e-9; the block solver at widths 6–12: 0.8–2.2e-9),
+so the deviation comes from the static solves and projections, not from how far the
+modes are converged.  tests/data/model_v1.h5 was written by the
 version-1 writer (fxcb before stress shapes) from extended_rod2d at mesh.size = 6e-3,
 4 modes; tests/data/model_v2.h5 by the version-2 writer (stress shapes, no strain
 shapes or surface groups) from the same spec with output.stress = true and
@@ -88,7 +91,7 @@ def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv
     assert np.all(c0.ratio <= 1 + 1e-9)                          # Galerkin: never softer
     assert c0.ratio.min() < 0.99                                 # 4 modes are incomplete
     assert c1.residual_vectors > 0 and c0.residual_vectors == 0
-    np.testing.assert_allclose(c1.ratio, 1.0, rtol=1e-9)
+    np.testing.assert_allclose(c1.ratio, 1.0, rtol=5e-9)         # see the docstring
     np.testing.assert_allclose(c1.ratio_before, c0.ratio, rtol=1e-9)
     assert with_rv.reduced.size == 4 + c1.residual_vectors
     assert [ch.stage for ch in with_rv.reduced.checks][-1] == "residual-augmented"
@@ -158,7 +161,7 @@ def test_stored_stress_shapes_follow_the_node_order_and_signs(with_rv, tmp_path)
         assert ds.attrs["components"] == "xx,yy,xy"
         assert "node_coordinates" in ds.attrs["layout"]
         assert fh["static_completeness"].attrs["residual_vectors"] > 0
-    np.testing.assert_allclose(back.static_completeness.ratio, 1.0, rtol=1e-9)
+    np.testing.assert_allclose(back.static_completeness.ratio, 1.0, rtol=5e-9)
 
 
 def test_xdmf_holds_a_tensor_and_von_mises_per_mode(with_rv, tmp_path):

@@ -73,6 +73,17 @@ def complete_cluster(omega2: np.ndarray, count: int, scale: float) -> int:
     return n
 
 
+def kept_count(omega2: np.ndarray, accurate: int | None) -> int:
+    """How many of the lowest computed pairs ``omega2`` a caller that wants
+    ``accurate`` of them keeps: :func:`complete_cluster` from ``accurate`` (all of them
+    when None).  The pairs beyond are a look-ahead wanted for their eigenvalues only.
+    """
+    lam = np.asarray(omega2)
+    if accurate is None:
+        return int(lam.size)
+    return complete_cluster(lam, accurate, float(np.abs(lam).max()) if lam.size else 1.0)
+
+
 class Factor(Protocol):
     """A factorisation of a sparse symmetric matrix A."""
 
@@ -146,11 +157,15 @@ class Backend(Protocol):
         """
 
     def static_and_fixed_modes(self, k: Matrix, m: Matrix, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
+                               n_fixed: int, rigid: np.ndarray | None = None,
+                               accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib (local interior rows × n_b) and the ``n_fixed`` lowest
         fixed-interface pairs of (K_ii, M_ii), from one factorisation of K_ii (or an
         iterative solver, given the body's rigid-body motions ``rigid``, local rows of
-        K's coordinates, as its near-nullspace); verified.
+        K's coordinates, as its near-nullspace).  With ``accurate``, only the first
+        :func:`kept_count` (``accurate``) pairs are wanted with their vectors (and
+        verified); the others only for their eigenvalues (a backend may converge them
+        less).
         """
 
     def factorize(self, a: Matrix) -> Any:

@@ -15,7 +15,10 @@ M-Cholesky-QR of the new block; on reaching ``max_basis`` columns it is restarte
 thick (Stewart 2001): H = Y Θ Yᵀ, V ← V Y_p, H ← Θ_p, B ← B Y_p for the p wanted
 pairs plus a margin.  The residual of a Ritz pair (θ, x = V y) is T x − θ x = U B y,
 so ‖T x − θ x‖_M = ‖B y‖₂; a pair has converged when ‖B y‖₂ ≤ tol · θ (SLEPc's
-relative test).  Rows are the local rows of each process; every inner product is a
+relative test).  Pairs wanted for their eigenvalue only (a caller's look-ahead beyond
+the modes it keeps) converge when the Kato–Temple bound of the eigenvalue error,
+‖B y‖₂² / δ (δ: the gap from θ to the other Ritz values, less the residual), is below
+VALUE_RTOL · θ.  Rows are the local rows of each process; every inner product is a
 small dense Gram matrix summed over the processes (``allsum``), so the result does
 not depend on the partition beyond round-off.  The callers verify the result
 independently (:mod:`fxcb.reduce.verify`).
@@ -34,6 +37,9 @@ BlockSolve = Callable[[np.ndarray], np.ndarray]
 BlockMult = Callable[[np.ndarray], np.ndarray]
 #: allsum(A) → Σ over the processes of the small replicated array A.
 AllSum = Callable[[np.ndarray], np.ndarray]
+#: accurate(λ) → how many of the lowest estimates λ (ascending) are wanted with their
+#: vectors; the rest only for their eigenvalues.
+Accurate = Callable[[np.ndarray], int]
 # A second Gram–Schmidt pass runs when a column kept less than this fraction of its
 # M-norm in the first (the DGKS criterion, η = 1/√2).
 DGKS_ETA = 2.0 ** -0.5
@@ -43,6 +49,10 @@ RECOMPUTE_RTOL = 1e-6
 # Directions of a new block below this fraction of ‖T U‖_M are dropped as rounding
 # noise (a few ε times the number of basis columns).
 DEFLATION_RTOL = 1e-13
+# An eigenvalue wanted without its vector has converged when the Kato–Temple bound of
+# its relative error, ‖r‖² / (δ θ), is below this: 1e4 below the 1e-6 at which callers
+# call two eigenvalues one repeated value (fxcb.reduce.backend.CLUSTER_RTOL).
+VALUE_RTOL = 1e-10
 
 
 class BlockEigenError(RuntimeError):
@@ -97,6 +107,19 @@ def _m_cholqr(w: np.ndarray, mw: np.ndarray, allsum: AllSum) -> tuple[np.ndarray
         q, mq = q @ rinv, mq @ rinv
         r = ri @ r
     return q, mq, r
+
+
+def _value_converged(theta: np.ndarray, res: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """For the Ritz values θ (all of them, descending) with residuals ``res``: whether
+    each of θ[lo:hi] is known to VALUE_RTOL relative by the Kato–Temple bound
+    |θ − θ*| ≤ ‖r‖² / δ, δ = (distance to the nearest other Ritz value) − ‖r‖.
+    """
+    ok = np.zeros(hi - lo, dtype=bool)
+    for j in range(lo, hi):
+        others = np.delete(theta, j)
+        gap = float(np.min(np.abs(others - theta[j]))) - res[j] if others.size else np.inf
+        ok[j - lo] = gap > 0 and res[j] ** 2 <= VALUE_RTOL * abs(theta[j]) * gap
+    return ok
 
 
 def _smooth(x: np.ndarray, solve: BlockSolve, mult: BlockMult,
@@ -161,7 +184,8 @@ def _new_block(w: np.ndarray, mw: np.ndarray, basis: np.ndarray, c: np.ndarray, 
 
 def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: np.ndarray,
                  count: int, tol: float = 1e-12, max_basis: int | None = None,
-                 max_restarts: int = 200, keep_m: bool = False) -> BlockResult:
+                 max_restarts: int = 200, keep_m: bool = False,
+                 accurate: Accurate | None = None) -> BlockResult:
     """The ``count`` smallest eigenpairs of (K, M) by block shift-invert Krylov–Schur.
 
     Args:
@@ -175,6 +199,10 @@ def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: np.n
         max_restarts: give up after this many restarts.
         keep_m: also keep M V (twice the basis memory), so that the
             reorthogonalisation needs one M product per block instead of two or three.
+        accurate: how many of the lowest pairs are wanted with their vectors, given
+            the current eigenvalue estimates (default: all ``count``); the others
+            converge to their eigenvalues only (VALUE_RTOL), and their vectors are the
+            unsmoothed Ritz vectors, not converged to ``tol``.
 
     Returns:
         The pairs λ = 1/θ [same units as K/M], ascending, M-orthonormal vectors.
@@ -187,8 +215,10 @@ def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: np.n
         return BlockResult(np.zeros(0), np.zeros((n_local, 0)), 0, 0, 0, 0)
     m_max = max_basis if max_basis is not None else count + 3 * b
     keep = min(count + max(b // 2, 2), m_max - b)
-    store = np.empty((n_local, m_max + b))      # [V | U]: basis and next block, in place
-    mstore = np.empty((n_local, m_max + b)) if keep_m else None    # M [V | U]
+    # [V | U]: basis and next block, in place; column-major, so that the leading
+    # columns V are one contiguous array for the BLAS (no copy per product)
+    store = np.empty((n_local, m_max + b), order="F")
+    mstore = np.empty((n_local, m_max + b), order="F") if keep_m else None    # M [V | U]
     u, mu, _ = _m_cholqr(start, mult(start), allsum)
     products = 1
     m = 0                                       # columns of V
@@ -258,10 +288,19 @@ def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: np.n
         order = np.argsort(-theta)
         theta, y = theta[order], y[:, order]
         res = np.linalg.norm(coup @ y, axis=0)
+        n_acc = count if accurate is None else \
+            min(max(int(accurate(1.0 / theta[:count])), 0), count)
         ok = res[:count] <= tol * np.abs(theta[:count])
+        ok[n_acc:] |= _value_converged(theta, res, n_acc, count)
         if np.all(ok):
-            lam, x = _smooth(store[:, :m] @ y[:, :count], solve, mult, allsum)
-            return BlockResult(lam, x, solves + count, blocks + 1, products + 2, restarts)
+            lam, x = np.zeros(0), np.zeros((n_local, 0))
+            if n_acc:
+                lam, x = _smooth(store[:, :m] @ y[:, :n_acc], solve, mult, allsum)
+            if n_acc < count:
+                lam = np.concatenate([lam, 1.0 / theta[n_acc:count]])
+                x = np.hstack([x, store[:, :m] @ y[:, n_acc:count]])
+            return BlockResult(lam, x, solves + n_acc, blocks + int(n_acc > 0),
+                               products + 2 * int(n_acc > 0), restarts)
         if m + b <= m_max:
             continue
         if restarts >= max_restarts:

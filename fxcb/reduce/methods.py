@@ -19,6 +19,7 @@ from fxcb.reduce.backend import (
     EigenPairs,
     Matrix,
     complete_cluster,
+    kept_count,
 )
 from fxcb.reduce.model import ReducedModel
 from fxcb.reduce.scipy import SCIPY
@@ -94,9 +95,11 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
             f"{partition.n_interior} interior DOFs"
         )
     ask = min(n_fixed + CLUSTER_LOOKAHEAD, partition.n_interior) if n_fixed else 0
-    sf = backend.static_and_fixed_modes(k, m, partition, ask, rigid=rigid)
+    # the look-ahead pairs beyond n_fixed are wanted for their eigenvalues only (is
+    # mode n_fixed in a cluster? the Sturm shift above the kept ones)
+    sf = backend.static_and_fixed_modes(k, m, partition, ask, rigid=rigid, accurate=n_fixed)
     lam = sf.pairs.omega2
-    keep = complete_cluster(lam, n_fixed, float(np.abs(lam).max()) if lam.size else 1.0)
+    keep = kept_count(lam, n_fixed)
     if keep == ask and ask < partition.n_interior and n_fixed:
         raise ValueError(
             f"reduction.fixed_interface_modes: mode {n_fixed} lies in a cluster of repeated "

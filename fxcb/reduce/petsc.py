@@ -62,6 +62,7 @@ from fxcb.reduce.backend import (
     check_count,
     dense_modes,
     free_free_shift,
+    kept_count,
 )
 from fxcb.reduce.blockeig import BlockEigenError, lowest_pairs, start_block
 from fxcb.reduce.verify import EigenCheckError, ModeCheck, PairMeasures, judge
@@ -79,12 +80,13 @@ BLOCK_STATS: Counter[str] = Counter()
 # residual checks of verify.py judge the result independently.
 EPS_TOL = 1e-12
 # Block eigensolver: right-hand sides per blocked solve and basis size before a thick
-# restart, in blocks beyond the wanted count.  MUMPS MatMatSolve costs 28.6 ms/RHS at
-# 24 RHS, 26.8 at 48, 59.5 at 6, 167 single at 194k DOFs (results/benchmarks/
-# levers.txt); wider blocks need more RHS in all (conrod, 24 pairs: 192 RHS at width
-# 12, 288 at 24, 504 at 48), so 12 is the measured optimum.
-BLOCK_SIZE = 12
-BASIS_BLOCKS = 12
+# restart, in blocks beyond the wanted count.  MUMPS MatMatSolve costs 20.7 ms/RHS at
+# 48 RHS, 25.6 at 24, ~33 at 12, ~37 at 8, 48 at 6, 172 single at 204k DOFs
+# (benchmarks/levers.py --only blocked); wider blocks need more RHS in all (conrod,
+# 204k DOFs, 24 pairs of which 20 kept: 140 RHS at width 8, 176 at 12, 312 at 24; 138
+# at 6 for all 24 against 152 at 8), so 8 is the measured optimum of the product.
+BLOCK_SIZE = 8
+BASIS_BLOCKS = 16
 # Convergence ‖T x − θ x‖_M ≤ BLOCK_TOL θ (T = K_ii⁻¹ M_ii): the eigenvalue error is
 # quadratic in it (~1e-16 relative), and a final subspace-iteration step smooths the
 # vectors; the checks (residuals, orthonormality, Sturm) then judge the pairs.
@@ -353,8 +355,13 @@ class PetscBackend:
         return nneg == 0 and nzero == 0
 
     def static_and_fixed_modes(self, k: Any, m: Any, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
+                               n_fixed: int, rigid: np.ndarray | None = None,
+                               accurate: int | None = None) -> StaticAndFixed:
         """Φ_c and the fixed-interface pairs from one MUMPS factorisation of K_ii.
+
+        Pairs beyond the :func:`fxcb.reduce.backend.kept_count` (``accurate``) kept
+        ones are converged by the block eigensolver to their eigenvalues only
+        (:data:`fxcb.reduce.blockeig.VALUE_RTOL`); the check covers the kept ones.
 
         With the block eigensolver K_ii lives only for its factorisation; the pairs'
         products with K_ii and M_ii go through K and M (:class:`Restricted`), and the
@@ -377,7 +384,8 @@ class PetscBackend:
                           file=sys.stderr, flush=True)
                 self.used_solver = ITERATIVE
         if self.used_solver == ITERATIVE:
-            return self._iterative_static_and_fixed(k, m, partition, n_fixed, rigid)
+            return self._iterative_static_and_fixed(k, m, partition, n_fixed, rigid,
+                                                    accurate)
         table = _reuse.get()
         # the block solver wants a Krylov space of several blocks; small problems take
         # SLEPc's (memory does not matter there)
@@ -412,12 +420,14 @@ class PetscBackend:
             self.last_static = (k, partition, factor, static)
         with timing.stage("fixed-interface eigen"):
             if block:
-                pairs = self._block_eigen(held, k_r, m_r, n_fixed)
+                pairs = self._block_eigen(held, k_r, m_r, n_fixed, accurate)
             else:
                 ksp, k_ii, m_ii = held
                 pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
         del held
-        check = self.check(k_r, m_r, pairs.vectors, pairs.omega2, "fixed-interface")
+        keep = kept_count(pairs.omega2, accurate)
+        check = self.check(k_r, m_r, pairs.vectors[:, :keep], pairs.omega2[:keep],
+                           "fixed-interface")
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
     def _factor_too_large(self, k: Any, n_rows: int) -> str | None:
@@ -444,7 +454,8 @@ class PetscBackend:
         return self._factor_too_large(parent, int(k.getSize()[0]))
 
     def _iterative_static_and_fixed(self, k: Any, m: Any, partition: Partition,
-                                    n_fixed: int, rigid: np.ndarray | None) -> StaticAndFixed:
+                                    n_fixed: int, rigid: np.ndarray | None,
+                                    accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib by conjugate gradients with GAMG, given the rigid-body
         motions of the interior rows as near-nullspace (MatSetNearNullSpace), each
         column to ‖r‖ ≤ ITERATIVE_RTOL ‖b‖; the fixed-interface pairs by Krylov–Schur
@@ -477,7 +488,9 @@ class PetscBackend:
         # serial: the checks read K's rows in blocks (no copy); distributed they need
         # K_ii and M_ii formed, which are at hand here (no second copy)
         ck, cm = (k_r, m_r) if self.comm.size == 1 else (k_ii, m_ii)
-        check = self.check(ck, cm, pairs.vectors, pairs.omega2, "fixed-interface")
+        keep = kept_count(pairs.omega2, accurate)
+        check = self.check(ck, cm, pairs.vectors[:, :keep], pairs.omega2[:keep],
+                           "fixed-interface")
         m_ii.destroy()
         ksp.destroy()
         k_ii.destroy()
@@ -529,10 +542,12 @@ class PetscBackend:
         return out
 
     def _block_eigen(self, factor: Any, k_r: Restricted, m_r: Restricted,
-                     count: int) -> EigenPairs:
+                     count: int, accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest pairs of (K_ii, M_ii) by block shift-invert Krylov–Schur
         (:func:`fxcb.reduce.blockeig.lowest_pairs`): K_ii⁻¹ applied to blocks of
-        BLOCK_SIZE right-hand sides by MatMatSolve on the MUMPS factor.
+        BLOCK_SIZE right-hand sides by MatMatSolve on the MUMPS factor; beyond the
+        :func:`fxcb.reduce.backend.kept_count` (``accurate``) kept pairs, the
+        eigenvalues only.
         """
         n_local, n = m_r.getLocalSize()[0], m_r.getSize()[0]
         if count == 0:
@@ -554,7 +569,9 @@ class PetscBackend:
         try:
             res = lowest_pairs(solve, m_r.mult, lambda a: allsum(mcomm, a), start, count,
                                tol=BLOCK_TOL, max_basis=min(count + BASIS_BLOCKS * width, n),
-                               keep_m=BLOCK_KEEP_M)
+                               keep_m=BLOCK_KEEP_M,
+                               accurate=None if accurate is None
+                               else (lambda lam: kept_count(lam, accurate)))
         except BlockEigenError:
             BLOCK_STATS["fallbacks"] += 1
             # rare (a nearly invariant block): SLEPc on K_ii, M_ii formed again, with a

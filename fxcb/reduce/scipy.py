@@ -22,6 +22,7 @@ from fxcb.reduce.backend import (
     dense_modes,
     eigen_scale,
     free_free_shift,
+    kept_count,
 )
 from fxcb.reduce.verify import ModeCheck, check_modes, dense_count_below
 
@@ -67,9 +68,11 @@ class ScipyBackend:
         return basis.expand(x)
 
     def static_and_fixed_modes(self, k: sp.spmatrix, m: sp.spmatrix, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None) -> StaticAndFixed:
+                               n_fixed: int, rigid: np.ndarray | None = None,
+                               accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib and the fixed-interface pairs from one SuperLU factorisation
-        (``rigid`` is not needed by a factorisation and is ignored).
+        (``rigid`` is not needed by a factorisation and is ignored); every pair is
+        converged, the check covers the :func:`kept_count` (``accurate``) kept ones.
         """
         kc, mc = sp.csr_matrix(k), sp.csr_matrix(m)
         if mc.shape != kc.shape:
@@ -82,7 +85,9 @@ class ScipyBackend:
             static = -factor.solve(kc[i][:, b].toarray()) if b.size else np.zeros((i.size, 0))
         with timing.stage("fixed-interface eigen"):
             pairs = self.lowest_modes(k_ii, m_ii, n_fixed, shift=0.0, factor=factor)
-        check = self.check(k_ii, m_ii, pairs.vectors, pairs.omega2, "fixed-interface")
+        keep = kept_count(pairs.omega2, accurate)
+        check = self.check(k_ii, m_ii, pairs.vectors[:, :keep], pairs.omega2[:keep],
+                           "fixed-interface")
         return StaticAndFixed(static.reshape(i.size, b.size), pairs, check, (0, partition.n),
                               k_ii, m_ii)
 
