@@ -381,18 +381,21 @@ def _widths(backend, pb, k_hat, m_hat, part, comm, k: int) -> dict:
     out: dict = {"config": "widths", "processes": comm.size, "factorise_s": t_f,
                  "count": count, "kept": k, "widths": {}}
     saved = pb.BLOCK_SIZE
+    # each width with the look-ahead pairs converged to their eigenvalues only (the
+    # backend's way), and the backend's width with all pairs to the vector tolerance
+    runs = [(str(w), w, k) for w in WIDTHS] + [(f"{saved}, all accurate", saved, None)]
     try:
-        for w in WIDTHS:
+        for name, w, accurate in runs:
             pb.BLOCK_SIZE = w
             pb.BLOCK_STATS.clear()
             comm.barrier()
             t = time.perf_counter()
-            pairs = backend._block_eigen(f, k_r, m_r, count, k)
+            pairs = backend._block_eigen(f, k_r, m_r, count, accurate)
             comm.barrier()
             te = time.perf_counter() - t
-            out["widths"][str(w)] = {"seconds": te, "eigen_over_factorise": te / t_f,
-                                     **{a: int(b) for a, b in pb.BLOCK_STATS.items()},
-                                     "omega2": pairs.omega2[:k].tolist()}
+            out["widths"][name] = {"seconds": te, "eigen_over_factorise": te / t_f,
+                                   **{a: int(b) for a, b in pb.BLOCK_STATS.items()},
+                                   "omega2": pairs.omega2[:k].tolist()}
     finally:
         pb.BLOCK_SIZE = saved
     ref = np.array(out["widths"][str(WIDTHS[0])]["omega2"])
@@ -460,8 +463,9 @@ def main(argv: list[str] | None = None) -> int:
                 say(f"  widths   factorise {r['factorise_s']:.2f} s; {r['count']} pairs, "
                     f"{r['kept']} kept:")
                 for w, x in r["widths"].items():
-                    say(f"    width {w:>2s}: {x['solves']} RHS in {x['blocks']} blocked solves, "
-                        f"{x['products']} M products, {x['restarts']} restarts, "
+                    say(f"    width {w:>2s}: {x.get('solves', 0)} RHS in "
+                        f"{x.get('blocks', 0)} blocked solves, "
+                        f"{x.get('products', 0)} M products, {x.get('restarts', 0)} restarts, "
                         f"{x['seconds']:.2f} s = {x['eigen_over_factorise']:.2f} factorisations"
                         f" (max rel. diff {x['max_rel_diff']:.1e})")
                 continue
