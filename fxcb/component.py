@@ -54,8 +54,8 @@ if TYPE_CHECKING:
 __all__ = [
     "Assembled", "ComponentModel", "Coupled", "InterfaceInfo", "Invariants",
     "assemble_component", "build_component", "couple_component", "coupling_key",
-    "without_rigid_modes", "finish_component", "material_of", "mesh_key", "prestress_component",
-    "prestress_key", "reduce_component", "to_body", "STAGE_RUNS",
+    "without_full_stiffness", "without_rigid_modes", "finish_component", "material_of",
+    "mesh_key", "prestress_component", "prestress_key", "reduce_component", "to_body", "STAGE_RUNS",
 ]
 
 #: How often each optional stage has run in this process (``prestress``), so that a
@@ -88,7 +88,11 @@ class InterfaceInfo:
 
 @dataclass(frozen=True)
 class Assembled:
-    """Geometry and assembly of a spec: mesh, K and M (stages ``mesh``, ``assemble``)."""
+    """Geometry and assembly of a spec: mesh, K and M (stages ``mesh``, ``assemble``).
+
+    ``operators.stiffness`` is None in the copy a one-shot :func:`build_component`
+    keeps once K̂ exists (:func:`without_full_stiffness`).
+    """
 
     mesh_data: MeshData
     operators: Any
@@ -433,7 +437,7 @@ def finish_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec,
     return ComponentModel(
         spec=spec, gdim=gdim, order=spec.meshed[0].order, reduced=model, coupling=coupled.coupling,
         interfaces=coupled.interfaces, interface_modes=interface_modes, points=pts,
-        point_modes=point_modes, invariants=inv, full_dofs=int(ops.stiffness.getSize()[0]),
+        point_modes=point_modes, invariants=inv, full_dofs=int(coupled.coupling.n_full),
         coupled_dofs=int(coupled.coupling.n_reduced), mesh_statistics=md.statistics(),
         timings_s={**timings, **clock.t}, rigid_modes=n_rigid, coupled=coupled,
         full_modes=full_local,
@@ -473,7 +477,10 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     ``cache`` (a dict owned by the caller, e.g. a parametric sweep) reuses the mesh and
     the assembled operators of an earlier call whose :func:`mesh_key` matches, and the
     coupled operators when :func:`coupling_key` matches too; reused stages report
-    0 s and ``cache_hits`` lists them.  ``prestress`` runs the prestress stage
+    0 s and ``cache_hits`` lists them.  Without a cache (a one-shot run) nothing can
+    reuse the full K once K̂ = Tᵀ K T exists, so it is released before the reduction
+    (:func:`without_full_stiffness`; the model's ``coupled.assembled.operators.stiffness``
+    is then None); pass a cache to keep it.  ``prestress`` runs the prestress stage
     (:func:`prestress_component`); None (default) follows the spec's
     ``output.prestress``.  Its states are cached too, under :func:`prestress_key`.
     """
@@ -483,9 +490,13 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     say = progress or (lambda _msg: None)
     early_reference_check(spec)
     hits: list[str] = []
+    one_shot = cache is None
     cache = {} if cache is None else cache
     mkey, ckey = "assembled:" + mesh_key(spec), "coupled:" + coupling_key(spec)
-    if ckey in cache:
+    if one_shot:
+        coupled = without_full_stiffness(
+            couple_component(assemble_component(spec, comm, say), spec, say))
+    elif ckey in cache:
         coupled = cache[ckey]
         hits += ["mesh", "assemble", "interfaces"]
         # the cache key leaves out the reference conditions: they are the spec's own
@@ -528,6 +539,17 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     if spec.output.stress:
         cm = stress_component(cm, say)
     return replace(cm, cache_hits=tuple(hits)) if hits else cm
+
+
+def without_full_stiffness(coupled: Coupled) -> Coupled:
+    """A copy of ``coupled`` whose assembled operators no longer hold the full K
+    (``operators.stiffness`` None): after the coupling only K̂ = Tᵀ K T is used, and K
+    (n_full × n_full, as many entries as K̂) is freed once no other reference holds it.
+    The full M stays (the inertia invariants need it).
+    """
+    ops = coupled.assembled.operators
+    assembled = replace(coupled.assembled, operators=replace(ops, stiffness=None))
+    return replace(coupled, assembled=assembled)
 
 
 def without_rigid_modes(model: ReducedModel) -> ReducedModel:

@@ -420,3 +420,23 @@ def test_mean_axis_free_free(component):
         pair = f[2 * j:2 * j + 2]
         np.testing.assert_allclose(pair, fc, rtol=2e-2)
         assert abs(pair[1] - pair[0]) <= 2e-2 * fc
+
+
+def test_one_shot_build_releases_the_full_stiffness():
+    """A one-shot build drops the full K after the coupling (only K̂ is used later); a
+    build through a cache keeps it for a later coupling.  Reference: the cached build
+    of the same spec (the same K̂, M̂): the releases must not change the model, so
+    the frequencies agree to the last bit and the full DOF count is K's."""
+    spec = make_spec("conrod2d.toml", {"mesh.size": 0.008})
+    cache: dict = {}
+    kept = build_component(spec, cache=cache)
+    one_shot = build_component(spec)
+    k_full = kept.coupled.assembled.operators.stiffness
+    assert k_full is not None
+    assert one_shot.coupled.assembled.operators.stiffness is None
+    assert one_shot.coupled.assembled.operators.mass is not None   # the invariants' M
+    assert one_shot.full_dofs == kept.full_dofs == k_full.getSize()[0]
+    np.testing.assert_array_equal(one_shot.frequencies_hz, kept.frequencies_hz)
+    again = build_component(spec, cache=cache)                     # the cache still works
+    assert {"mesh", "assemble", "interfaces"} <= set(again.cache_hits)
+    np.testing.assert_array_equal(again.frequencies_hz, kept.frequencies_hz)

@@ -58,7 +58,8 @@ def from_gmsh(build: Callable[[], Any], comm: Any) -> MeshData:
     """Run the gmsh ``build`` callable on rank 0 and distribute its mesh.
 
     ``build`` returns a ``geometry.GeometryResult`` and leaves the meshed model as
-    gmsh's current model.
+    gmsh's current model; the model is cleared once distributed (its mesh is not
+    needed after ``model_to_mesh``; ONELAB values outlive the clear).
     """
     import gmsh
     from dolfinx.io import gmshio
@@ -72,6 +73,8 @@ def from_gmsh(build: Callable[[], Any], comm: Any) -> MeshData:
         raise ValueError(error)
     geo = comm.bcast(geo, root=0)
     mesh, cells, facets = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=geo.gdim)
+    if comm.rank == 0:
+        gmsh.clear()          # nothing reads the gmsh model after this: free its mesh
     order = int(mesh.geometry.cmap.degree)
     return MeshData(mesh=mesh, cell_tags=cells, facet_tags=facets,
                     groups=dict(geo.groups), geometry=geo, geometry_order=order)

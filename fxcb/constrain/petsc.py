@@ -51,8 +51,16 @@ def triple_product(a: Any, t: Any) -> Any:
     """Tᵀ A T as Tᵀ (A T) (MatMatMult, then MatTransposeMatMult): the same matrix as
     MatPtAP, ~6× faster for this T (identity rows plus a few dense columns) than
     PETSc 3.18's default PtAP algorithm (116k DOFs: 0.32 s against 1.83 s).
+
+    The product keeps A T and its symbolic data (in parallel, the transpose and
+    communication buffers) referenced for reuse; petsc4py 3.18 has no MatProductClear,
+    so the result is returned as a plain copy and the product destroyed, which frees
+    them (P2 conrod, 211k DOFs, K̂ and M̂: 0.43 GB held serially, 1.30 GB summed on
+    2 ranks, `benchmarks/memory_stages.py`).
     """
     at = a.matMult(t)
-    out = t.transposeMatMult(at)
+    product = t.transposeMatMult(at)
     at.destroy()
+    out = product.copy()
+    product.destroy()
     return out
