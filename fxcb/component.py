@@ -514,18 +514,25 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         timings.update(coupled.assembled.timings_s)
     if "interfaces" not in hits:
         timings.update(coupled.timings_s)
+    from fxcb.la_petsc import release_garbage
     from fxcb.reduce.petsc import PetscBackend
 
+    # PETSc objects dropped by Python are destroyed only here, collectively
+    ops_comm = coupled.k_hat.getComm()
+    release_garbage(comm, ops_comm)
     # the completeness stage reuses the reduction's K_ii factorisation (kept only then)
     backend = PetscBackend(spec.reduction.solver, comm=comm,
                            eigensolver=spec.reduction.eigensolver,
                            keep_static=coupled.reference is not None)
     model, t_reduce = reduce_component(coupled, spec, comm, say, backend)
+    release_garbage(comm, ops_comm)
     model, completeness, t_complete = complete_component(coupled, model, spec, comm, say,
                                                          backend)
     backend.last_static = None                 # release the K_ii factorisation
+    release_garbage(comm, ops_comm)
     cm = finish_component(coupled, model, spec, comm, {**timings, **t_reduce, **t_complete},
                           say)
+    release_garbage(comm, ops_comm)
     cm = replace(cm, completeness=completeness)
     if spec.output.prestress if prestress is None else prestress:
         pkey = "prestress:" + prestress_key(spec)
@@ -538,6 +545,7 @@ def build_component(spec: ComponentSpec, comm: Any = None,
                 cache[pkey] = cm.prestress
     if spec.output.stress:
         cm = stress_component(cm, say)
+    release_garbage(comm, ops_comm)
     return replace(cm, cache_hits=tuple(hits)) if hits else cm
 
 

@@ -286,6 +286,22 @@ def destroy(*objects: Any) -> None:
         obj.destroy()
 
 
+def release_garbage(*comms: Any) -> None:
+    """Destroy the PETSc objects that Python has dropped on each of ``comms`` (mpi4py
+    or petsc4py communicators; collective on each).
+
+    petsc4py 3.18 does not destroy an object whose last reference was a Python one
+    when Python frees it: it queues it (PetscObjectDelayedDestroy), and only
+    ``PETSc.garbage_cleanup`` destroys the queue, collectively.  Without it a KSP left
+    to Python keeps its PC and factor, an EPS its Krylov basis and operators, for the
+    life of the process (a MUMPS factor of K_ii at 211k DOFs: ~0.5 GB each).  The
+    queue is per communicator: DOLFINx's operators live on a duplicate of the world
+    communicator, so pass the operators' own (``A.getComm()``).
+    """
+    for comm in comms:
+        PETSc.garbage_cleanup(comm)
+
+
 def add_ghosts(v: Any) -> None:
     """Add the ghost contributions of an assembled vector into their owners (reverse
     scatter), as after ``dolfinx.fem.petsc.assemble_vector``.

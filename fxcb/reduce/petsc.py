@@ -51,6 +51,7 @@ from fxcb.la_petsc import (
     krylov_solve,
     matmul,
     owned_is,
+    release_garbage,
     rigid_nullspace,
 )
 from fxcb.reduce.backend import (
@@ -296,6 +297,13 @@ class PetscBackend:
             eps.setDeflationSpace(space)
         eps.solve()
         lam, vecs = _converged_pairs(eps, k, count, "SLEPc Krylov–Schur")
+        # destroyed here, not queued (release_garbage): it holds its Krylov basis and
+        # references to K, M and the solver, which the callers release after this.  A
+        # caller's solver is detached first (destroying an ST resets its KSP, which
+        # would free a factorisation kept for reuse)
+        if ksp is not None:
+            st.setKSP(PETSc.KSP().create(comm=k.getComm()))
+        eps.destroy()
         order = np.argsort(lam)[:count]
         return EigenPairs(lam[order], self._m_orthonormalize(vecs[:, order], m))
 
@@ -623,6 +631,8 @@ class PetscBackend:
         self.sturm_skipped = self.sturm_skip_reason(k)
         if self.sturm_skipped:
             return None
+        # what the eigen solve left (its EPS, Krylov basis), before a new factor
+        release_garbage(self.comm, k.getComm())
         with timing.stage("verification"):
             if isinstance(k, Restricted):
                 a = k.form()
@@ -657,6 +667,11 @@ class PetscBackend:
         ksp.setUp()
         FACTORISATIONS["sturm"] += 1
         nneg, nzero, npos = pc.getFactorMatrix().getInertia()
+        # destroyed here: an object whose last reference Python drops is only queued
+        # (release_garbage), and this factor is as large as K_ii's
+        f.destroy()
+        pc.destroy()
+        ksp.destroy()
         return int(nneg), int(nzero), int(npos)
 
     def check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
