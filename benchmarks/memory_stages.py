@@ -126,6 +126,7 @@ def main() -> None:
     p.add_argument("--size", type=float, required=True, help="mesh.size [m]")
     p.add_argument("--spec", default="examples/conrod3d.toml")
     p.add_argument("--solver", default="mumps-cholesky", help="reduction.solver")
+    p.add_argument("--k", type=int, default=20, help="reduction.fixed_interface_modes")
     p.add_argument("--trim", action="store_true",
                    help="malloc_trim(0) at each stage start: the RSS at the start is then "
                         "what is live, not what the C heap kept of freed memory")
@@ -136,6 +137,7 @@ def main() -> None:
         sys.exit(f"--spec: {a.spec}: no 'size = 0.004' line to replace")
     spec = work / "spec.toml"
     text = text.replace("size = 0.004 ", f"size = {a.size!r} ", 1)
+    text = text.replace("fixed_interface_modes = 20 ", f"fixed_interface_modes = {a.k} ", 1)
     spec.write_text(text.replace('solver = "mumps-cholesky"', f'solver = "{a.solver}"', 1))
     rest = [str(spec)]
     env = {**os.environ, "FXCB_MEMLOG_INNER": "1", "FXCB_MEMLOG": str(work / "log"),
@@ -151,7 +153,8 @@ def main() -> None:
         print(out.stderr[-3000:], file=sys.stderr)
         sys.exit(out.returncode)
     result = json.loads(out.stdout)
-    print(f"# {a.tag}: ranks {a.ranks}, size {a.size}, solver {a.solver}, trim {a.trim}, "
+    print(f"# {a.tag}: ranks {a.ranks}, size {a.size}, k {a.k}, solver {a.solver}, "
+          f"trim {a.trim}, "
           f"{time.perf_counter() - t0:.0f} s, "
           f"full DOFs {result['dofs']['full']}")
     print(f"{'stage':45s} {'RSS at start GB':>16s} {'peak in stage GB':>17s}")

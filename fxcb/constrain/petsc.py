@@ -55,8 +55,8 @@ def triple_product(a: Any, t: Any) -> Any:
     The product keeps A T and its symbolic data (in parallel, the transpose and
     communication buffers) referenced for reuse; petsc4py 3.18 has no MatProductClear,
     so the result is returned as a plain copy and the product destroyed, which frees
-    them (P2 conrod, 211k DOFs, K̂ and M̂: 0.43 GB held serially, 1.30 GB summed on
-    2 ranks, `benchmarks/memory_stages.py`).
+    them (P2 conrod, 211k DOFs, K̂ and M̂ together: 0.38 GB less held serially,
+    1.25 GB less summed over 2 ranks; results/benchmarks/memory_stages.md).
     """
     at = a.matMult(t)
     product = t.transposeMatMult(at)
