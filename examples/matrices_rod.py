@@ -33,7 +33,7 @@ out.mkdir(parents=True, exist_ok=True)
 
 # 1. fxcb's own meshed pipeline on the default spec (examples/extended_rod3d.toml)
 spec = specmod.load(sys.argv[2] if len(sys.argv) > 2 else specmod.default_spec_path())
-cm = build_component(spec)
+cm = build_component(spec, keep_stiffness=True)        # the full K is exported below
 xyz = cm.space.tabulate_dof_coordinates()[:, :3]
 grids = np.arange(1, len(xyz) + 1)                      # grid id = mesh node + 1
 ops = cm.coupled.assembled.operators

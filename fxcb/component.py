@@ -471,7 +471,8 @@ def prestress_component(cm: ComponentModel,
 def build_component(spec: ComponentSpec, comm: Any = None,
                     progress: Callable[[str], None] | None = None,
                     cache: dict[str, Any] | None = None,
-                    prestress: bool | None = None) -> ComponentModel:
+                    prestress: bool | None = None,
+                    keep_stiffness: bool = False) -> ComponentModel:
     """Run the whole pipeline for ``spec`` on ``comm`` (default: COMM_WORLD).
 
     ``cache`` (a dict owned by the caller, e.g. a parametric sweep) reuses the mesh and
@@ -480,7 +481,8 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     0 s and ``cache_hits`` lists them.  Without a cache (a one-shot run) nothing can
     reuse the full K once K̂ = Tᵀ K T exists, so it is released before the reduction
     (:func:`without_full_stiffness`; the model's ``coupled.assembled.operators.stiffness``
-    is then None); pass a cache to keep it.  ``prestress`` runs the prestress stage
+    is then None); pass a cache, or ``keep_stiffness=True`` (a caller that exports the
+    full K, e.g. examples/matrices_rod.py), to keep it.  ``prestress`` runs the prestress stage
     (:func:`prestress_component`); None (default) follows the spec's
     ``output.prestress``.  Its states are cached too, under :func:`prestress_key`.
     """
@@ -490,7 +492,7 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     say = progress or (lambda _msg: None)
     early_reference_check(spec)
     hits: list[str] = []
-    one_shot = cache is None
+    one_shot = cache is None and not keep_stiffness
     cache = {} if cache is None else cache
     mkey, ckey = "assembled:" + mesh_key(spec), "coupled:" + coupling_key(spec)
     if one_shot:

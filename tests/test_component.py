@@ -440,3 +440,6 @@ def test_one_shot_build_releases_the_full_stiffness():
     again = build_component(spec, cache=cache)                     # the cache still works
     assert {"mesh", "assemble", "interfaces"} <= set(again.cache_hits)
     np.testing.assert_array_equal(again.frequencies_hz, kept.frequencies_hz)
+    # a caller that exports the full K asks for it (examples/matrices_rod.py)
+    asked = build_component(spec, keep_stiffness=True)
+    assert asked.coupled.assembled.operators.stiffness.getSize() == k_full.getSize()

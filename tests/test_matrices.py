@@ -53,8 +53,8 @@ def _meshed(short: bool):
         data["interfaces"]["A"]["at"] = [2 * length / 3, 0.0, 0.0]
         data["mesh"]["size"] = 2 * data["geometry"]["radius"]
     s = specmod.parse(data)
-    # a cache keeps the full K in the model (a one-shot build releases it after coupling)
-    return s, build_component(s, cache={})
+    # the full K is exported below: a one-shot build would release it after coupling
+    return s, build_component(s, keep_stiffness=True)
 
 
 def _export(cm, tmp_path):
