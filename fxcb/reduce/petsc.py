@@ -81,11 +81,13 @@ BLOCK_STATS: Counter[str] = Counter()
 # residual checks of verify.py judge the result independently.
 EPS_TOL = 1e-12
 # Block eigensolver: right-hand sides per blocked solve and basis size before a thick
-# restart, in blocks beyond the wanted count.  MUMPS MatMatSolve costs 20.7 ms/RHS at
-# 48 RHS, 25.6 at 24, ~33 at 12, ~37 at 8, 48 at 6, 172 single at 204k DOFs
+# restart, in blocks beyond the wanted count.  MUMPS MatMatSolve costs 165 ms single,
+# 45.7 ms/RHS at 6 RHS, 36.8 at 8, 32.4 at 12, 24.0 at 24, 21.3 at 48 at 204k DOFs
 # (benchmarks/levers.py --only blocked); wider blocks need more RHS in all (conrod,
-# 204k DOFs, 24 pairs of which 20 kept: 140 RHS at width 8, 176 at 12, 312 at 24; 138
-# at 6 for all 24 against 152 at 8), so 8 is the measured optimum of the product.
+# 24 pairs of which 20 kept: 116 RHS at width 6, 140 at 8, 176 at 12, 260 at 24;
+# --only widths): 1.32, 1.39, 1.66, 2.19 factorisations, so 6 and 8 are within the
+# run-to-run spread of each other and 8 keeps the fewer blocks
+# (results/benchmarks/levers_lookahead).
 BLOCK_SIZE = 8
 BASIS_BLOCKS = 16
 # Convergence ‖T x − θ x‖_M ≤ BLOCK_TOL θ (T = K_ii⁻¹ M_ii): the eigenvalue error is
