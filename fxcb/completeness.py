@@ -99,11 +99,12 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     For unit loads F at the free interface-node DOFs and at the nodes nearest the output
     points, the static responses X = K̂_ff⁻¹ F (supports: the reference conditions) are
     solved on the PETSc backend, distributed, all columns in one blocked solve.  For
-    improved-cb-2 the reduction's own K_ii factorisation serves (``backend``, the one
-    that reduced the model): with Φ_c = −K_ii⁻¹K_ib and S = K_bb + K_bi Φ_c (the
-    condensed boundary stiffness), x_b = S⁻¹(f_b + Φ_cᵀ f_i) and
-    x_i = K_ii⁻¹ f_i + Φ_c x_b (static condensation, exact); otherwise one MUMPS
-    factorisation of the constrained K̂_ff.  The full compliance is C = diag FᵀX, the reduced
+    improved-cb-2 the reduction's own K_ii solver serves (``backend``, the one that
+    reduced the model: its factorisation, or on the iterative path its CG + GAMG): with
+    Φ_c = −K_ii⁻¹K_ib and S = K_bb + K_bi Φ_c (the condensed boundary stiffness),
+    x_b = S⁻¹(f_b + Φ_cᵀ f_i) and x_i = K_ii⁻¹ f_i + Φ_c x_b (static condensation,
+    exact); otherwise one MUMPS factorisation of the constrained K̂_ff (iterative path:
+    CG + GAMG on K̂_ff).  The full compliance is C = diag FᵀX, the reduced
     one C̄ = diag (ΦᵀF)ᵀ(ΦᵀK̂Φ)⁻¹(ΦᵀF).  Residual vectors (:mod:`fxcb.reduce.residual`)
     are X made M-orthogonal to Φ; the augmented basis [Φ R] is re-diagonalised
     (Rayleigh–Ritz, checked like every eigen solve) and replaces Φ, so the model stays

@@ -199,3 +199,51 @@ def test_stages_after_an_automatic_iterative_reduction_factorise_nothing(tmp_pat
         scale = np.abs(kg).max()
         np.testing.assert_allclose(sign[:, None] * cm.prestress[key] * sign[None, :], kg,
                                    rtol=0, atol=RTOL * scale)
+
+
+def _assert_same_completeness(ref: dict, got: dict, what: str) -> None:
+    """Full and reduced compliances at every load, to RTOL (the reference: the direct
+    path's MUMPS solves of the same K̂, an independent solve)."""
+    assert got["labels"] == ref["labels"] and len(ref["labels"]) > 6, what
+    for key in ("full", "reduced"):
+        np.testing.assert_allclose(got[key], ref[key], rtol=RTOL, err_msg=f"{what}: {key}")
+    np.testing.assert_allclose(got["frequencies_hz"], ref["frequencies_hz"], rtol=RTOL,
+                               err_msg=f"{what}: frequencies")
+
+
+def _assert_condensed_on_the_reduction_solver(krylov: dict, what: str) -> None:
+    """The completeness stage of an iterative improved-cb-2 build solves on the
+    reduction's CG + GAMG of K_ii (static condensation), not on a hierarchy of its
+    own on K_ff (prefix fxcb_static_): the one whose set-up failed on 2 ranks at 1M
+    DOFs.  The static modes take one CG solve per boundary DOF (6 here), the
+    completeness stage at least one more per load."""
+    assert krylov.get("fxcb_static_solves", 0) == 0, f"{what}: a second CG + GAMG on K_ff"
+    assert krylov.get("fxcb_kii_solves", 0) > 6, f"{what}: completeness solved elsewhere"
+
+
+@pytest.mark.slow
+def test_iterative_completeness_condenses_on_the_reduction_solver_serial():
+    ref = iterative_cases.completeness((DIRECT,))[DIRECT]
+    got = iterative_cases.completeness((ITER,))[ITER]
+    _assert_same_completeness(ref, got, "serial")
+    _assert_condensed_on_the_reduction_solver(got["krylov"], "serial")
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+def test_iterative_completeness_condenses_on_the_reduction_solver_on_two_ranks():
+    exe = shutil.which("mpirun")
+    if exe is None:
+        pytest.skip("mpirun is not installed")
+    cmd = [exe, "-n", "2"] + (["--allow-run-as-root"] if os.geteuid() == 0 else [])
+    cmd += ["--oversubscribe", sys.executable, str(HERE / "mpi" / "iterative_cases.py"),
+            "completeness", DIRECT, ITER]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["ranks"] == 2
+    _assert_same_completeness(out[DIRECT], out[ITER], "2 ranks")
+    _assert_condensed_on_the_reduction_solver(out[ITER]["krylov"], "2 ranks")
+    serial = iterative_cases.completeness((DIRECT,))[DIRECT]
+    _assert_same_completeness(serial, out[ITER], "2-rank iterative vs serial direct")

@@ -209,11 +209,13 @@ class PetscBackend:
         self.solver = solver
         self.eigensolver = eigensolver
         self.comm = comm
-        #: With ``keep_static``, the last CB factorisation (K, partition, the K_ii factor
-        #: matrix, Φ_c), kept for the static completeness stage
+        #: With ``keep_static``, the last CB reduction's K_ii solver (K, partition, the
+        #: K_ii factor matrix — or, on the iterative path, its CG + GAMG KSP — and Φ_c),
+        #: kept for the static completeness stage
         #: (:func:`fxcb.completeness.complete_component`): static responses to any load then
-        #: cost one blocked solve with the K_ii factor.  Off by default: the factor then
-        #: is released before the Sturm count factorises again (memory).
+        #: cost one blocked solve with the K_ii factor (one CG solve per column).  Off by
+        #: default: the factor then is released before the Sturm count factorises again
+        #: (memory).
         self.keep_static = keep_static
         self.last_static: tuple[Any, Partition, Any, np.ndarray] | None = None
         #: The K_ii solver the last CB reduction used: the spec's, or "iterative" when
@@ -486,9 +488,6 @@ class PetscBackend:
             ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near)
         with timing.stage("static modes"):
             static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
-        # no last_static here: the completeness stage then solves with a CG + GAMG of its
-        # own (project() attaches the near-nullspace), and K_ii with its GAMG hierarchy
-        # are released before it (memory)
         m_ii = m.createSubMatrix(is_i, is_i)
         with timing.stage("fixed-interface eigen"):
             if ITERATIVE_EIGEN == "sinvert":
@@ -502,8 +501,15 @@ class PetscBackend:
         check = self.check(ck, cm, pairs.vectors[:, :keep], pairs.omega2[:keep],
                            "fixed-interface")
         m_ii.destroy()
-        ksp.destroy()
-        k_ii.destroy()
+        if self.keep_static:
+            # the static completeness stage condenses on these CG solves, as on the
+            # direct path's factor: a CG + GAMG of its own on K_ff would build a second
+            # hierarchy, on rows (the interface nodes') coupled to whole bore surfaces,
+            # and on 2 ranks at 1M DOFs its set-up failed in PETSc's MIS-k coarsening
+            self.last_static = (k, partition, ksp, static)
+        else:
+            ksp.destroy()
+        k_ii.destroy()      # still referenced by a kept KSP: PETSc counts references
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
     def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:

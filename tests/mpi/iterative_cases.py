@@ -10,6 +10,7 @@ fixed-interface vectors themselves are unique only up to sign and rotations with
 repeated frequencies, so they are not compared.
 
     python iterative_cases.py CASE[,CASE] SOLVER [SOLVER ...]  → one JSON line on rank 0
+    python iterative_cases.py completeness SOLVER [SOLVER ...]   (:func:`completeness`)
 """
 from __future__ import annotations
 
@@ -58,7 +59,44 @@ def pencil(case: str, solvers: tuple[str, ...], comm=MPI.COMM_WORLD) -> dict:
     return out
 
 
+def completeness(solvers: tuple[str, ...], comm=MPI.COMM_WORLD) -> dict:
+    """Static completeness of the connecting rod by improved CB method 2 (the method
+    whose completeness stage reuses the reduction's K_ii solver) with an output point
+    on the shank, so that both kinds of load occur: at the free interface-node DOFs
+    (zero on the interior rows) and at an interior node.  Per solver: the full and
+    reduced compliances, the frequencies, and the Krylov solves of each KSP prefix
+    that the whole build made (``fxcb.la_petsc.KRYLOV``).
+    """
+    from fxcb import spec as specmod
+    from fxcb.component import build_component
+    from fxcb.la_petsc import KRYLOV
+
+    data = tomllib.loads((ROOT / "examples" / "conrod3d.toml").read_text())
+    out: dict = {"ranks": comm.size}
+    for solver in solvers:
+        over = {"mesh.size": 0.01, "reduction.fixed_interface_modes": 6,
+                "reduction.modes": 6, "reduction.solver": solver,
+                "output.points": [[0.075, 0.0, 0.0]], "output.xdmf": False}
+        spec = specmod.parse(specmod.with_overrides(data, over), source="conrod3d.toml")
+        before = dict(KRYLOV)
+        cm = build_component(spec, comm)
+        assert cm.completeness is not None
+        out[solver] = {
+            "labels": list(cm.completeness.labels),
+            "full": np.asarray(cm.completeness.full).tolist(),
+            "reduced": np.asarray(cm.completeness.reduced).tolist(),
+            "frequencies_hz": np.asarray(cm.reduced.frequencies_hz).tolist(),
+            "krylov": {key: KRYLOV[key] - before.get(key, 0) for key in KRYLOV},
+        }
+    return out
+
+
 if __name__ == "__main__":
+    if sys.argv[1] == "completeness":
+        res = completeness(tuple(sys.argv[2:]))
+        if MPI.COMM_WORLD.rank == 0:
+            print(json.dumps(res))
+        sys.exit(0)
     res = {c: pencil(c, tuple(sys.argv[2:])) for c in sys.argv[1].split(",")}
     if MPI.COMM_WORLD.rank == 0:
         print(json.dumps(res))
