@@ -31,8 +31,11 @@ This module has no dependency beyond the standard library.
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
+from collections.abc import Callable
+from typing import cast
 
 ENV = "FXCB_MEMORY_GB"
 NODES_PER_CELL: dict[tuple[int, int], float] = {(3, 1): 1.2, (3, 2): 8.0,
@@ -108,6 +111,35 @@ def resident_bytes() -> float:
     except OSError:       # pragma: no cover - Linux has /proc
         pass
     return 0.0
+
+
+def return_freed_memory() -> bool:
+    """Give the C heap's freed pages back to the system (glibc ``malloc_trim(0)``).
+
+    PETSc and MUMPS allocate with ``malloc``; what they free stays in the process's
+    heap, counted in its resident memory and unusable by the large numpy arrays that
+    follow (those are ``mmap``-ed), until the heap is trimmed.  Returns whether it was
+    done (False off glibc).
+    """
+    trim = _malloc_trim()
+    if trim is None:                        # pragma: no cover - not glibc
+        return False
+    trim(0)
+    return True
+
+
+@functools.cache
+def _malloc_trim() -> Callable[[int], int] | None:
+    """The C library's ``malloc_trim`` (glibc), or None where it has none."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        fn = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+    except (OSError, AttributeError):       # pragma: no cover - not glibc
+        return None
+    fn.argtypes, fn.restype = [ctypes.c_size_t], ctypes.c_int
+    return cast("Callable[[int], int]", fn)
 
 
 def factor_bytes(n: float, nnz: float) -> float:

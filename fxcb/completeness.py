@@ -5,7 +5,7 @@ model's interface compliance.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,8 +20,10 @@ from fxcb.vocabulary import NODE_DOFS
 
 if TYPE_CHECKING:
     from fxcb.component import ComponentModel, Coupled
+    from fxcb.reduce.petsc import StaticSolver
 
-__all__ = ["COMPLIANCE_WARNING", "complete_component", "interface_compliance"]
+__all__ = ["COMPLIANCE_WARNING", "StaticLoads", "complete_component", "condensed_responses",
+           "interface_compliance", "static_loads"]
 
 #: A reduced model whose static compliance at a load falls more than this below the
 #: full one gets a warning (issue 12: "warn above 1 %").
@@ -90,8 +92,68 @@ def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.nd
     return f, tuple(labels), where
 
 
+@dataclass(frozen=True)
+class StaticLoads:
+    """The unit loads of the static completeness check.
+
+    Attributes:
+        f: (n_local, p) local rows of K̂'s layout, one column per load [N, or N·m for a
+            unit moment at a rotation DOF].
+        labels: (p,) one name per load ('big.rz', 'point 1.ux', …).
+        where: (n_points, gdim) the mesh node each output point is loaded at [m].
+    """
+
+    f: np.ndarray
+    labels: tuple[str, ...]
+    where: np.ndarray
+
+
+def static_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> StaticLoads:
+    """The completeness loads of ``coupled``: one unit load per free interface-node DOF
+    and one per direction at the node nearest each output point (collective).
+    """
+    return StaticLoads(*_unit_loads(coupled, spec, comm))
+
+
+def condensed_responses(coupled: Coupled, loads: StaticLoads, comm: Any
+                        ) -> Callable[[StaticSolver], np.ndarray | None]:
+    """The :attr:`fxcb.reduce.petsc.PetscBackend.on_static` of an improved-cb-2
+    reduction: given its K_ii solver (K, partition, factor or KSP, Φ_c), the static
+    responses X = K̂_ff⁻¹ F to ``loads`` on the local kept rows (n_kept_local × p), by
+    static condensation with one refinement step (:func:`_refined_condensed_solve`);
+    None when the reduced K is neither K̂_ff nor K̂ with the constrained DOFs in
+    neither set (the completeness stage then factorises K̂_ff).  Collective.
+    """
+    from fxcb.la_petsc import allsum
+
+    assert coupled.reference is not None
+    k_hat, f = coupled.k_hat, loads.f
+    kept = coupled.reference.basis().kept
+    lo, hi = k_hat.getOwnershipRange()
+    rows = kept[(kept >= lo) & (kept < hi)] - lo
+
+    def gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return allsum(comm, np.ascontiguousarray(a.T @ b))
+
+    def respond(cb: StaticSolver) -> np.ndarray | None:
+        n_cb = cb[0].getSize()[0]
+        if n_cb == kept.size:               # the reduction ran on K̂_ff
+            return _refined_condensed_solve(cb, f[rows], gram, np.arange(rows.size))
+        if n_cb == k_hat.getSize()[0] and \
+                cb[1].interior.size + cb[1].boundary.size == kept.size:
+            # the reduction ran on K̂ itself, the constrained DOFs in neither set: the
+            # same condensation, with zero load (and response) on the constrained rows
+            f_kept = np.zeros_like(f)
+            f_kept[rows] = f[rows]
+            return _refined_condensed_solve(cb, f_kept, gram, rows)[rows]
+        return None
+
+    return respond
+
+
 def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec, comm: Any,
-                       say: Callable[[str], None] = lambda _m: None, backend: Any = None
+                       say: Callable[[str], None] = lambda _m: None, backend: Any = None,
+                       loads: StaticLoads | None = None
                        ) -> tuple[ReducedModel, Completeness | None, dict[str, float]]:
     """Stage residual: static completeness of the reduced basis and, when the spec
     asks (:attr:`fxcb.spec.ComponentSpec.residual_vectors`), residual vectors.
@@ -99,8 +161,10 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     For unit loads F at the free interface-node DOFs and at the nodes nearest the output
     points, the static responses X = K̂_ff⁻¹ F (supports: the reference conditions) are
     solved on the PETSc backend, distributed, all columns in one blocked solve.  For
-    improved-cb-2 the reduction's own K_ii solver serves (``backend``, the one that
-    reduced the model: its factorisation, or on the iterative path its CG + GAMG): with
+    improved-cb-2 the reduction's own K_ii solver serves: ``backend``, the one that
+    reduced the model, solved ``loads`` with it while it lived
+    (:func:`condensed_responses`, its :attr:`~fxcb.reduce.petsc.PetscBackend.on_static`;
+    its factorisation, or on the iterative path its CG + GAMG): with
     Φ_c = −K_ii⁻¹K_ib and S = K_bb + K_bi Φ_c (the condensed boundary stiffness),
     x_b = S⁻¹(f_b + Φ_cᵀ f_i) and x_i = K_ii⁻¹ f_i + Φ_c x_b (static condensation,
     exact); otherwise one MUMPS factorisation of the constrained K̂_ff (iterative path:
@@ -115,6 +179,8 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     residual vectors are refused when asked for explicitly.  Residual vectors need an orthogonal
     method (cb and improved-cb-1 keep physical boundary coordinates).
     """
+    from mpi4py import MPI
+
     from fxcb.la_petsc import allsum, destroy, factor_solve, matmul
     from fxcb.reduce.petsc import PetscBackend
     from fxcb.reduce.residual import from_responses, rayleigh_ritz, reduced_compliance
@@ -143,26 +209,20 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
         return matmul(m_hat, x)
 
     with clock.stage("residual"):
-        f, labels, where = _unit_loads(coupled, spec, comm)
-        cb = getattr(backend, "last_static", None) if backend is not None else None
+        if loads is None:
+            loads = static_loads(coupled, spec, comm)
+        f, labels, where = loads.f, loads.labels, loads.where
+        x_n = getattr(backend, "static_responses", None) if backend is not None else None
+        if model.method.value != "improved-cb-2":
+            x_n = None
         backend = backend or PetscBackend(model.solver_used(spec.reduction.solver), comm=comm)
         basis = coupled.reference.basis()
         lo, hi = k_hat.getOwnershipRange()
         kept = basis.kept
         rows = kept[(kept >= lo) & (kept < hi)] - lo
-        if model.method.value != "improved-cb-2":
-            cb = None
-        n_cb = cb[0].getSize()[0] if cb is not None else -1
-        if cb is not None and n_cb == kept.size:    # the reduction ran on K̂_ff
-            x_n = _refined_condensed_solve(cb, f[rows], gram, np.arange(f[rows].shape[0]))
-        elif cb is not None and n_cb == k_hat.getSize()[0] and \
-                cb[1].interior.size + cb[1].boundary.size == kept.size:
-            # the reduction ran on K̂ itself, the constrained DOFs in neither set: the
-            # same condensation, with zero load (and response) on the constrained rows
-            f_kept = np.zeros_like(f)
-            f_kept[rows] = f[rows]
-            x_n = _refined_condensed_solve(cb, f_kept, gram, rows)[rows]
-        else:
+        # the reduction's answer, if it gave one on every process (a collective choice)
+        ok = x_n is not None and x_n.shape == (rows.size, f.shape[1])
+        if not mpicomm.allreduce(int(ok), op=MPI.MIN):
             k_ff = backend.project(k_hat, basis)
             ksp = backend.factorize(k_ff, prefix="fxcb_static_")
             x_n = factor_solve(ksp, f[rows])

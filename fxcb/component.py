@@ -24,7 +24,7 @@ import numpy as np
 
 from fxcb import timing
 from fxcb.assemble.inertia import Invariants
-from fxcb.completeness import complete_component
+from fxcb.completeness import complete_component, condensed_responses, static_loads
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import (
     Coupling,
@@ -45,7 +45,7 @@ from fxcb.reduce.residual import Completeness
 from fxcb.spec import ComponentSpec
 from fxcb.stress_shapes import stress_component
 from fxcb.timing import Clock
-from fxcb.vocabulary import NODE_DOFS, RIGID_MOTIONS
+from fxcb.vocabulary import NODE_DOFS, RIGID_MOTIONS, Method
 
 if TYPE_CHECKING:
     from fxcb.assemble.elasticity import Material
@@ -522,15 +522,18 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     # PETSc objects dropped by Python are destroyed only here, collectively
     ops_comm = coupled.k_hat.getComm()
     release_garbage(comm, ops_comm)
-    # the completeness stage reuses the reduction's K_ii factorisation (kept only then)
+    # improved-cb-2: the completeness loads are solved on the reduction's K_ii solver
+    # while it lives (static condensation), before the Sturm count factorises again
+    loads = static_loads(coupled, spec, comm) if coupled.reference is not None else None
+    condense = loads is not None and spec.reduction.method is Method.IMPROVED_CB_2
     backend = PetscBackend(spec.reduction.solver, comm=comm,
                            eigensolver=spec.reduction.eigensolver,
-                           keep_static=coupled.reference is not None)
+                           on_static=condensed_responses(coupled, loads, comm)
+                           if condense and loads is not None else None)
     model, t_reduce = reduce_component(coupled, spec, comm, say, backend)
     release_garbage(comm, ops_comm)
     model, completeness, t_complete = complete_component(coupled, model, spec, comm, say,
-                                                         backend)
-    backend.last_static = None                 # release the K_ii factorisation
+                                                         backend, loads)
     release_garbage(comm, ops_comm)
     cm = finish_component(coupled, model, spec, comm, {**timings, **t_reduce, **t_complete},
                           say)

@@ -296,10 +296,14 @@ def release_garbage(*comms: Any) -> None:
     to Python keeps its PC and factor, an EPS its Krylov basis and operators, for the
     life of the process (a MUMPS factor of K_ii at 211k DOFs: ~0.5 GB each).  The
     queue is per communicator: DOLFINx's operators live on a duplicate of the world
-    communicator, so pass the operators' own (``A.getComm()``).
+    communicator, so pass the operators' own (``A.getComm()``).  The freed heap is
+    then given back to the system (:func:`fxcb.budget.return_freed_memory`).
     """
+    from fxcb.budget import return_freed_memory
+
     for comm in comms:
         PETSc.garbage_cleanup(comm)
+    return_freed_memory()       # what was destroyed leaves the resident set
 
 
 def add_ghosts(v: Any) -> None:

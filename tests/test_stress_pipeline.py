@@ -118,6 +118,38 @@ def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypa
     np.testing.assert_allclose(cm.completeness.full, np.einsum("ij,ij->j", f, x), rtol=1e-9)
 
 
+def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
+    # the condensation solves run while the reduction's K_ii factor lives, before the
+    # Sturm count's LDLᵀ: the two factors never coexist (memory: the peak of
+    # `fxcb reduce` was that coexistence); the completeness stage factorises nothing;
+    # its compliances equal the independent scipy solve (as above, 1e-9)
+    import fxcb.completeness as C
+    from fxcb.la_petsc import FACTORISATIONS
+    from fxcb.reduce.petsc import PetscBackend
+
+    order: list[str] = []
+    cond, inertia = C._condensed_solve, PetscBackend._inertia
+    monkeypatch.setattr(C, "_condensed_solve",
+                        lambda *a: order.append("condense") or cond(*a))
+    monkeypatch.setattr(PetscBackend, "_inertia",
+                        lambda self, a: order.append("sturm") or inertia(self, a))
+    seen: dict[str, int] = {}
+    complete = C.complete_component
+
+    def counted(*a, **kw):
+        before = dict(FACTORISATIONS)
+        out = complete(*a, **kw)
+        seen.update({k: v - before.get(k, 0) for k, v in FACTORISATIONS.items()})
+        return out
+
+    monkeypatch.setattr("fxcb.component.complete_component", counted)
+    cm = build_component(_spec())
+    assert order[:2] == ["condense", "condense"] and "sturm" in order[2:], order
+    assert not any(seen.values()), f"the completeness stage factorised: {seen}"
+    f, x, _, _ = _static(cm)
+    np.testing.assert_allclose(cm.completeness.full, np.einsum("ij,ij->j", f, x), rtol=1e-9)
+
+
 def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
     from fxcb.assemble.stress import recover
     from fxcb.la_petsc import matmul

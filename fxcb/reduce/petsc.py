@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import TYPE_CHECKING, Any
@@ -37,7 +37,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from fxcb import timing
+from fxcb import budget, timing
 from fxcb.la_petsc import (
     FACTORISATIONS,
     KRYLOV,
@@ -72,8 +72,12 @@ from fxcb.vocabulary import EIGENSOLVERS, ITERATIVE, SOLVERS
 if TYPE_CHECKING:
     from fxcb.constrain import ConstraintBasis, Partition
 
-__all__ = ["BLOCK_STATS", "FACTORISATIONS", "KRYLOV", "PetscBackend", "from_scipy",
-           "reuse_factorisations"]
+__all__ = ["BLOCK_STATS", "FACTORISATIONS", "KRYLOV", "PetscBackend", "StaticSolver",
+           "from_scipy", "reuse_factorisations"]
+#: A CB reduction's K_ii solver as :attr:`PetscBackend.on_static` receives it: (the
+#: K it reduced, its partition, the K_ii factor matrix or iterative KSP, the local rows
+#: of Φ_c = −K_ii⁻¹ K_ib (n_i_local × n_b)).
+StaticSolver = tuple[Any, "Partition", Any, np.ndarray]
 #: Work of the block eigensolver in this process (right-hand sides, blocked solves, M
 #: products, restarts, and SLEPc fallbacks); read by benchmarks and tests.
 BLOCK_STATS: Counter[str] = Counter()
@@ -200,7 +204,9 @@ class PetscBackend:
     name = "petsc"
 
     def __init__(self, solver: str = "mumps-cholesky", comm: MPI.Comm = MPI.COMM_WORLD,
-                 eigensolver: str = "block", keep_static: bool = False) -> None:
+                 eigensolver: str = "block",
+                 on_static: Callable[[StaticSolver], np.ndarray | None] | None = None
+                 ) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"reduction.solver: {solver!r} is not one of {', '.join(SOLVERS)}")
         if eigensolver not in EIGENSOLVERS:
@@ -209,15 +215,17 @@ class PetscBackend:
         self.solver = solver
         self.eigensolver = eigensolver
         self.comm = comm
-        #: With ``keep_static``, the last CB reduction's K_ii solver (K, partition, the
-        #: K_ii factor matrix — or, on the iterative path, its CG + GAMG KSP — and Φ_c),
-        #: kept for the static completeness stage
-        #: (:func:`fxcb.completeness.complete_component`): static responses to any load then
-        #: cost one blocked solve with the K_ii factor (one CG solve per column).  Off by
-        #: default: the factor then is released before the Sturm count factorises again
-        #: (memory).
-        self.keep_static = keep_static
-        self.last_static: tuple[Any, Partition, Any, np.ndarray] | None = None
+        #: Called by a CB reduction while its K_ii solver lives, after the
+        #: fixed-interface eigen solve and before the Sturm count factorises again:
+        #: ``on_static((K, partition, the K_ii factor matrix — on the iterative path its
+        #: CG + GAMG KSP —, Φ_c))`` → static responses, kept in
+        #: :attr:`static_responses` (:func:`fxcb.completeness.condensed_responses`: the
+        #: completeness stage's loads, by static condensation, one blocked solve).  So the
+        #: K_ii factor never coexists with the Sturm count's, nor the GAMG hierarchy
+        #: with a second one.
+        self.on_static = on_static
+        #: What the last :attr:`on_static` call returned (None: not called, or no answer).
+        self.static_responses: np.ndarray | None = None
         #: The K_ii solver the last CB reduction used: the spec's, or "iterative" when
         #: the estimated factor did not fit (:meth:`static_and_fixed_modes`).
         self.used_solver = solver
@@ -422,20 +430,20 @@ class PetscBackend:
                 held = ksp.getPC().getFactorMatrix()    # the factor outlives K_ii, KSP
                 ksp.destroy()
                 k_ii.destroy()
+                budget.return_freed_memory()        # K_ii's copy, before the basis
             else:
                 held = (ksp, k_ii, m.createSubMatrix(is_i, is_i))
             del ksp, k_ii
             if table is not None:
                 table[key] = (k, m, held, static)
-        if self.keep_static:
-            factor = held if block else held[0].getPC().getFactorMatrix()
-            self.last_static = (k, partition, factor, static)
         with timing.stage("fixed-interface eigen"):
             if block:
                 pairs = self._block_eigen(held, k_r, m_r, n_fixed, accurate)
             else:
                 ksp, k_ii, m_ii = held
                 pairs = self._eps(k_ii, m_ii, n_fixed, 0.0, ksp)
+        if self.on_static is not None:
+            self._respond(k, partition, held if block else held[0], static)
         del held
         keep = kept_count(pairs.omega2, accurate)
         check = self.check(k_r, m_r, pairs.vectors[:, :keep], pairs.omega2[:keep],
@@ -448,8 +456,6 @@ class PetscBackend:
         workspace against the memory left beside what the processes hold now), or
         None when it fits.  Collective; the same answer on every process.
         """
-        from fxcb import budget
-
         nnz = self.comm.allreduce(float(k.getInfo()["nz_used"]), op=MPI.SUM)
         nnz_rows = nnz * n_rows / max(float(k.getSize()[0]), 1.0)   # K_ii's share
         held = self.comm.allreduce(budget.resident_bytes(), op=MPI.SUM)
@@ -501,16 +507,21 @@ class PetscBackend:
         check = self.check(ck, cm, pairs.vectors[:, :keep], pairs.omega2[:keep],
                            "fixed-interface")
         m_ii.destroy()
-        if self.keep_static:
-            # the static completeness stage condenses on these CG solves, as on the
+        if self.on_static is not None:
+            # the static completeness loads condense on these CG solves, as on the
             # direct path's factor: a CG + GAMG of its own on K_ff would build a second
             # hierarchy, on rows (the interface nodes') coupled to whole bore surfaces,
             # and on 2 ranks at 1M DOFs its set-up failed in PETSc's MIS-k coarsening
-            self.last_static = (k, partition, ksp, static)
-        else:
-            ksp.destroy()
-        k_ii.destroy()      # still referenced by a kept KSP: PETSc counts references
+            self._respond(k, partition, ksp, static)
+        ksp.destroy()
+        k_ii.destroy()
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
+
+    def _respond(self, k: Any, partition: Partition, solver: Any, static: np.ndarray) -> None:
+        """:attr:`static_responses` = :attr:`on_static` of this reduction's K_ii solver."""
+        assert self.on_static is not None
+        with timing.stage("static responses"):
+            self.static_responses = self.on_static((k, partition, solver, static))
 
     def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
         """Φ_c = −K_ii⁻¹ K_ib by the iterative ``ksp``, one CG solve per boundary DOF."""
