@@ -80,3 +80,33 @@ def test_shift_invert_eps_is_destroyed_and_a_callers_solver_survives():
     k.mult(x, r)
     r.axpy(-1.0, b)
     assert r.norm() <= 1e-12 * b.norm()
+
+
+def test_freed_heap_returns_to_the_system():
+    """What PETSc and MUMPS free with ``free`` stays in the C heap, counted in the
+    resident set, until it is trimmed (:func:`fxcb.budget.return_freed_memory`, which
+    :func:`release_garbage` calls).  Observable: 200 MB of small ``malloc`` blocks
+    (below glibc's mmap threshold, as a sparse matrix's pieces are), freed and then
+    trimmed, leave the resident set; without the trim most of it stays."""
+    import ctypes
+    import ctypes.util
+
+    from fxcb.budget import resident_bytes, return_freed_memory
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+    libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    block, count = 64 * 1024 - 64, 3200                 # ~200 MB
+    ptrs = [libc.malloc(block) for _ in range(count)]
+    assert all(ptrs)
+    for p in ptrs:
+        ctypes.memset(p, 1, block)                      # touched: resident
+    keep = libc.malloc(100_000)          # above them on the heap: free alone cannot
+    ctypes.memset(keep, 1, 100_000)      # shrink the heap past this (measured: it does not)
+    for p in ptrs:
+        libc.free(p)
+    freed = resident_bytes()
+    assert return_freed_memory()
+    trimmed = resident_bytes()
+    libc.free(keep)
+    assert freed - trimmed > 0.5 * block * count, (freed, trimmed)
