@@ -89,7 +89,10 @@ def build_matrix_component(spec: ComponentSpec,
         ValueError, FileNotFoundError: naming the spec key or the file.
         fxcb.reduce.EigenCheckError: a failed eigen check.
     """
+    from mpi4py import MPI
+
     from fxcb.assemble.matrices import load_matrices
+    from fxcb.la_petsc import release_garbage
     from fxcb.reduce.matrices import GridInterface, matrix_invariants, reduce_matrices
     from fxcb.reduce.petsc import PetscBackend
 
@@ -124,6 +127,8 @@ def build_matrix_component(spec: ComponentSpec,
         red = reduce_matrices(model, ifaces, spec.reference.conditions, method,
                               spec.reduction.fixed_interface_modes, n_modes,
                               backend=PetscBackend(spec.reduction.solver))
+    # the reduction's PETSc objects (its operators, factors, EPS), queued by petsc4py
+    release_garbage(MPI.COMM_WORLD)
     if drop_rigid:
         red = replace(red, reduced=without_rigid_modes(red.reduced))
     say("outputs")
