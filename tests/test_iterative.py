@@ -67,19 +67,23 @@ def test_iterative_equals_direct_serial(case):
     assert checks[0]["sturm_skipped"] is None
 
 
-@pytest.mark.slow
-@pytest.mark.mpi
-def test_iterative_equals_direct_on_two_ranks():
+def _on_two_ranks(*args: str) -> dict:
+    """``mpi/iterative_cases.py ARGS`` under ``mpirun -n 2``: its JSON line (rank 0)."""
     exe = shutil.which("mpirun")
     if exe is None:
         pytest.skip("mpirun is not installed")
     cmd = [exe, "-n", "2"] + (["--allow-run-as-root"] if os.geteuid() == 0 else [])
-    cmd += ["--oversubscribe", sys.executable, str(HERE / "mpi" / "iterative_cases.py"),
-            "rod,conrod", DIRECT, ITER]
+    cmd += ["--oversubscribe", sys.executable, str(HERE / "mpi" / "iterative_cases.py"), *args]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
-    out = json.loads(r.stdout.strip().splitlines()[-1])
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+def test_iterative_equals_direct_on_two_ranks():
+    out = _on_two_ranks("rod,conrod", DIRECT, ITER)
     for case in ("rod", "conrod"):
         assert out[case]["ranks"] == 2
         _assert_same(out[case][DIRECT], out[case][ITER], f"{case}, 2 ranks")
@@ -232,16 +236,7 @@ def test_iterative_completeness_condenses_on_the_reduction_solver_serial():
 @pytest.mark.slow
 @pytest.mark.mpi
 def test_iterative_completeness_condenses_on_the_reduction_solver_on_two_ranks():
-    exe = shutil.which("mpirun")
-    if exe is None:
-        pytest.skip("mpirun is not installed")
-    cmd = [exe, "-n", "2"] + (["--allow-run-as-root"] if os.geteuid() == 0 else [])
-    cmd += ["--oversubscribe", sys.executable, str(HERE / "mpi" / "iterative_cases.py"),
-            "completeness", DIRECT, ITER]
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
-    assert r.returncode == 0, r.stderr[-2000:]
-    out = json.loads(r.stdout.strip().splitlines()[-1])
+    out = _on_two_ranks("completeness", DIRECT, ITER)
     assert out["ranks"] == 2
     _assert_same_completeness(out[DIRECT], out[ITER], "2 ranks")
     _assert_condensed_on_the_reduction_solver(out[ITER]["krylov"], "2 ranks")
