@@ -151,6 +151,31 @@ def condensed_responses(coupled: Coupled, loads: StaticLoads, comm: Any
     return respond
 
 
+def direct_responses(coupled: Coupled, loads: StaticLoads
+                     ) -> Callable[[tuple[Any, Any]], np.ndarray | None]:
+    """The :attr:`fxcb.reduce.petsc.PetscBackend.on_factor` of a normal-mode reduction:
+    given (K, the KSP holding a factorisation of K) while the eigen solve's factor
+    lives, the static responses X = K̂_ff⁻¹ F to ``loads`` on the local kept rows
+    (n_kept_local × p), one blocked solve; None when K is not K̂_ff (the completeness
+    stage then factorises K̂_ff itself).  Collective.
+    """
+    from fxcb.la_petsc import factor_solve
+
+    assert coupled.reference is not None
+    f = loads.f
+    kept = coupled.reference.basis().kept
+    lo, hi = coupled.k_hat.getOwnershipRange()
+    rows = kept[(kept >= lo) & (kept < hi)] - lo
+
+    def respond(held: tuple[Any, Any]) -> np.ndarray | None:
+        k, ksp = held
+        if k.getSize()[0] != kept.size:
+            return None
+        return factor_solve(ksp, f[rows])
+
+    return respond
+
+
 def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec, comm: Any,
                        say: Callable[[str], None] = lambda _m: None, backend: Any = None,
                        loads: StaticLoads | None = None
@@ -164,7 +189,8 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     improved-cb-2 the reduction's own K_ii solver serves: ``backend``, the one that
     reduced the model, solved ``loads`` with it while it lived
     (:func:`condensed_responses`, its :attr:`~fxcb.reduce.petsc.PetscBackend.on_static`;
-    its factorisation, or on the iterative path its CG + GAMG): with
+    its factorisation, or on the iterative path its CG + GAMG; for normal-modes the
+    eigen solve's factor of K̂_ff, :func:`direct_responses`): with
     Φ_c = −K_ii⁻¹K_ib and S = K_bb + K_bi Φ_c (the condensed boundary stiffness),
     x_b = S⁻¹(f_b + Φ_cᵀ f_i) and x_i = K_ii⁻¹ f_i + Φ_c x_b (static condensation,
     exact); otherwise one MUMPS factorisation of the constrained K̂_ff (iterative path:
@@ -213,7 +239,7 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
             loads = static_loads(coupled, spec, comm)
         f, labels, where = loads.f, loads.labels, loads.where
         x_n = getattr(backend, "static_responses", None) if backend is not None else None
-        if model.method.value != "improved-cb-2":
+        if model.method.value not in ("improved-cb-2", "normal-modes"):
             x_n = None
         backend = backend or PetscBackend(model.solver_used(spec.reduction.solver), comm=comm)
         basis = coupled.reference.basis()

@@ -24,7 +24,12 @@ import numpy as np
 
 from fxcb import timing
 from fxcb.assemble.inertia import Invariants
-from fxcb.completeness import complete_component, condensed_responses, static_loads
+from fxcb.completeness import (
+    complete_component,
+    condensed_responses,
+    direct_responses,
+    static_loads,
+)
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import (
     Coupling,
@@ -526,10 +531,13 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     # while it lives (static condensation), before the Sturm count factorises again
     loads = static_loads(coupled, spec, comm) if coupled.reference is not None else None
     condense = loads is not None and spec.reduction.method is Method.IMPROVED_CB_2
+    direct = loads is not None and spec.reduction.method is Method.NORMAL_MODES
     backend = PetscBackend(spec.reduction.solver, comm=comm,
                            eigensolver=spec.reduction.eigensolver,
                            on_static=condensed_responses(coupled, loads, comm)
-                           if condense and loads is not None else None)
+                           if condense and loads is not None else None,
+                           on_factor=direct_responses(coupled, loads)
+                           if direct and loads is not None else None)
     model, t_reduce = reduce_component(coupled, spec, comm, say, backend)
     release_garbage(comm, ops_comm)
     model, completeness, t_complete = complete_component(coupled, model, spec, comm, say,

@@ -266,11 +266,13 @@ def factor_solve(solver: Any, x: np.ndarray) -> np.ndarray:
     KSP of :func:`factorize` or its factor matrix: one blocked MatMatSolve for all m
     columns → local rows.
     """
+    xin = np.asarray(x, dtype=float)
+    if xin.ndim == 2 and xin.shape[1] == 0:
+        return np.zeros_like(xin)           # no load (MUMPS refuses NRHS = 0)
     if is_iterative(solver):
         return krylov_solve(solver, x)
     factor = solver.getPC().getFactorMatrix() if isinstance(solver, PETSc.KSP) else solver
     rows, glob = factor.getLocalSize()[0], factor.getSize()[0]
-    xin = np.asarray(x, dtype=float)
     b = dense(factor.getComm(), xin, (rows, glob))
     out = dense(factor.getComm(), np.zeros_like(xin), (rows, glob))
     factor.matSolve(b, out)

@@ -178,13 +178,16 @@ class Backend(Protocol):
 
     def lowest_modes(self, k: Matrix, m: Matrix, count: int,
                      shift: float | None = 0.0, *,
-                     rigid: np.ndarray | None = None) -> EigenPairs:
+                     rigid: np.ndarray | None = None,
+                     accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest eigenpairs by shift-invert about ``shift``;
         ``shift=None`` means K may be singular (free-free): the backend picks a small
         negative shift itself.  ``rigid`` (local rows, n × n_r): the body's rigid-body
         motions, known from its geometry; they are returned first (ω² = 0,
         ``n_rigid`` = n_r) and deflated from the solve of the elastic pairs, about
-        σ = −DEFLATED_SHIFT_RTOL λ̂_max.
+        σ = −DEFLATED_SHIFT_RTOL λ̂_max.  ``accurate``: only the first
+        :func:`kept_count` (``accurate``) pairs are wanted with their vectors, the
+        others (a look-ahead) for their eigenvalues (a backend may converge them less).
         """
 
     def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int,

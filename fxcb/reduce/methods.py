@@ -195,7 +195,8 @@ def normal_modes(k: Matrix, m: Matrix, n_modes: int,
                          "rigid-body modes of the free body")
     ask = min(n_modes + CLUSTER_LOOKAHEAD, n_r)
     with timing.stage("normal-mode eigen"):
-        pairs = backend.lowest_modes(k_r, m_r, ask, shift=None, rigid=free)
+        pairs = backend.lowest_modes(k_r, m_r, ask, shift=None, rigid=free,
+                                     accurate=n_modes)
     keep = complete_cluster(pairs.omega2, n_modes, float(np.abs(pairs.omega2).max()))
     if keep == ask and ask < n_r:
         raise ValueError(f"reduction.modes: mode {n_modes} lies in a cluster of repeated "

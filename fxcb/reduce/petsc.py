@@ -205,7 +205,8 @@ class PetscBackend:
 
     def __init__(self, solver: str = "mumps-cholesky", comm: MPI.Comm = MPI.COMM_WORLD,
                  eigensolver: str = "block",
-                 on_static: Callable[[StaticSolver], np.ndarray | None] | None = None
+                 on_static: Callable[[StaticSolver], np.ndarray | None] | None = None,
+                 on_factor: Callable[[tuple[Any, Any]], np.ndarray | None] | None = None
                  ) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"reduction.solver: {solver!r} is not one of {', '.join(SOLVERS)}")
@@ -224,6 +225,14 @@ class PetscBackend:
         #: K_ii factor never coexists with the Sturm count's, nor the GAMG hierarchy
         #: with a second one.
         self.on_static = on_static
+        #: Called by a normal-mode solve on the block path while the factor of K (σ = 0,
+        #: a positive definite K) lives, after the eigen solve and before the Sturm
+        #: count: ``on_factor((K, the KSP holding its factor))`` → static responses,
+        #: kept in :attr:`static_responses` (:func:`fxcb.completeness.direct_responses`).
+        self.on_factor = on_factor
+        # (K, M, A = K − σM, its factor's KSP, σ) of the last block normal-mode solve,
+        # kept for on_factor and the Sturm count
+        self._held: tuple[Any, Any, Any, Any, float] | None = None
         #: What the last :attr:`on_static` call returned (None: not called, or no answer).
         self.static_responses: np.ndarray | None = None
         #: The K_ii solver the last CB reduction used: the spec's, or "iterative" when
@@ -330,8 +339,14 @@ class PetscBackend:
 
     def lowest_modes(self, k: Any, m: Any, count: int, shift: float | None = 0.0,
                      factor: Any | None = None, *,
-                     rigid: np.ndarray | None = None) -> EigenPairs:
-        """The ``count`` lowest pairs by SLEPc shift-invert (see the protocol).
+                     rigid: np.ndarray | None = None,
+                     accurate: int | None = None) -> EigenPairs:
+        """The ``count`` lowest pairs by shift-invert (see the protocol): with the block
+        eigensolver (the default, :meth:`_block_lowest`) on one MUMPS factor that then
+        also serves :attr:`on_factor` and the Sturm count; else SLEPc Krylov–Schur.
+        ``accurate``: the block solver converges only the first
+        :func:`~fxcb.reduce.backend.kept_count` pairs with their vectors, the rest
+        (a look-ahead) to their eigenvalues.
 
         With ``rigid`` (local rows of a free body's rigid motions, ``shift=None``) the
         rigid modes come first (ω² = 0, M-orthonormalised) and Krylov–Schur runs with
@@ -344,6 +359,11 @@ class PetscBackend:
                              "or mumps-lu)")
         n = self.size(k)
         check_count(count, n)
+        self._drop_held()
+        if self.eigensolver == "block" and n >= max(BLOCK_MIN_DOFS, count + 8 * BLOCK_SIZE):
+            pairs = self._block_lowest(k, m, count, shift, rigid, accurate)
+            if pairs is not None:
+                return pairs
         if shift is None and rigid is not None and rigid.shape[1]:
             n_r = rigid.shape[1]
             p = self._m_orthonormalize(rigid, m)
@@ -363,6 +383,147 @@ class PetscBackend:
                 coarse = self._eps(k, m, count, -COARSE_SHIFT_RTOL * scale, None, tol=1e-6)
                 shift, factor = free_free_shift(coarse.omega2, scale), None
         return self._eps(k, m, count, shift, factor)
+
+    def _block_lowest(self, k: Any, m: Any, count: int, shift: float | None,
+                      rigid: np.ndarray | None, accurate: int | None) -> EigenPairs | None:
+        """The ``count`` lowest pairs of (K, M) by block shift-invert Krylov–Schur
+        (:func:`fxcb.reduce.blockeig.lowest_pairs`) on one MUMPS LDLᵀ factor of
+        A = K − σM, applied to blocks of BLOCK_SIZE right-hand sides (MatMatSolve).
+
+        * free body with its rigid motions R (``shift=None``, ``rigid``): P = R
+          M-orthonormalised are the first pairs (ω² = 0); σ = −DEFLATED_SHIFT_RTOL
+          max_i K_ii/M_ii, and every solve is followed by the projection
+          Π = I − P (M P)ᵀ, so that the Krylov space stays M-orthogonal to P (SLEPc's
+          deflation space); λ = σ + 1/θ;
+        * ``shift=None`` without R: σ = 0, and the factor's inertia (null-pivot
+          detection on) decides whether K is positive definite; if not, None (the
+          caller takes the SLEPc path with its coarse pass);
+        * a given shift σ: that one.
+
+        The factor is kept (:attr:`_held`) for :attr:`on_factor` (σ = 0: A = K, whose
+        solves are the completeness stage's static responses) and for the Sturm count
+        (:meth:`count_below`: A is shifted in place, so MUMPS refactorises numerically
+        on the symbolic analysis of this factor).  A block that turns nearly invariant
+        (BlockEigenError) falls back to SLEPc Krylov–Schur on the same factor.
+        """
+        n_local, n = k.getLocalSize()[0], self.size(k)
+        comm, mcomm = k.getComm(), comm_of(k)
+        p, detect = None, shift is None
+        sigma = 0.0 if shift is None else float(shift)
+        if shift is None and rigid is not None and rigid.shape[1]:
+            p = self._m_orthonormalize(rigid, m)
+            ratio = k.getDiagonal().getArray() / m.getDiagonal().getArray()
+            lam_max = self.comm.allreduce(float(ratio.max()) if ratio.size else 0.0, op=MPI.MAX)
+            sigma, detect = -DEFLATED_SHIFT_RTOL * lam_max, False
+        n_r = 0 if p is None else p.shape[1]
+        # a copy (K may be shared: reuse, completeness) whose pattern holds M's, so
+        # that the Sturm count's A − shift·M keeps it (:meth:`_held_sturm`): for σ = 0,
+        # M's pattern with zeros plus K (0 + K = K exactly)
+        if sigma == 0.0:
+            a = m.duplicate(copy=False)
+            a.axpy(1.0, k, structure=PETSc.Mat.Structure.UNKNOWN_NONZERO_PATTERN)
+        else:
+            a = _shifted(k, m, sigma)
+        cholesky = self.solver == "mumps-cholesky"
+        with timing.stage("factorise"):
+            ksp = _ldlt(a, detect_null=detect) if cholesky else \
+                factorize(a, self.solver, prefix="fxcb_shift_")
+        if detect:
+            nneg, nzero, _ = (int(v) for v in ksp.getPC().getFactorMatrix().getInertia())
+            if nneg or nzero:              # K is not SPD: σ = 0 is no shift for it
+                ksp.destroy()
+                a.destroy()
+                return None
+        factor = ksp.getPC().getFactorMatrix()
+        mp = matmul(m, p) if p is not None else None
+        width = min(BLOCK_SIZE, n - n_r)
+
+        def deflate(x: np.ndarray) -> np.ndarray:
+            if p is None or mp is None:
+                return x
+            return x - p @ allsum(mcomm, mp.T @ x)
+
+        def solve(rhs: np.ndarray) -> np.ndarray:
+            b = dense(comm, rhs, (n_local, n))
+            x = dense(comm, np.zeros_like(rhs), (n_local, n))
+            factor.matSolve(b, x)
+            out = np.array(x.getDenseArray(), copy=True)
+            b.destroy()
+            x.destroy()
+            return deflate(out)
+
+        lo, hi = k.getOwnershipRange()
+        start = deflate(start_block(np.arange(lo, hi), width))
+        want = count - n_r
+        with timing.stage("block eigen"):
+            try:
+                res = lowest_pairs(
+                    solve, lambda x: matmul(m, x), lambda x: allsum(mcomm, x), start, want,
+                    tol=BLOCK_TOL, max_basis=min(want + BASIS_BLOCKS * width, n - n_r),
+                    keep_m=BLOCK_KEEP_M,
+                    accurate=None if accurate is None
+                    else (lambda lam: kept_count(lam, max(accurate - n_r, 0))))
+                for name in ("solves", "blocks", "products", "restarts"):
+                    BLOCK_STATS[name] += getattr(res, name)
+                lam, vec = sigma + res.omega2, res.vectors
+            except BlockEigenError:
+                BLOCK_STATS["fallbacks"] += 1
+                fallback = self._eps(k, m, want, sigma, ksp, deflate=p)
+                lam, vec = fallback.omega2, fallback.vectors
+        self._held = (k, m, a, ksp, sigma)
+        if self.on_factor is not None and sigma == 0.0:
+            with timing.stage("static responses"):
+                self.static_responses = self.on_factor((k, ksp))
+        if p is None:
+            return EigenPairs(lam, vec)
+        vec = self._m_orthonormalize(np.hstack([p, vec]), m)
+        return EigenPairs(np.concatenate([np.zeros(n_r), lam]), vec, n_r)
+
+    def _drop_held(self) -> None:
+        """Destroy the factor :meth:`_block_lowest` kept (if any)."""
+        if self._held is not None:
+            _k, _m, a, ksp, _s = self._held
+            self._held = None
+            ksp.destroy()
+            a.destroy()
+
+    def _held_sturm(self, k: Any, m: Any, shift: float) -> int | None:
+        """The Sturm count of K − shift·M on the factor :meth:`_block_lowest` kept for
+        this K and M: A = K − σM becomes K − shift·M in place (A −= (shift − σ) M) and
+        MUMPS refactorises it numerically on its symbolic analysis (same pattern; a
+        different one is analysed again), with null-pivot detection on for the
+        inertia.  None when no such factor is held (LU, or another K).
+        """
+        held = self._held
+        if held is None or held[0] is not k or held[1] is not m or \
+                self.solver != "mumps-cholesky":
+            return None
+        _k, _m, a, ksp, sigma = held
+        self._held = None
+        # SUBSET: A's pattern holds M's by construction, and stays A's
+        a.axpy(sigma - shift, m, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        before = ksp.getPC().getFactorMatrix()
+        before.setMumpsIcntl(24, 1)
+        # should PETSc see a new pattern (M reaching outside A's, or the off-process
+        # columns of a distributed A merged anew), it makes a new factor from the
+        # options database: the same settings there
+        opts = PETSc.Options()
+        names = [f"{ksp.getOptionsPrefix()}mat_mumps_icntl_{i}" for i in (13, 24)]
+        for name in names:
+            opts.setValue(name, 1)
+        try:
+            ksp.setOperators(a)
+            ksp.setUp()
+        finally:
+            for name in names:
+                opts.delValue(name)
+        after = ksp.getPC().getFactorMatrix()
+        # a numeric refactorisation on the held symbolic analysis, or a new one
+        FACTORISATIONS["sturm_numeric" if after.handle == before.handle else "sturm"] += 1
+        nneg = int(after.getInertia()[0])
+        ksp.destroy()
+        a.destroy()
+        return nneg
 
     def _positive_definite(self, k: Any) -> bool:
         """Inertia of K (MUMPS LDLᵀ with null-pivot detection, used only to decide):
@@ -667,6 +828,11 @@ class PetscBackend:
         self.sturm_skipped = self.sturm_skip_reason(k)
         if self.sturm_skipped:
             return None
+        with timing.stage("verification"):
+            held = self._held_sturm(k, m, shift)
+        self._drop_held()
+        if held is not None:
+            return held
         # what the eigen solve left (its EPS, Krylov basis), before a new factor
         release_garbage(self.comm, k.getComm())
         with timing.stage("verification"):
@@ -787,6 +953,33 @@ def _abs_rows(a: Any, rows: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int,
             norm = max(norm, float(np.asarray(block.sum(axis=1)).max()))
     cols.destroy()
     return out, max(row_nnz, 1), norm
+
+
+def _ldlt(a: Any, detect_null: bool) -> Any:
+    """A KSP (preonly) holding a MUMPS LDLᵀ factor of the symmetric ``a`` that can
+    also report its inertia: ICNTL(13) = 1 (the root node off ScaLAPACK, so that MUMPS
+    can count; a no-op on one process); ``detect_null`` switches on the null-pivot
+    detection (ICNTL(24) = 1) that PETSc needs before it reports the inertia — only
+    where the inertia is read from this very factor (its null pivots would otherwise
+    perturb the solves).
+    """
+    a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+    ksp = PETSc.KSP().create(comm=a.getComm())
+    ksp.setOptionsPrefix("fxcb_shift_")
+    ksp.setOperators(a)
+    ksp.setType(PETSc.KSP.Type.PREONLY)
+    pc = ksp.getPC()
+    pc.setType("cholesky")
+    pc.setFactorSolverType("mumps")
+    pc.setFactorSetUpSolverType()
+    f = pc.getFactorMatrix()
+    f.setMumpsIcntl(13, 1)
+    if detect_null:
+        f.setMumpsIcntl(24, 1)
+    ksp.setFromOptions()
+    ksp.setUp()
+    FACTORISATIONS["shift"] += 1
+    return ksp
 
 
 def _shifted(k: Any, m: Any, shift: float) -> Any:

@@ -136,10 +136,12 @@ class ScipyBackend:
 
     def lowest_modes(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
                      shift: float | None = 0.0, factor: Factor | None = None, *,
-                     rigid: np.ndarray | None = None) -> EigenPairs:
+                     rigid: np.ndarray | None = None,
+                     accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest pairs: LAPACK when small, else ARPACK shift-invert;
         with ``rigid`` (a free body's rigid motions) those come first, ω² = 0, and the
-        elastic pairs are found in their M-orthogonal complement.
+        elastic pairs are found in their M-orthogonal complement.  ``accurate`` is
+        not used (every pair is converged with its vector).
         """
         n = k.shape[0]
         check_count(count, n)
