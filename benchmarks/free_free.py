@@ -36,7 +36,7 @@ def coupled_plate(size: float, tmp: Path):  # noqa: ANN201
     from mpi4py import MPI
 
     from fxcb import spec as S
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.component import assemble_component, couple_component
 
     geo = tmp / "plate.geo"
     geo.write_text(PLATE)

@@ -15,7 +15,7 @@ largest von Mises stress of the full solution, and the error is
 |σ_vM,red − σ_vM,full| / σ_vM,full there.  One reduction keeps all 26 CB coordinates;
 each truncation to k modes is the same improved-cb-2 basis cut after k modes, made
 statically complete (or not) by the pipeline's own stage
-(:func:`fxcb.completeness.complete_component`).
+(:func:`fxcb.pipeline.completeness.complete_component`).
 
     .venv/bin/python benchmarks/hotspot_residual.py [--size 0.004] [--out results/benchmarks]
 """
@@ -43,10 +43,10 @@ def main() -> None:
 
     from fxcb import spec as S
     from fxcb.assemble.stress import StressRecovery
-    from fxcb.completeness import complete_component
-    from fxcb.component import build_component, material_of
     from fxcb.durability.stress import von_mises
     from fxcb.la_petsc import allsum, destroy, factor_solve, matmul
+    from fxcb.pipeline.completeness import complete_component
+    from fxcb.pipeline.component import build_component, material_of
     from fxcb.reduce.petsc import PetscBackend
 
     comm = MPI.COMM_WORLD

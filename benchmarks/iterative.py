@@ -61,7 +61,7 @@ def child(solver: str, h: float, k: int, out: Path) -> None:
 
     from fxcb import la_petsc, timing
     from fxcb import spec as specmod
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.component import assemble_component, couple_component
     from fxcb.reduce import reduce
     from fxcb.reduce.petsc import PetscBackend
 

@@ -103,7 +103,7 @@ def build(spec_path: Path, h: float, folder: Path) -> dict:
     from petsc4py import PETSc
 
     from fxcb import spec as specmod
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.component import assemble_component, couple_component
 
     data = tomllib.loads(spec_path.read_text())
     spec = specmod.parse(specmod.with_overrides(data, {"mesh.size": h, "mesh.order": 2}),

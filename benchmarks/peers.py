@@ -62,7 +62,7 @@ def build_problem(spec_path: Path, h: float, path: Path) -> dict:
     from mpi4py import MPI
 
     from fxcb import spec as specmod
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.component import assemble_component, couple_component
 
     data = tomllib.loads(spec_path.read_text())
     spec = specmod.parse(specmod.with_overrides(data, {"mesh.size": h, "mesh.order": 2}),

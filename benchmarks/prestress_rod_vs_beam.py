@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from fxcb import spec as S
-from fxcb.component import build_component, material_of, to_body
 from fxcb.modelio.prestress import combine
+from fxcb.pipeline.component import build_component, material_of, to_body
 from fxcb.scene.beam import beam_body
 
 ROOT = Path(__file__).resolve().parents[1]

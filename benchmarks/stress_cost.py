@@ -35,7 +35,7 @@ def main() -> None:
 
     from fxcb import modelio
     from fxcb import spec as S
-    from fxcb.component import build_component, to_body
+    from fxcb.pipeline.component import build_component, to_body
 
     data = tomllib.loads((ROOT / "examples" / "conrod3d.toml").read_text())
     data = S.with_overrides(data, {"mesh.size": args.size, "reduction.modes": args.modes,

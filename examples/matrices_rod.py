@@ -24,7 +24,7 @@ from fxcb.assemble.matrices import (
     write_nodes,
     write_op4,
 )
-from fxcb.component import build_component
+from fxcb.pipeline.component import build_component
 from fxcb.reduce.matrices import GridInterface, reduce_matrices
 from fxcb.reduce.petsc import PetscBackend
 

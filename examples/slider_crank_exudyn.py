@@ -286,7 +286,7 @@ def _reduce(spec_file: Path, model: Path, mesh_size: float) -> None:
 
     from fxcb import modelio
     from fxcb import spec as S
-    from fxcb.component import build_component, to_body
+    from fxcb.pipeline.component import build_component, to_body
 
     data = tomllib.loads(spec_file.read_text())
     spec = S.parse(S.with_overrides(data, {"mesh.size": mesh_size, "output.xdmf": False,

@@ -151,7 +151,7 @@ _PI = Decimal("3.14159265358979323846264338327950288")
 #: Every unit a value of fxcb's TOML inputs may be written in ("<number> <unit>"), by
 #: dimension: unit → factor to the SI unit (m, Pa, kg/m³, s, rad/s, Hz, 1/s, N, N m,
 #: m/s²), as exact decimals (π to 36 digits for rpm and deg/s).  A component spec reads
-#: the :data:`SPEC_DIMENSIONS` (into its unit system, :mod:`fxcb.spec_values`), a scene
+#: the :data:`SPEC_DIMENSIONS` (into its unit system, :mod:`fxcb.spec.values`), a scene
 #: the :data:`SI_UNITS` (into SI, :func:`si_value`).
 UNITS: dict[str, dict[str, Decimal]] = {
     "length": {"m": Decimal(1), "cm": Decimal("1e-2"), "mm": Decimal("1e-3"),
@@ -172,7 +172,7 @@ UNITS: dict[str, dict[str, Decimal]] = {
 }
 
 #: The dimensions of a component spec's values (material and lengths; every factor a
-#: power of ten, so that a spec's conversion is exact: :mod:`fxcb.spec_values`).
+#: power of ten, so that a spec's conversion is exact: :mod:`fxcb.spec.values`).
 SPEC_DIMENSIONS: tuple[str, ...] = ("length", "pressure", "density")
 
 #: The units a scene value may be written in, by dimension (those of :data:`UNITS`

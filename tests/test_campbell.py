@@ -111,7 +111,7 @@ def test_model_file_documents_itself(bar_model):
 
 
 def test_damping_spec_keys_and_rayleigh(tmp_path):
-    from fxcb.gather import stored_damping
+    from fxcb.pipeline.gather import stored_damping
     from fxcb.spec import SpecError
 
     d = specmod.parse({**_minimal(), "damping": {"rayleigh": [0.5, 1e-5]}})

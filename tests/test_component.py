@@ -3,7 +3,7 @@
 Every reference number comes from one of:
 
 * the paper's Tables 2–4 (``fxcb/data/paper_beam.json``, Wang, Niu & Feng 2023);
-* the embedded 1D Euler–Bernoulli frame (``fxcb.reference1d`` on ``fxcb.beam1d``);
+* the embedded 1D Euler–Bernoulli frame (``fxcb.pipeline.reference1d`` on ``fxcb.beam1d``);
 * closed forms derived in the test (volumes, centroids, inertia, beam frequencies);
 * another computation on the same mesh that does not share the code path under test
   (normal modes vs CB methods, UFL integrals vs the mass-matrix invariants).
@@ -26,8 +26,8 @@ from closed_forms import conrod_area
 pytest.importorskip("dolfinx")
 
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import build_component, to_body  # noqa: E402
-from fxcb.reference1d import beam_reference, in_plane_modes  # noqa: E402
+from fxcb.pipeline.component import build_component, to_body  # noqa: E402
+from fxcb.pipeline.reference1d import beam_reference, in_plane_modes  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PAPER = json.loads(resources.files("fxcb.data").joinpath("paper_beam.json").read_text())
@@ -91,7 +91,7 @@ ROD_CASES = [
 @pytest.mark.parametrize("toml, table", ROD_CASES)
 def test_bending_frequencies_match_1d_and_paper(component, toml, table):
     """Improved CB method 2 on the solid rod: first four in-plane bending frequencies
-    vs the 1D Euler–Bernoulli frame (fxcb.reference1d) and vs the paper's
+    vs the 1D Euler–Bernoulli frame (fxcb.pipeline.reference1d) and vs the paper's
     normal_mode_simply_supported column (Table 2 or 3).
 
     Tolerance 1 %: the solid differs from Euler–Bernoulli by shear deformation and
@@ -206,7 +206,7 @@ def test_conrod_first_frequencies_against_independent_estimates(component):
     extruded by t): plane stress is the thin-plate limit of the 3D body, so they agree
     to the plate effect plus discretisation (measured 0.75 %); 2 % tolerance.
     """
-    from fxcb.reference1d import in_plane_modes
+    from fxcb.pipeline.reference1d import in_plane_modes
 
     p = dict(spec_data("conrod3d.toml")["geometry"])
     mat = spec_data("conrod3d.toml")["material"]

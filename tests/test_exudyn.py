@@ -106,7 +106,7 @@ def exported(tmp_path_factory):
     from fxcb import modelio
     from fxcb import spec as S
     from fxcb.cli import main
-    from fxcb.component import build_component, to_body
+    from fxcb.pipeline.component import build_component, to_body
 
     data = tomllib.loads((EXAMPLES / "extended_rod3d.toml").read_text())
     body = to_body(build_component(S.parse(data)))

@@ -24,7 +24,7 @@ h5py = pytest.importorskip("h5py")
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import build_component, to_body  # noqa: E402
+from fxcb.pipeline.component import build_component, to_body  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SN = """[sn]

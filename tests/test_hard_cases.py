@@ -17,14 +17,14 @@ import scipy.linalg as sla  # noqa: E402
 from fxcb import spec as S  # noqa: E402
 from fxcb.beam1d import BeamSection, dof  # noqa: E402
 from fxcb.beam1d import assemble as assemble_beam
-from fxcb.component import (  # noqa: E402
+from fxcb.constrain import fixed_dofs  # noqa: E402
+from fxcb.constrain.interfaces import InterfaceSurface  # noqa: E402
+from fxcb.pipeline.component import (  # noqa: E402
     assemble_component,
     build_component,
     couple_component,
     to_body,
 )
-from fxcb.constrain import fixed_dofs  # noqa: E402
-from fxcb.constrain.interfaces import InterfaceSurface  # noqa: E402
 from fxcb.reduce import normal_modes  # noqa: E402
 
 ROOT = Path(__file__).parents[1]
@@ -115,7 +115,7 @@ def test_slender_rod_l_over_r_500():
               output__points=None, reduction__modes=8)
     cm = build_component(sp)
     assert sp.geometry.param("length") / r > 500
-    from fxcb import reference1d
+    from fxcb.pipeline import reference1d
 
     body = to_body(cm)
     idx = reference1d.in_plane_modes(cm.frequencies_hz, body.node_basis)

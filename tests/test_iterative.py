@@ -178,9 +178,9 @@ def test_stages_after_an_automatic_iterative_reduction_factorise_nothing(tmp_pat
     (they used the spec's MUMPS solver).  Reference: the same stages on the direct path
     of the same spec, to 1e-6 (an independent solve)."""
     from fxcb import spec as specmod
-    from fxcb.completeness import interface_compliance
-    from fxcb.component import build_component
     from fxcb.la_petsc import FACTORISATIONS
+    from fxcb.pipeline.completeness import interface_compliance
+    from fxcb.pipeline.component import build_component
 
     spec = specmod.load(_conrod_spec(tmp_path))
     direct = build_component(spec, prestress=True)

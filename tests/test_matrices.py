@@ -2,7 +2,7 @@
 assembled K and M, and the reduction of the read matrices against the meshed path.
 
 References: the written matrices themselves (a round trip must give them back), and
-the meshed pipeline's frequencies (`fxcb.component.build_component` with the PETSc
+the meshed pipeline's frequencies (`fxcb.pipeline.component.build_component` with the PETSc
 backend) for the same mesh, interfaces and reference conditions.  With the PETSc
 backend the matrix path repeats the pipeline's operations on the same bits (T as a
 Coupling, Tᵀ (K T), MUMPS, SLEPc), so the frequencies agree to round-off (1e-10 asked).
@@ -43,7 +43,7 @@ def _meshed(short: bool):
     import tomllib
 
     from fxcb import spec as specmod
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     data = tomllib.loads(specmod.default_spec_path().read_text())
     data["output"].pop("points", None)
@@ -266,7 +266,7 @@ def test_fxcb_reduce_of_a_matrices_spec(coarse, tmp_path):
     import sys
 
     from fxcb import modelio
-    from fxcb.gather import to_body
+    from fxcb.pipeline.gather import to_body
 
     s, cm, *_, files, interfaces = coarse
     meshed = to_body(cm)
@@ -302,8 +302,8 @@ def test_every_method_of_a_matrices_spec(coarse, method, mean_axis):
     the meshed spec's frequencies to 1e-10 (same operations on the same bits)."""
     from dataclasses import replace
 
-    from fxcb.component import build_component
-    from fxcb.matrix_component import build_matrix_component
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.matrix_component import build_matrix_component
     from fxcb.spec import ReferenceSpec, parse
     from fxcb.tomlread import tomllib
 
@@ -334,9 +334,9 @@ def test_output_points_by_grid_id(coarse):
     and the model file names them grid<id> for scenes."""
     from dataclasses import replace
 
-    from fxcb.component import build_component
-    from fxcb.gather import matrices_to_body, to_body
-    from fxcb.matrix_component import build_matrix_component
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.gather import matrices_to_body, to_body
+    from fxcb.pipeline.matrix_component import build_matrix_component
     from fxcb.spec import OutputSpec, parse
     from fxcb.tomlread import tomllib
 

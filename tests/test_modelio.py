@@ -20,7 +20,7 @@ h5py = pytest.importorskip("h5py")
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import build_component, to_body  # noqa: E402
+from fxcb.pipeline.component import build_component, to_body  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PAPER = json.loads(resources.files("fxcb.data").joinpath("paper_beam.json").read_text())

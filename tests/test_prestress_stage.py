@@ -2,7 +2,7 @@
 
 What is asked: ``[output] prestress = true`` in the spec, or a rotating scene on a
 component spec (``fxcb simulate``).  A fixed-frame reduce must not run it (counted by
-:data:`fxcb.component.STAGE_RUNS` and absent from the timings); a second build of the
+:data:`fxcb.pipeline.component.STAGE_RUNS` and absent from the timings); a second build of the
 same spec with the same cache reuses its states.  The physics of the states is tested
 against the 1D beam elsewhere (tests/test_scene_rod.py: Rayleigh coefficients within
 1 % of the Euler–Bernoulli geometric stiffness; tests/test_scene.py: Southwell).
@@ -21,8 +21,8 @@ pytest.importorskip("dolfinx")
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import STAGE_RUNS, build_component, to_body  # noqa: E402
 from fxcb.modelio.prestress import keys  # noqa: E402
+from fxcb.pipeline.component import STAGE_RUNS, build_component, to_body  # noqa: E402
 from fxcb.scene import parse  # noqa: E402
 from fxcb.scene.run import needs_prestress, resolve_body  # noqa: E402
 

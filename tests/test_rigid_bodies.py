@@ -141,7 +141,7 @@ def _plate_spec(tmp_path: Path, method: str, interface: bool):
 @pytest.fixture(scope="module")
 def plate_normal_modes(tmp_path_factory):
     pytest.importorskip("dolfinx")
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     tmp = tmp_path_factory.mktemp("plate")
     return build_component(_plate_spec(tmp, "normal-modes", False), prestress=False)
@@ -175,7 +175,7 @@ def test_free_plate_craig_bampton_with_a_lever_arm_of_ten_metres(tmp_path, metho
     rigid/elastic coupling left by round-off far below its 1e-3 limit, and for cb a
     stored K̂ that is force-free under rigid motion."""
     pytest.importorskip("dolfinx")
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     cm = build_component(_plate_spec(tmp_path, method, True), prestress=False)
     second = cm.reduced.checks[-1]

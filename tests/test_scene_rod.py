@@ -19,8 +19,8 @@ pytest.importorskip("dolfinx")
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import build_component, to_body  # noqa: E402
 from fxcb.modelio.prestress import combine, keys  # noqa: E402
+from fxcb.pipeline.component import build_component, to_body  # noqa: E402
 from fxcb.scene.beam import beam_body  # noqa: E402
 from fxcb.scene.paper import step_scene  # noqa: E402
 from fxcb.scene.run import run  # noqa: E402

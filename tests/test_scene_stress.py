@@ -27,7 +27,7 @@ pytest.importorskip("dolfinx")
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.component import build_component, to_body  # noqa: E402
+from fxcb.pipeline.component import build_component, to_body  # noqa: E402
 from fxcb.scene import parse  # noqa: E402
 from fxcb.scene.run import run  # noqa: E402
 

@@ -42,9 +42,9 @@ import scipy.sparse.linalg as spla  # noqa: E402
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.completeness import _unit_loads  # noqa: E402
-from fxcb.component import build_component, material_of, to_body  # noqa: E402
 from fxcb.durability.stress import combine  # noqa: E402
+from fxcb.pipeline.completeness import _unit_loads  # noqa: E402
+from fxcb.pipeline.component import build_component, material_of, to_body  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -107,7 +107,7 @@ def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypa
     # improved-cb-2 reduces K̂ with the constrained DOFs in neither set; the static
     # responses then come from its K_ii factorisation by condensation (no second
     # factorisation), and equal the independent scipy solve (as above, 1e-9)
-    import fxcb.completeness as C
+    import fxcb.pipeline.completeness as C
 
     calls = []
     orig = C._condensed_solve
@@ -123,7 +123,7 @@ def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
     # Sturm count's LDLᵀ: the two factors never coexist (memory: the peak of
     # `fxcb reduce` was that coexistence); the completeness stage factorises nothing;
     # its compliances equal the independent scipy solve (as above, 1e-9)
-    import fxcb.completeness as C
+    import fxcb.pipeline.completeness as C
     from fxcb.la_petsc import FACTORISATIONS
     from fxcb.reduce.petsc import PetscBackend
 
@@ -142,7 +142,7 @@ def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
         seen.update({k: v - before.get(k, 0) for k, v in FACTORISATIONS.items()})
         return out
 
-    monkeypatch.setattr("fxcb.component.complete_component", counted)
+    monkeypatch.setattr("fxcb.pipeline.component.complete_component", counted)
     cm = build_component(_spec())
     assert order[:2] == ["condense", "condense"] and "sturm" in order[2:], order
     assert not any(seen.values()), f"the completeness stage factorised: {seen}"

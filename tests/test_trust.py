@@ -816,8 +816,8 @@ def test_rod_joint_off_the_1d_grid_is_reported_not_an_error(third, tmp_path):
 def test_reference1d_off_grid_comparison_does_not_apply():
     """9.2 in the library: compare_to_beam returns applies = False with the reason
     (no exception) when a joint is off every grid of ≤ 240 elements."""
-    from fxcb import reference1d
     from fxcb import spec as specmod
+    from fxcb.pipeline import reference1d
 
     s = specmod.parse(_off_grid(base_rod2d(), False))
     assert "grid" in reference1d.why_not(s)
@@ -980,7 +980,7 @@ def test_msh_needs_no_mesh_size(tmp_path):
 
 def _advice(mutate) -> list[str]:
     from fxcb import spec as specmod
-    from fxcb.advice import spec_warnings
+    from fxcb.pipeline.advice import spec_warnings
 
     data = base_rod2d()
     mutate(data)

@@ -130,7 +130,7 @@ def test_shape_and_parameter_errors_come_before_meshing(monkeypatch):
     outside the body are reported without meshing (geometry.build is made to fail if
     it is reached)."""
     import geometry
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     def no_mesh(*_a, **_k):
         raise AssertionError("meshed before the spec was checked")
@@ -184,7 +184,7 @@ def test_step_shapes_and_points_in_mm_before_meshing():
     millimetres (the plate is 100 × 40 × 8 mm with bores of 6 mm at x = 15, 85 mm;
     examples/parts/make_parts.py): the bores are the reader's surface_7/8, a point on
     the plate is inside, one 50 mm beyond its end is outside."""
-    from fxcb.prechecks import file_faces
+    from fxcb.pipeline.prechecks import file_faces
 
     d = _bracket_mm()
     d["output"]["points"] = [[100, 20, 4]]
@@ -225,7 +225,7 @@ def test_step_in_mm_reduces_like_si():
     the nodes scaled, so the frequencies agree to round-off of the two assemblies
     (1e-6 relative: far above the measured 1e-11, far below any change of the mesh,
     which moves them by 1e-3)."""
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     si = build_component(specmod.load(BRACKET), prestress=False)
     mm = build_component(specmod.parse(_bracket_mm(), str(BRACKET)), prestress=False)
@@ -238,7 +238,7 @@ def test_step_in_mm_reduces_like_si():
 def test_face_shared_with_other_faces_is_refused(tmp_path):
     """A chosen face that sits in a physical group with other faces cannot be told
     apart on the mesh: an error naming the group, before meshing."""
-    from fxcb.prechecks import file_faces
+    from fxcb.pipeline.prechecks import file_faces
 
     geo = (ROOT / "examples" / "parts" / "bar.geo").read_text()
     geo = geo.replace('Physical Surface("tip") = {tip()};',
@@ -259,7 +259,7 @@ def test_shape_interfaces_give_the_group_spec():
     """Cylinders chosen by radius and axis are the bores the .geo's groups name: the
     same mesh, the same T, the same frequencies (bit for bit); a face in no group
     (the nearest one) gets a group of its own."""
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     d = _data(CONROD)
     d["mesh"] = {"size": 0.008, "order": 1}
@@ -369,8 +369,8 @@ def test_spec_and_scene_read_units_from_one_table():
     u = 1e-6), exact in decimal, rounded once to the float."""
     from decimal import Decimal
 
-    from fxcb.spec_values import UNITS as SPEC_UNITS
-    from fxcb.spec_values import ValueReader
+    from fxcb.spec.values import UNITS as SPEC_UNITS
+    from fxcb.spec.values import ValueReader
     from fxcb.tomlread import UNITS, si_value
 
     # the spec converts by powers of ten (exact): each of its factors is one
@@ -462,7 +462,7 @@ def test_file_kind_examples_reduce():
     cantilever closed forms of each plane (β₁L = 1.8751; 1.5 % as for the .geo bar:
     shear, rotary inertia and the rigid root face), and the STEP plate's bores found by
     shape as the reader's per-face groups."""
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     msh = build_component(specmod.load(ROOT / "examples" / "bar_msh.toml"), prestress=False)
     e, rho, length = 2.1e11, 7850.0, 0.2

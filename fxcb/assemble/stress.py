@@ -151,7 +151,7 @@ class StressRecovery:
 
         Args:
             vectors: (n_own · gdim, r) owned DOF values of V, node-major
-                (``full_modes`` of :mod:`fxcb.component`).
+                (``full_modes`` of :mod:`fxcb.pipeline.component`).
 
         Returns:
             The :class:`StressShapes` (collective under MPI).

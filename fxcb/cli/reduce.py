@@ -122,9 +122,9 @@ def completeness_summary(c: Any) -> dict[str, Any] | None:
 
 def completeness_warning(cm: Any) -> str | None:
     """One line when the reduced static compliance at a load falls more than
-    :data:`fxcb.completeness.COMPLIANCE_WARNING` below the full one, else None.
+    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, else None.
     """
-    from fxcb.completeness import COMPLIANCE_WARNING
+    from fxcb.pipeline.completeness import COMPLIANCE_WARNING
 
     c = cm.completeness
     if c is None:
@@ -142,13 +142,13 @@ def completeness_warning(cm: Any) -> str | None:
 def _run(args: argparse.Namespace, spec: Any) -> int:
     from mpi4py import MPI
 
-    from fxcb import reference1d
-    from fxcb.component import build_component
     from fxcb.errors import set_stage
-    from fxcb.gather import to_body
     from fxcb.modelio.files import ensure_dir
     from fxcb.modelio.xdmf import mode_shapes as nodal_modes
     from fxcb.modelio.xdmf import write_model_and_modes
+    from fxcb.pipeline import reference1d
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.gather import to_body
 
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
@@ -174,7 +174,7 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
 
     if spec.geometry.kind == "matrices":
         return _run_matrices(args, spec, out, progress)
-    from fxcb.advice import model_warnings, spec_warnings
+    from fxcb.pipeline.advice import model_warnings, spec_warnings
 
     if rank0:
         for line in spec_warnings(spec):
@@ -229,8 +229,8 @@ def _run_matrices(args: argparse.Namespace, spec: Any, out: Path, progress: Any)
     from mpi4py import MPI
 
     from fxcb import modelio
-    from fxcb.gather import matrices_to_body
-    from fxcb.matrix_component import build_matrix_component
+    from fxcb.pipeline.gather import matrices_to_body
+    from fxcb.pipeline.matrix_component import build_matrix_component
 
     if MPI.COMM_WORLD.size > 1:
         raise ValueError("geometry.kind: a matrix model is reduced on one process")
@@ -262,7 +262,7 @@ def _run_matrices(args: argparse.Namespace, spec: Any, out: Path, progress: Any)
 
 def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
     """The human-readable report: frequencies beside the 1D beam (a
-    :class:`fxcb.reference1d.BeamComparison`), verification, timings.
+    :class:`fxcb.pipeline.reference1d.BeamComparison`), verification, timings.
     """
     lines = [f"{result['name']}: {result['method']}, {cm.gdim}D, P{cm.order}, "
              f"{result['dofs']['full']} DOFs → {result['dofs']['reduced']} coordinates", ""]

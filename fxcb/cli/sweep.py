@@ -8,7 +8,7 @@ frequencies (``f<i>_hz``, sorted at that point), the mass (``mass_<unit>``), the
 compliance of the coupled (full) model at each interface DOF
 (``compliance_<I>.<dof>_<unit>``: length/N for translations, rad/(N·length) for
 rotations; 0 at a DOF held by a reference condition; none for a free-free model;
-:func:`fxcb.completeness.interface_compliance`), the model file (``model``, with
+:func:`fxcb.pipeline.completeness.interface_compliance`), the model file (``model``, with
 ``--save-models``), the in-plane modes against the embedded 1D beam
 (``in_plane<i>_hz``, ``ref1d_<i>_hz``, where it applies) and the mode families tracked
 by MAC (``families_by``, the correspondence between the two points' nodes, then
@@ -95,14 +95,15 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Reduce the component at each value of the swept key; write the CSV and the plot."""
-    from fxcb import modelio, reference1d
+    from fxcb import modelio
     from fxcb import spec as specmod
-    from fxcb.completeness import interface_compliance
-    from fxcb.component import build_component
-    from fxcb.gather import to_body
     from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
     from fxcb.modelio.xdmf import mode_shapes
-    from fxcb.prechecks import file_faces
+    from fxcb.pipeline import reference1d
+    from fxcb.pipeline.completeness import interface_compliance
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.gather import to_body
+    from fxcb.pipeline.prechecks import file_faces
     from fxcb.study.families import LOW_MAC, track
     from fxcb.study.sweep_rows import Family, SweepRow, csv_header
     from fxcb.tomlread import read_toml
@@ -128,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     rigid: list[int] = []                      # rigid modes at each point (not tracked)
     cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
     said: set[str] = set()
-    from fxcb.advice import spec_warnings
+    from fxcb.pipeline.advice import spec_warnings
 
     for line in spec_warnings(specs[0]):      # the swept key rarely changes the advice
         print(f"fxcb: {line}", file=sys.stderr, flush=True)

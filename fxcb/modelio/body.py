@@ -52,7 +52,7 @@ class FlexibleBody:
             (vertices, then edge midpoints for P2).
         inertia: FFR invariants: 'mass', 'centre_of_mass', 'inertia',
             'modal_translation', 'modal_rotation', 'modal_products', 'position_modal'
-            (see :class:`fxcb.component.Invariants`).
+            (see :class:`fxcb.pipeline.component.Invariants`).
         verification: figures of each eigen solve (stage → measures).
         provenance: spec, mesh statistics, element order, solver settings, software
             versions and timings (JSON-compatible).

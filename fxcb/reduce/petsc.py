@@ -219,7 +219,7 @@ class PetscBackend:
         #: fixed-interface eigen solve and before the Sturm count factorises again:
         #: ``on_static((K, partition, the K_ii factor matrix — on the iterative path its
         #: CG + GAMG KSP —, Φ_c))`` → static responses, kept in
-        #: :attr:`static_responses` (:func:`fxcb.completeness.condensed_responses`: the
+        #: :attr:`static_responses` (:func:`fxcb.pipeline.completeness.condensed_responses`: the
         #: completeness stage's loads, by static condensation, one blocked solve).  So the
         #: K_ii factor never coexists with the Sturm count's, nor the GAMG hierarchy
         #: with a second one.

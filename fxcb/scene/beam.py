@@ -68,7 +68,7 @@ def _fields_at_gauss(section: BeamSection, basis: np.ndarray) -> tuple[np.ndarra
 
 
 def invariants(section: BeamSection, basis: np.ndarray) -> dict[str, np.ndarray | float]:
-    """The floating-frame invariants of :class:`fxcb.component.Invariants` for a basis
+    """The floating-frame invariants of :class:`fxcb.pipeline.component.Invariants` for a basis
     (n × r) of the beam, body frame at node 1 with x along the axis (y = 0).
     """
     rho_a = section.density * section.area

@@ -158,15 +158,15 @@ def refuse_stiffening(spec: Any, source: Any) -> None:
 
 def body_of_spec(spec: Any, progress: Callable[[str], None] | None = None) -> FlexibleBody:
     """The reduced model of a component spec, meshed or a matrix model, in memory."""
-    from fxcb.gather import to_body
+    from fxcb.pipeline.gather import to_body
     from fxcb.vocabulary import MATRICES_KIND
 
     if spec.geometry.kind == MATRICES_KIND:
-        from fxcb.gather import matrices_to_body
-        from fxcb.matrix_component import build_matrix_component
+        from fxcb.pipeline.gather import matrices_to_body
+        from fxcb.pipeline.matrix_component import build_matrix_component
 
         return matrices_to_body(build_matrix_component(spec, progress=progress))
-    from fxcb.component import build_component
+    from fxcb.pipeline.component import build_component
 
     body = to_body(build_component(spec, progress=progress))
     if body is None:                  # scenes run serially: rank 0 holds the body

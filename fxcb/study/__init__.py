@@ -9,7 +9,7 @@ the DOFs, the peak memory and the relative error of the first six frequencies ag
 a finer normal-mode solution (and, for rods, against the embedded 1D beam).
 
 Points that share a mesh run together (:func:`run_group`): the mesh, the operators and
-the couplings come from :func:`fxcb.component.build_component`'s cache, and inside
+the couplings come from :func:`fxcb.pipeline.component.build_component`'s cache, and inside
 :func:`fxcb.reduce.petsc.reuse_factorisations` the sweep over k factorises
 K_ii and solves the static modes once; each point still runs and verifies its own
 fixed-interface eigen solve.  Reused stages are *attributed* to every point at the

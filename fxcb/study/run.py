@@ -103,9 +103,9 @@ def peak_rss_mb() -> float:
 
 def reference_solution(spec: Any, factor: float, comm: Any = None) -> StudyReference:
     """The P2 normal-mode solution at ``factor`` × mesh.size: the study's reference."""
-    from fxcb import reference1d
-    from fxcb.component import build_component
-    from fxcb.gather import to_body
+    from fxcb.pipeline import reference1d
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.gather import to_body
 
     s = point_spec(spec, 2, factor * spec.mesh.size, None, method=Method.NORMAL_MODES)
     t0 = time.perf_counter()
@@ -134,11 +134,11 @@ def run_group(spec: Any, order: int, factor: float, ks: Sequence[int],
     the operators and the K_ii factorisation; one row per point.
 
     ``write(body)`` (optional) stores the gathered model; its time is the ``write``
-    stage, together with gathering the model (:func:`fxcb.gather.to_body`).
+    stage, together with gathering the model (:func:`fxcb.pipeline.gather.to_body`).
     """
-    from fxcb import reference1d
-    from fxcb.component import build_component
-    from fxcb.gather import to_body
+    from fxcb.pipeline import reference1d
+    from fxcb.pipeline.component import build_component
+    from fxcb.pipeline.gather import to_body
     from fxcb.reduce.petsc import FACTORISATIONS, reuse_factorisations
     from fxcb.reduce.verify import EigenCheckError
 

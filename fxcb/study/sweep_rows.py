@@ -50,11 +50,11 @@ class SweepRow:
         mass_unit: the mass unit of the model's unit system (names the mass column).
         mass: the body's mass [mass_unit].
         compliance: (``<I>.<dof>_<unit>``, value) of the coupled model's static
-            compliance at each interface DOF (:func:`fxcb.completeness.interface_compliance`;
+            compliance at each interface DOF (:func:`fxcb.pipeline.completeness.interface_compliance`;
             empty for a free-free model).
         model: the model file written for the point (``--save-models``), or None.
         beam_hz: (in-plane mode, 1D beam reference) frequency pairs [Hz]
-            (:func:`fxcb.reference1d.compare_to_beam`; empty where it does not apply).
+            (:func:`fxcb.pipeline.reference1d.compare_to_beam`; empty where it does not apply).
         families_by: the correspondence between this point's nodes and the previous
             point's that the tracking used ("" at the first point; None until
             :func:`fxcb.study.families.track` has run).

@@ -35,7 +35,7 @@ CASES = {
 
 def pencil(case: str, solvers: tuple[str, ...], comm=MPI.COMM_WORLD) -> dict:
     from fxcb import spec as specmod
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.component import assemble_component, couple_component
     from fxcb.reduce import reduce
     from fxcb.reduce.petsc import PetscBackend
 
@@ -68,8 +68,8 @@ def completeness(solvers: tuple[str, ...], comm=MPI.COMM_WORLD) -> dict:
     that the whole build made (``fxcb.la_petsc.KRYLOV``).
     """
     from fxcb import spec as specmod
-    from fxcb.component import build_component
     from fxcb.la_petsc import KRYLOV
+    from fxcb.pipeline.component import build_component
 
     data = tomllib.loads((ROOT / "examples" / "conrod3d.toml").read_text())
     out: dict = {"ranks": comm.size}

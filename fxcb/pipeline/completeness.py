@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fxcb.constrain import Partition
-from fxcb.prechecks import residual_vectors_allowed
+from fxcb.pipeline.prechecks import residual_vectors_allowed
 from fxcb.reduce import ReducedModel
 from fxcb.reduce.residual import Completeness
 from fxcb.spec import ComponentSpec
@@ -19,7 +19,7 @@ from fxcb.timing import Clock
 from fxcb.vocabulary import NODE_DOFS
 
 if TYPE_CHECKING:
-    from fxcb.component import ComponentModel, Coupled
+    from fxcb.pipeline.types import ComponentModel, Coupled
     from fxcb.reduce.petsc import StaticSolver
 
 __all__ = ["COMPLIANCE_WARNING", "StaticLoads", "complete_component", "condensed_responses",

@@ -14,8 +14,8 @@ from fxcb.spec import to_dict
 from fxcb.vocabulary import MEAN_AXIS, Method
 
 if TYPE_CHECKING:
-    from fxcb.component import ComponentModel
-    from fxcb.matrix_component import MatrixComponent
+    from fxcb.pipeline.matrix_component import MatrixComponent
+    from fxcb.pipeline.types import ComponentModel
     from fxcb.reduce import ReducedModel
     from fxcb.spec import ComponentSpec
 
@@ -79,7 +79,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     """Gather ``cm`` into the stored form (rank 0 returns it, the others None).
 
     Collective; it solves nothing: the prestress states are those of the
-    ``prestress`` stage (:func:`fxcb.component.prestress_component`), stored with the
+    ``prestress`` stage (:func:`fxcb.pipeline.component.prestress_component`), stored with the
     modes' signs.  Nodes are sorted by their coordinates (x, then y, then z), which does not depend
     on the partition; each orthogonal mode is signed so that its largest nodal
     component is positive.

@@ -7,9 +7,9 @@ import copy
 from collections.abc import Mapping
 from typing import Any
 
-from fxcb.spec_geometry import GEOMETRY_PARAMS
-from fxcb.spec_types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ComponentSpec
-from fxcb.spec_values import is_array
+from fxcb.spec.geometry import GEOMETRY_PARAMS
+from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ComponentSpec
+from fxcb.spec.values import is_array
 from fxcb.tomlread import SpecError, show, suggest
 from fxcb.vocabulary import MATRICES_KIND
 from geometry.select import CylinderQuery, NearestQuery

@@ -11,8 +11,8 @@ import numpy as np
 
 from fxcb import timing
 from fxcb.assemble.inertia import Invariants
-from fxcb.component import InterfaceInfo, without_rigid_modes
-from fxcb.prechecks import early_reference_check
+from fxcb.pipeline.prechecks import early_reference_check
+from fxcb.pipeline.types import InterfaceInfo, without_rigid_modes
 from fxcb.reduce import ReducedModel
 from fxcb.reduce.residual import Completeness
 from fxcb.spec import ComponentSpec

@@ -6,25 +6,26 @@ the sparse projection T, K̂ = Tᵀ K T, M̂ = Tᵀ M T and the nodal reference 
 residual vectors (``residual``) → mode shapes at the interfaces and points, inertia
 invariants (``outputs``) → prestress stiffness (``prestress``) → stress shapes
 (``stress``, only with ``output.stress``) → a frozen :class:`ComponentModel`.  No
-files are written here; the gather into the stored form is :func:`fxcb.gather.to_body`.
+files are written here; the gather into the stored form is
+:func:`fxcb.pipeline.gather.to_body`; the result types are in :mod:`fxcb.pipeline.types`.
 
-Beside it: :mod:`fxcb.prechecks` (what is checked before meshing),
-:mod:`fxcb.completeness` (stage residual), :mod:`fxcb.stress_shapes` (stage stress)
-and :mod:`fxcb.matrix_component` (the same pipeline for a matrix model).
+Beside it: :mod:`fxcb.pipeline.prechecks` (what is checked before meshing),
+:mod:`fxcb.pipeline.completeness` (stage residual), :mod:`fxcb.pipeline.stress_shapes`
+(stage stress) and :mod:`fxcb.pipeline.matrix_component` (the same pipeline for a
+matrix model).
 """
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from fxcb import timing
 from fxcb.assemble.inertia import Invariants
-from fxcb.completeness import complete_component, condensed_responses, static_loads
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import (
     Coupling,
@@ -33,23 +34,27 @@ from fxcb.constrain.interfaces import (
     coupled_rigid_motions,
     nodal_reference,
 )
-from fxcb.prechecks import (
+from fxcb.pipeline.completeness import complete_component, condensed_responses, static_loads
+from fxcb.pipeline.prechecks import (
     add_groups,
     check_at_inside,
     cuts_and_groups,
     early_reference_check,
     file_faces,
 )
+from fxcb.pipeline.stress_shapes import stress_component
+from fxcb.pipeline.types import (
+    Assembled,
+    ComponentModel,
+    Coupled,
+    InterfaceInfo,
+    material_of,
+    without_rigid_modes,
+)
 from fxcb.reduce import ReducedModel, reduce
-from fxcb.reduce.residual import Completeness
 from fxcb.spec import ComponentSpec
-from fxcb.stress_shapes import stress_component
 from fxcb.timing import Clock
 from fxcb.vocabulary import NODE_DOFS, RIGID_MOTIONS, Method
-
-if TYPE_CHECKING:
-    from fxcb.assemble.elasticity import Material
-    from fxcb.assemble.mesh import MeshData
 
 __all__ = [
     "Assembled", "ComponentModel", "Coupled", "InterfaceInfo", "Invariants",
@@ -61,134 +66,6 @@ __all__ = [
 #: How often each optional stage has run in this process (``prestress``), so that a
 #: caller or a test can see that a stage nobody asked for was skipped.
 STAGE_RUNS: Counter[str] = Counter()
-
-
-@dataclass(frozen=True)
-class InterfaceInfo:
-    """An interface node.
-
-    Attributes:
-        name: spec name.
-        group: physical group of its surface.
-        coupling: 'rigid' or 'averaging'.
-        position: node position (gdim,) [length unit of the spec].
-        surface_nodes: number of mesh nodes on the surface.
-        area: surface area [length²] (length of the edge in 2D).
-        dof_labels: its DOF names ('O.ux', …) in q̂ order.
-    """
-
-    name: str
-    group: str
-    coupling: str
-    position: np.ndarray
-    surface_nodes: int
-    area: float
-    dof_labels: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class Assembled:
-    """Geometry and assembly of a spec: mesh, K and M (stages ``mesh``, ``assemble``).
-
-    ``operators.stiffness`` is None in the copy a one-shot :func:`build_component`
-    keeps once K̂ exists (:func:`without_full_stiffness`).
-    """
-
-    mesh_data: MeshData
-    operators: Any
-    thickness: float
-    timings_s: dict[str, float]
-
-
-@dataclass(frozen=True)
-class Coupled:
-    """Interface nodes tied in: T, K̂ = Tᵀ K T, M̂ = Tᵀ M T, the CB partition and the
-    nodal reference conditions on the coupled coordinates (None: mean-axis).
-    """
-
-    assembled: Assembled
-    coupling: Coupling
-    interfaces: tuple[InterfaceInfo, ...]
-    k_hat: Any
-    m_hat: Any
-    t_mat: Any
-    partition: Partition
-    reference: ReferenceConditions | None
-    timings_s: dict[str, float]
-    rigid: np.ndarray
-
-
-@dataclass(frozen=True)
-class ComponentModel:
-    """A verified reduced flexible-body model of one component.
-
-    Rows of ``reduced`` and ``full_modes`` are those this process owns; every other
-    array is replicated.  ``interface_modes`` (n_if·nd × r) and ``point_modes``
-    (p × gdim × r) hold the transformation Φ at the interface nodes and the output
-    points.
-
-    Attributes:
-        coupled: the coupled operators and the mesh they came from (process-local
-            PETSc handles).
-        full_modes: local rows of T Φ, the modes in the full FE space (n_local × r).
-        prestress: unit prestress states → K̄_G (r × r) (:mod:`fxcb.modelio.prestress`);
-            empty for mean-axis models or when the stage was not run.
-        cache_hits: the stages reused from a caller's cache (they report 0 s).
-        completeness: static compliance at the interface DOFs and output points,
-            reduced against full (None for mean-axis models: no supports).
-        stress_shapes: (n_own, n_v, r) stress of each column of ``full_modes`` at the
-            owned nodes (V's node order), or None when the stage was not run.
-    """
-
-    spec: ComponentSpec
-    gdim: int
-    order: int
-    reduced: ReducedModel
-    coupling: Coupling
-    interfaces: tuple[InterfaceInfo, ...]
-    interface_modes: np.ndarray
-    points: np.ndarray
-    point_modes: np.ndarray
-    invariants: Invariants
-    full_dofs: int
-    coupled_dofs: int
-    mesh_statistics: dict[str, int]
-    timings_s: Mapping[str, float]
-    rigid_modes: int
-    coupled: Coupled = field(compare=False, repr=False)
-    full_modes: np.ndarray = field(compare=False, repr=False)
-    prestress: Mapping[str, np.ndarray] = field(default_factory=dict, compare=False,
-                                                repr=False)
-    cache_hits: tuple[str, ...] = ()
-    completeness: Completeness | None = field(default=None, compare=False)
-    stress_shapes: np.ndarray | None = field(default=None, compare=False, repr=False)
-
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        """Natural frequencies of the reduced model (r,) [Hz]."""
-        return self.reduced.frequencies_hz
-
-    @property
-    def mesh_data(self) -> MeshData:
-        """The DOLFINx mesh and its tags."""
-        return self.coupled.assembled.mesh_data
-
-    @property
-    def space(self) -> Any:
-        """The DOLFINx vector function space of K and M."""
-        return self.coupled.assembled.operators.space
-
-    def with_timing(self, stage: str, seconds: float) -> ComponentModel:
-        """A copy with ``stage`` added to the timings [s]."""
-        return replace(self, timings_s={**self.timings_s, stage: seconds})
-
-
-def material_of(spec: ComponentSpec) -> Material:
-    """The spec's material (E, ν, ρ in its units)."""
-    from fxcb.assemble.elasticity import Material
-
-    material = spec.meshed[1]
-    return Material(material.youngs_modulus, material.poissons_ratio, material.density)
 
 
 def mesh_key(spec: ComponentSpec) -> str:
@@ -565,20 +442,8 @@ def without_full_stiffness(coupled: Coupled) -> Coupled:
     return replace(coupled, assembled=assembled)
 
 
-def without_rigid_modes(model: ReducedModel) -> ReducedModel:
-    """Mean-axis frame: the elastic coordinates exclude the rigid-body modes (the
-    model's first ``rigid_modes``, identified from the geometry).
-    """
-    n_r = model.rigid_modes
-    modes = model.modes[:, n_r:]
-    lam = model.omega2[n_r:]
-    return replace(model, transform=modes, modes=modes, omega2=lam,
-                   stiffness=np.diag(lam), mass=np.eye(lam.size), rigid_modes=0,
-                   coordinate_labels=tuple(f"mode {j + 1}" for j in range(lam.size)))
-
-
 def to_body(cm: ComponentModel) -> Any:
-    """The stored form of ``cm`` (:func:`fxcb.gather.to_body`)."""
-    from fxcb.gather import to_body as gather
+    """The stored form of ``cm`` (:func:`fxcb.pipeline.gather.to_body`)."""
+    from fxcb.pipeline.gather import to_body as gather
 
     return gather(cm)

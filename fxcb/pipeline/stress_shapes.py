@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 from fxcb.timing import Clock
 
 if TYPE_CHECKING:
-    from fxcb.component import ComponentModel
+    from fxcb.pipeline.types import ComponentModel
 
 __all__ = ["stress_component"]
 
@@ -19,7 +19,7 @@ def stress_component(cm: ComponentModel,
     (:mod:`fxcb.assemble.stress`, L2 projection onto the displacement space's nodes).
     """
     from fxcb.assemble.stress import StressRecovery
-    from fxcb.component import material_of
+    from fxcb.pipeline.types import material_of
 
     say("stress")
     clock = Clock()

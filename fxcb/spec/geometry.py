@@ -10,8 +10,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fxcb.spec_types import GeometrySpec, MeshSpec
-from fxcb.spec_values import ValueReader
+from fxcb.spec.types import GeometrySpec, MeshSpec
+from fxcb.spec.values import ValueReader
 from fxcb.tomlread import show, suggest
 from fxcb.vocabulary import GEOMETRY_KINDS, MATRICES_KIND
 
@@ -46,7 +46,7 @@ def is_msh(geometry: GeometrySpec) -> bool:
 
 
 class GeometryReader(ValueReader):
-    """:class:`fxcb.spec_values.ValueReader` with the ``[geometry]`` table and the
+    """:class:`fxcb.spec.values.ValueReader` with the ``[geometry]`` table and the
     kind-specific checks of points and mesh size.
     """
 

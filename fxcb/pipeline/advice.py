@@ -90,12 +90,12 @@ def model_warnings(cm: Any) -> list[str]:
     """The warnings a reduced model calls for (the cut-off rule of the module docstring).
 
     Args:
-        cm: a :class:`fxcb.component.ComponentModel`.
+        cm: a :class:`fxcb.pipeline.component.ComponentModel`.
     """
     red = cm.reduced
     if red.method is Method.CB and cm.spec.reduction.modes is None:
         return []         # every mode of the CB basis is reported: the top ones always are
-    from fxcb.gather import stored_frequencies
+    from fxcb.pipeline.gather import stored_frequencies
 
     fixed = getattr(red, "fixed_interface_omega2", None)
     freqs = stored_frequencies(cm)

@@ -132,10 +132,10 @@ from a file, the message ends with ``[<file>]``.
 Modules
 -------
 This module holds the parser of the sections and the public API; beside it are
-:mod:`fxcb.spec_types` (the keys of each table and the frozen dataclasses),
-:mod:`fxcb.spec_values` (numbers with units, points and the other typed values),
-:mod:`fxcb.spec_geometry` (the parameters of each geometry kind and the checks that
-need the kind) and :mod:`fxcb.spec_data` (:func:`to_dict`, :func:`with_overrides`).
+:mod:`fxcb.spec.types` (the keys of each table and the frozen dataclasses),
+:mod:`fxcb.spec.values` (numbers with units, points and the other typed values),
+:mod:`fxcb.spec.geometry` (the parameters of each geometry kind and the checks that
+need the kind) and :mod:`fxcb.spec.data` (:func:`to_dict`, :func:`with_overrides`).
 """
 from __future__ import annotations
 
@@ -145,9 +145,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from fxcb.spec_data import to_dict, with_overrides
-from fxcb.spec_geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
-from fxcb.spec_types import (
+from fxcb.spec.data import to_dict, with_overrides
+from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
+from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
     METHODS,
@@ -167,7 +167,7 @@ from fxcb.spec_types import (
     ReferenceSpec,
     UnitsSpec,
 )
-from fxcb.spec_values import SYSTEM_EXP, is_array, path_problem
+from fxcb.spec.values import SYSTEM_EXP, is_array, path_problem
 from fxcb.tomlread import SpecError, read_toml, show, suggest
 from fxcb.vocabulary import (
     COUPLINGS,
@@ -585,6 +585,6 @@ def load(path: str | os.PathLike) -> ComponentSpec:
 
 def default_spec_path() -> Path:
     """``examples/extended_rod3d.toml`` of the repository (editable installs)."""
-    return Path(__file__).resolve().parents[1] / "examples" / "extended_rod3d.toml"
+    return Path(__file__).resolve().parents[2] / "examples" / "extended_rod3d.toml"
 
 
