@@ -121,7 +121,7 @@ def write_deck(size: float, case: str, modes: int, path: Path) -> int:
 
     import geometry
     from fxcb import spec as specmod
-    from fxcb.component import cuts_and_groups
+    from fxcb.pipeline.prechecks import cuts_and_groups
     from geometry.params import spec_params
 
     data = _spec_data(case, size, modes, "block", path.parent)

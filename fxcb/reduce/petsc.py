@@ -220,7 +220,7 @@ class PetscBackend:
         #: fixed-interface eigen solve and before the Sturm count factorises again:
         #: ``on_static((K, partition, the K_ii factor matrix — on the iterative path its
         #: CG + GAMG KSP —, Φ_c))`` → static responses, kept in
-        #: :attr:`static_responses` (:func:`fxcb.completeness.condensed_responses`: the
+        #: :attr:`static_responses` (:func:`fxcb.pipeline.completeness.condensed_responses`: the
         #: completeness stage's loads, by static condensation, one blocked solve).  So the
         #: K_ii factor never coexists with the Sturm count's, nor the GAMG hierarchy
         #: with a second one.
@@ -228,7 +228,7 @@ class PetscBackend:
         #: Called by a normal-mode solve on the block path while the factor of K (σ = 0,
         #: a positive definite K) lives, after the eigen solve and before the Sturm
         #: count: ``on_factor((K, the KSP holding its factor))`` → static responses,
-        #: kept in :attr:`static_responses` (:func:`fxcb.completeness.direct_responses`).
+        #: kept in :attr:`static_responses` (:func:`fxcb.pipeline.completeness.direct_responses`).
         self.on_factor = on_factor
         # (K, M, A = K − σM, its factor's KSP, σ) of the last block normal-mode solve,
         # kept for on_factor and the Sturm count

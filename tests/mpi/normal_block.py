@@ -23,8 +23,8 @@ MODES = 8
 
 def solve(comm=MPI.COMM_WORLD, size: float = 0.01) -> dict:
     from fxcb import spec as specmod
-    from fxcb.component import build_component
     from fxcb.la_petsc import FACTORISATIONS
+    from fxcb.pipeline.component import build_component
 
     data = tomllib.loads((ROOT / "examples" / "conrod3d.toml").read_text())
     out: dict = {"ranks": comm.size}
