@@ -25,9 +25,10 @@ the other, with one thread each (OPENBLAS_NUM_THREADS=1, OMP_NUM_THREADS=1):
 * ``ccx``: CalculiX 2.20 ``*FREQUENCY, SOLVER=SPOOLES`` on the gmsh mesh written as a
   C3D10 deck (timed from ``ccx`` start to exit; writing the deck is not timed).
 
-fxcb's time is the whole ``fxcb modes`` run (mesh, assemble, interfaces, reduce with
-every check, completeness, outputs, writing the model file; no XDMF), its phases from
-the model's ``timings_s``.  The elastic frequencies must agree with CalculiX's to 1e-4
+fxcb's time is the whole ``fxcb modes`` run (its CLI entry in a fresh process: mesh,
+assemble, interfaces, reduce with every check, completeness, outputs, writing the
+model file; no XDMF; not the interpreter start-up and imports), its phases from the
+model's ``timings_s``.  The elastic frequencies must agree with CalculiX's to 1e-4
 (relative; ccx prints 7 significant digits).  Prints the DOFs, time and peak memory per
 solver, fxcb's phases, the ratios ccx/block and krylov-schur/block, and the load average.
 """
@@ -94,22 +95,31 @@ def _write_toml(data: dict, path: Path) -> None:
 
 
 def run_fxcb(case: str, size: float, modes: int, eigensolver: str, tmp: Path) -> dict:
-    """``fxcb modes`` in a child process: wall time, peak RSS, phases, frequencies."""
+    """``fxcb modes`` (its CLI entry, in this process): wall time, peak RSS, phases,
+    frequencies, factorisations and the block solver's work.
+    """
+    import contextlib
+    import io
+
+    from fxcb.cli import main as cli
+    from fxcb.la_petsc import FACTORISATIONS
+    from fxcb.reduce.petsc import BLOCK_STATS
+
     spec = tmp / f"{case}_{eigensolver}.toml"
     _write_toml(_spec_data(case, size, modes, eigensolver, tmp), spec)
-    fxcb = Path(sys.executable).with_name("fxcb")
+    buf = io.StringIO()
     t0 = time.perf_counter()
-    proc = subprocess.run([str(fxcb), "modes", str(spec), "--no-xdmf", "--json"],
-                          capture_output=True, text=True, env=_env())
+    with contextlib.redirect_stdout(buf):
+        rc = cli(["modes", str(spec), "--no-xdmf", "--json"])
     wall = time.perf_counter() - t0
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
-    if proc.returncode != 0:
-        raise SystemExit(f"fxcb modes ({case}, {eigensolver}) exited {proc.returncode}:\n"
-                         f"{proc.stderr[-2000:]}")
-    out = json.loads(proc.stdout)
-    return {"seconds": wall, "peak_bytes": rss, "dofs": out["dofs"]["full"],
-            "phases": out.get("timings_s", {}),
-            "frequencies_hz": out.get("frequencies_hz")}
+    if rc != 0:
+        raise SystemExit(f"fxcb modes ({case}, {eigensolver}) exited {rc}")
+    out = json.loads(buf.getvalue())
+    return {"seconds": wall,
+            "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+            "dofs": out["dofs"]["full"], "phases": out.get("timings_s", {}),
+            "frequencies_hz": out.get("frequencies_hz"),
+            "factorisations": dict(FACTORISATIONS), "block": dict(BLOCK_STATS)}
 
 
 def write_deck(size: float, case: str, modes: int, path: Path) -> int:
@@ -245,8 +255,15 @@ def main() -> int:
         for s in ("block", "krylov-schur"):
             if s in row:
                 ph = row[s]["phases"]
-                print(f"  {s} phases: " + ", ".join(f"{k} {v:.1f}" for k, v in ph.items()
-                                                      if v >= 0.05))
+                print(f"  {s} phases [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in ph.items()
+                                                          if v >= 0.05))
+                print(f"  {s} factorisations: {row[s]['factorisations']}")
+        if "block" in row and row["block"]["block"]:
+            st = row["block"]["block"]
+            entries = st.get("factor_entries", 0)
+            print(f"  block solver: {st.get('solves', 0)} right-hand sides in "
+                  f"{st.get('blocks', 0)} blocked solves, {st.get('restarts', 0)} restarts; "
+                  f"factor {entries:.3g} entries ({entries * 8 / 1e9:.2f} GB)")
         if "block" in row:
             b = row["block"]
             for s in ("ccx", "krylov-schur"):

@@ -252,10 +252,14 @@ class PetscBackend:
         return int(rows)
 
     def project(self, a: Any, basis: ConstraintBasis) -> Any:
-        """B_rᵀ A B_r for a selection B_r (a submatrix of the owned kept indices)."""
+        """B_rᵀ A B_r for a selection B_r (a submatrix of the owned kept indices; A
+        itself when every row is kept, so the caller must not destroy the result).
+        """
         if not basis.is_selection:
             raise ValueError("reference: general linear conditions are not supported by the "
                              "PETSc backend; use named interface DOFs or mean-axis")
+        if basis.kept.size == self.size(a) and self.used_solver != ITERATIVE:
+            return a        # every row kept (free-free): B_r = I, no copy
         table = _reuse.get()
         key = ("project", id(a), _index_key(basis.kept))
         if table is not None and key in table:
@@ -435,6 +439,8 @@ class PetscBackend:
                 a.destroy()
                 return None
         factor = ksp.getPC().getFactorMatrix()
+        if cholesky:                       # entries in the factor (MUMPS INFOG(29))
+            BLOCK_STATS["factor_entries"] = int(factor.getMumpsInfog(29))
         mp = matmul(m, p) if p is not None else None
         width = min(BLOCK_SIZE, n - n_r)
 
@@ -899,6 +905,12 @@ class PetscBackend:
                 k_norm, m_norm = kk.norm(PETSc.NormType.NORM_1), mm.norm(PETSc.NormType.NORM_1)
                 kk.destroy()
                 mm.destroy()
+        elif comm.size == 1:
+            # rows of K's CSR arrays in blocks (no |K| copy beside a held factor)
+            kphi, mphi = matmul(k, vectors), matmul(m, vectors)
+            every = np.arange(k.getSize()[0], dtype=np.int64)
+            akphi, k_row_nnz, k_norm = _abs_rows(k, every, aphi)
+            amphi, _, m_norm = _abs_rows(m, every, aphi)
         else:
             kphi, mphi = matmul(k, vectors), matmul(m, vectors)
             # |K||φ| and |M||φ| one at a time, each |A| copy released at once (memory)
