@@ -50,7 +50,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                   "fxcb.pipeline.stress_shapes", "fxcb.pipeline.matrix_component",
                   "fxcb.pipeline.gather", "fxcb.pipeline.component", "fxcb.pipeline.advice",
                   "fxcb.pipeline")),
-    ("study", ("fxcb.study.families", "fxcb.study.rows", "fxcb.study.sweep_rows",
+    ("study", ("fxcb.study.families", "fxcb.study.rows", "fxcb.study.sweep_rows", "fxcb.study.sweep",
                "fxcb.study.report", "fxcb.study.run", "fxcb.study")),
     ("scene", ("fxcb.scene.plots", "fxcb.scene.profiles", "fxcb.scene.modal",
                "fxcb.scene.newmark", "fxcb.scene.system", "fxcb.scene.stress",

@@ -25,9 +25,7 @@ import argparse
 import csv
 import io
 import sys
-import time
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -37,8 +35,7 @@ if TYPE_CHECKING:
     from fxcb.study.sweep_rows import SweepRow
 
 DEFAULT_OUT = Path("results")
-N_REPORTED = 6
-INTEGER_KEYS = ("mesh.order", "reduction.modes", "reduction.fixed_interface_modes")
+N_REPORTED = 6          # curves drawn (fxcb.study.sweep.N_REPORTED: frequencies kept)
 
 
 def _range(text: str) -> tuple[str, np.ndarray]:
@@ -60,6 +57,8 @@ def _range(text: str) -> tuple[str, np.ndarray]:
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     values = np.array([float(f"{v:.12g}") for v in np.linspace(start, stop, n)])
+    from fxcb.study.sweep import INTEGER_KEYS
+
     if key in INTEGER_KEYS:
         if np.any(values != np.round(values)) or len(set(values.tolist())) != n:
             raise argparse.ArgumentTypeError(
@@ -90,114 +89,47 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--save-models", action="store_true",
                    help="also write the reduced-model file of every point, "
                         "DIR/<name>_<key>_<i>.h5 (with its prestress terms)")
+    p.add_argument("--ranks-per-point", type=int, default=1, metavar="R",
+                   help="under mpirun -n N: run N/R points at once, each on R ranks "
+                        "(default 1: N points at once; N for one point at a time on all)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Reduce the component at each value of the swept key; write the CSV and the plot."""
-    from fxcb import modelio
+    """Reduce the component at each value of the swept key (on every rank:
+    :func:`fxcb.study.sweep.run_sweep`); write the CSV and the plot once.
+    """
     from fxcb import spec as specmod
     from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
-    from fxcb.modelio.xdmf import mode_shapes
-    from fxcb.pipeline import reference1d
-    from fxcb.pipeline.completeness import interface_compliance
-    from fxcb.pipeline.component import build_component
-    from fxcb.pipeline.gather import to_body
     from fxcb.pipeline.prechecks import file_faces
-    from fxcb.study.families import LOW_MAC, track
-    from fxcb.study.sweep_rows import Family, SweepRow, csv_header
+    from fxcb.study.sweep import point_value, run_sweep
+    from fxcb.study.sweep_rows import csv_header
     from fxcb.tomlread import read_toml
-    from fxcb.vocabulary import ROD_KINDS
 
     key, values = args.sweep
     path = Path(args.spec)
     data = read_toml(path, "spec")
-
-    def value(v: Any) -> int | float:
-        return int(v) if key in INTEGER_KEYS else float(v)
-
-    specs = [specmod.parse(specmod.with_overrides(data, {key: value(v)}), source=str(path))
+    specs = [specmod.parse(specmod.with_overrides(data, {key: point_value(key, v)}),
+                           source=str(path))
              for v in values]                      # validate every point before any work
     if specs[0].geometry.kind == "matrices":
         raise ValueError("geometry.kind: a sweep regenerates a mesh; a matrix model has none")
     for s in specs:                                # .geo parameters and shape queries
         file_faces(s)
     out = ensure_dir(args.out)
-    rows: list[SweepRow] = []
-    shapes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # nodes, modes, f
-    cells: list[np.ndarray] = []
-    rigid: list[int] = []                      # rigid modes at each point (not tracked)
-    cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
-    said: set[str] = set()
+    from mpi4py import MPI
+
     from fxcb.pipeline.advice import spec_warnings
 
-    for line in spec_warnings(specs[0]):      # the swept key rarely changes the advice
-        print(f"fxcb: {line}", file=sys.stderr, flush=True)
-    t0 = time.perf_counter()
-    for j, (v, s) in enumerate(zip(values, specs, strict=False)):
-        print(f"[fxcb {time.perf_counter() - t0:6.1f} s] point {j + 1}/{len(values)}: "
-              f"{key} = {v:g}", file=sys.stderr, flush=True)
-        t = time.perf_counter()
-        cm = build_component(s, cache=cache, prestress=args.save_models)
-        f = cm.frequencies_hz
-        row = SweepRow(key=key, value=value(v), dofs=cm.full_dofs,
-                       t_total_s=time.perf_counter() - t,
-                       frequencies_hz=tuple(float(x) for x in f[:N_REPORTED]))
-        comp = interface_compliance(cm)       # collective
-        body = to_body(cm)
-        if body is None:                      # not rank 0
-            continue
-        units = body.units
-        compliance: list[tuple[str, float]] = []
-        if comp is not None:
-            for label, c in zip(body.interface_dof_labels, comp, strict=True):
-                unit = f"{units['length']}_per_N" if label[-2] == "u" \
-                    else f"rad_per_N{units['length']}"
-                compliance.append((f"{label}_{unit}", float(c)))
-        row = replace(row, mass_unit=units["mass"], mass=float(body.inertia["mass"]),
-                      compliance=tuple(compliance))
-        # the natural modes at the nodes (for cb / improved-cb-1 node_basis holds CB
-        # coordinates), with the cells for the volume weights of the MAC
-        modes_at_nodes, f_body = mode_shapes(body)
-        n_rigid = int(cm.rigid_modes)          # families follow the elastic modes only
-        shapes.append((body.node_coordinates, modes_at_nodes[..., n_rigid:], f_body[n_rigid:]))
-        cells.append(body.cells)
-        rigid.append(n_rigid)
-        if args.save_models:
-            model = out / f"{s.name}_{key.replace('.', '_')}_{j + 1}.h5"
-            modelio.write(body, model)
-            row = replace(row, model=str(model))
-        reason = reference1d.why_not(s)
-        if not reason:                        # a rod with its joints on the 1D grid
-            # the modes at the nodes (for cb / improved-cb-1 node_basis holds CB coordinates)
-            beam = reference1d.compare_to_beam(s, f, modes_at_nodes)
-            reason = beam.reason
-            n_beam = min(N_REPORTED, beam.model_hz.size)
-            row = replace(row, beam_hz=tuple((float(beam.model_hz[i]), float(beam.reference_hz[i]))
-                                             for i in range(n_beam)))
-        if reason and s.geometry.kind in ROD_KINDS and reason not in said:
-            said.add(reason)              # once per reason, not at every point
-            print(f"fxcb: note: {key} = {v:g}: no 1D beam comparison ({reason})",
-                  file=sys.stderr, flush=True)
-        rows.append(row)
-    if not rows:                              # ranks other than 0 write nothing
+    if MPI.COMM_WORLD.rank == 0:
+        for line in spec_warnings(specs[0]):  # the swept key rarely changes the advice
+            print(f"fxcb: {line}", file=sys.stderr, flush=True)
+    found = run_sweep(specs, key, values, ranks_per_point=args.ranks_per_point,
+                      save_models=out if args.save_models else None,
+                      say=lambda m: print(m, file=sys.stderr, flush=True))
+    if not found:                             # ranks other than 0 write nothing
         return 0
-    count = min(N_REPORTED, *(b.shape[-1] for _, b, _ in shapes))
-    fam = track([c for c, _, _ in shapes], [b for _, b, _ in shapes], count, cells)
-    fam_hz = fam.values([f for _, _, f in shapes])
-    low = [(j, k) for j in range(1, len(rows)) for k in range(count) if fam.mac[j, k] < LOW_MAC]
-    if low:
-        j, k = low[0]
-        print(f"fxcb: warning: mode family {k + 1} has MAC {fam.mac[j, k]:.2f} between "
-              f"{key} = {values[j - 1]:g} and {values[j]:g} (below {LOW_MAC}): its mode may "
-              f"have left the {shapes[j][1].shape[-1]} elastic modes computed there (raise "
-              "reduction.modes) or the points are too far apart (sweep with more)",
-              file=sys.stderr, flush=True)
-    rows = [replace(row, families_by=fam.correspondence[j],
-                    families=tuple(Family(float(fam_hz[j, k]),
-                                          int(fam.modes[j, k]) + 1 + rigid[j],
-                                          float(fam.mac[j, k])) for k in range(count)))
-            for j, row in enumerate(rows)]
+    rows: list[SweepRow] = found
     name = f"sweep_{specs[0].name}_{key.replace('.', '_')}"
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=csv_header(rows))
