@@ -52,6 +52,7 @@ import sys
 import tempfile
 import time
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -210,7 +211,7 @@ def worker(folder: Path, config: str, k: int) -> dict:
     class TwoFactors(pb.PetscBackend):
         """The eigen solve ignores the K_ii factor and factorises K_ii − 0·M_ii again."""
 
-        def _eps(self, kk, mm, count, shift, ksp, tol=pb.EPS_TOL):
+        def _eps(self, kk, mm, count, shift, ksp, tol=None):
             return super()._eps(kk, mm, count, shift, None, tol)
 
     cls = TwoFactors if config == "two-factors" else pb.PetscBackend
@@ -380,13 +381,14 @@ def _widths(backend, pb, k_hat, m_hat, part, comm, k: int) -> dict:
     count = k + CLUSTER_LOOKAHEAD
     out: dict = {"config": "widths", "processes": comm.size, "factorise_s": t_f,
                  "count": count, "kept": k, "widths": {}}
-    saved = pb.BLOCK_SIZE
+    saved = backend.settings
     # each width with the look-ahead pairs converged to their eigenvalues only (the
     # backend's way), and the backend's width with all pairs to the vector tolerance
-    runs = [(str(w), w, k) for w in WIDTHS] + [(f"{saved}, all accurate", saved, None)]
+    runs = [(str(w), w, k) for w in WIDTHS] + \
+        [(f"{saved.block_size}, all accurate", saved.block_size, None)]
     try:
         for name, w, accurate in runs:
-            pb.BLOCK_SIZE = w
+            backend.settings = replace(saved, block_size=w)
             pb.BLOCK_STATS.clear()
             comm.barrier()
             t = time.perf_counter()
@@ -397,7 +399,7 @@ def _widths(backend, pb, k_hat, m_hat, part, comm, k: int) -> dict:
                                    **{a: int(b) for a, b in pb.BLOCK_STATS.items()},
                                    "omega2": pairs.omega2[:k].tolist()}
     finally:
-        pb.BLOCK_SIZE = saved
+        backend.settings = saved
     ref = np.array(out["widths"][str(WIDTHS[0])]["omega2"])
     for r in out["widths"].values():
         r["max_rel_diff"] = float(np.max(np.abs(np.array(r.pop("omega2")) / ref - 1)))

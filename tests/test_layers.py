@@ -36,7 +36,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("beam1d", ("fxcb.beam1d",)),
     ("reduce", ("fxcb.reduce.verify", "fxcb.reduce.residual", "fxcb.reduce.blockeig",
                 "fxcb.reduce.backend", "fxcb.reduce.model", "fxcb.reduce.scipy",
-                "fxcb.reduce.statics", "fxcb.reduce.petsc", "fxcb.reduce.methods",
+                "fxcb.reduce.statics", "fxcb.reduce.petsc.settings",
+                "fxcb.reduce.petsc.common", "fxcb.reduce.petsc.checks",
+                "fxcb.reduce.petsc.iterative", "fxcb.reduce.petsc.block",
+                "fxcb.reduce.petsc.direct", "fxcb.reduce.petsc", "fxcb.reduce.methods",
                 "fxcb.reduce.matrices", "fxcb.reduce")),
     ("paper", ("fxcb.paper", "fxcb.plots")),
     ("modelio", ("fxcb.modelio.files", "fxcb.modelio.body", "fxcb.modelio.prestress",
@@ -64,7 +67,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 ORDER = [m for _layer, modules in LAYERS for m in modules]
 LAYER_OF = {m: layer for layer, modules in LAYERS for m in modules}
-PETSC_HOMES = {"fxcb/la_petsc.py", "fxcb/constrain/petsc.py", "fxcb/reduce/petsc.py",
+PETSC_HOMES = {"fxcb/la_petsc.py", "fxcb/constrain/petsc.py",
+               # the reduce layer's backend, one package split by solver path
+               *(f"fxcb/reduce/petsc/{m}.py" for m in ("common", "checks", "iterative",
+                                                       "block", "direct")),
                "fxcb/pipeline/gather.py"}   # gather: only to record the library versions
 
 
