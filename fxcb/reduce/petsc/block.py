@@ -52,13 +52,7 @@ class BlockPath(IterativePath):
         width = min(cfg.block_size, n)
 
         def solve(rhs: np.ndarray) -> np.ndarray:
-            b = dense(comm, rhs, (n_local, n))
-            x = dense(comm, np.zeros_like(rhs), (n_local, n))
-            factor.matSolve(b, x)
-            out = np.array(x.getDenseArray(), copy=True)
-            b.destroy()
-            x.destroy()
-            return out
+            return _mat_solve(factor, comm, rhs, n_local, n)
 
         start = start_block(m_r.global_rows(), width)
         try:
@@ -76,6 +70,20 @@ class BlockPath(IterativePath):
         for name in ("solves", "blocks", "products", "restarts"):
             BLOCK_STATS[name] += getattr(res, name)
         return EigenPairs(res.omega2, res.vectors)
+
+    def _normal_shift(self, k: Any, m: Any, shift: float | None, rigid: np.ndarray | None
+                      ) -> tuple[float, np.ndarray | None, bool]:
+        """(σ, P, whether the factor's inertia must decide definiteness) of
+        :meth:`_block_lowest`: for a free body with rigid motions R, σ =
+        −DEFLATED_SHIFT_RTOL max_i K_ii/M_ii and P = R M-orthonormalised; without R
+        and shift σ = 0 (K SPD or not: decided by the factor); else the given σ.
+        """
+        if shift is None and rigid is not None and rigid.shape[1]:
+            p = self._m_orthonormalize(rigid, m)
+            ratio = k.getDiagonal().getArray() / m.getDiagonal().getArray()
+            lam_max = self.comm.allreduce(float(ratio.max()) if ratio.size else 0.0, op=MPI.MAX)
+            return -DEFLATED_SHIFT_RTOL * lam_max, p, False
+        return (0.0, None, True) if shift is None else (float(shift), None, False)
 
     def _block_lowest(self, k: Any, m: Any, count: int, shift: float | None,
                       rigid: np.ndarray | None, accurate: int | None) -> EigenPairs | None:
@@ -101,22 +109,9 @@ class BlockPath(IterativePath):
         """
         n_local, n = k.getLocalSize()[0], self.size(k)
         comm, mcomm = k.getComm(), comm_of(k)
-        p, detect = None, shift is None
-        sigma = 0.0 if shift is None else float(shift)
-        if shift is None and rigid is not None and rigid.shape[1]:
-            p = self._m_orthonormalize(rigid, m)
-            ratio = k.getDiagonal().getArray() / m.getDiagonal().getArray()
-            lam_max = self.comm.allreduce(float(ratio.max()) if ratio.size else 0.0, op=MPI.MAX)
-            sigma, detect = -DEFLATED_SHIFT_RTOL * lam_max, False
+        sigma, p, detect = self._normal_shift(k, m, shift, rigid)
         n_r = 0 if p is None else p.shape[1]
-        # a copy (K may be shared: reuse, completeness) whose pattern holds M's, so
-        # that the Sturm count's A − shift·M keeps it (:meth:`_held_sturm`): for σ = 0,
-        # M's pattern with zeros plus K (0 + K = K exactly)
-        if sigma == 0.0:
-            a = m.duplicate(copy=False)
-            a.axpy(1.0, k, structure=PETSc.Mat.Structure.UNKNOWN_NONZERO_PATTERN)
-        else:
-            a = _shifted(k, m, sigma)
+        a = _factored_copy(k, m, sigma)
         cholesky = self.solver == "mumps-cholesky"
         with timing.stage("factorise"):
             ksp = _ldlt(a, detect_null=detect) if cholesky else \
@@ -140,13 +135,7 @@ class BlockPath(IterativePath):
             return x - p @ allsum(mcomm, mp.T @ x)
 
         def solve(rhs: np.ndarray) -> np.ndarray:
-            b = dense(comm, rhs, (n_local, n))
-            x = dense(comm, np.zeros_like(rhs), (n_local, n))
-            factor.matSolve(b, x)
-            out = np.array(x.getDenseArray(), copy=True)
-            b.destroy()
-            x.destroy()
-            return deflate(out)
+            return deflate(_mat_solve(factor, comm, rhs, n_local, n))
 
         lo, hi = k.getOwnershipRange()
         start = deflate(start_block(np.arange(lo, hi), width))
@@ -174,3 +163,26 @@ class BlockPath(IterativePath):
             return EigenPairs(lam, vec)
         vec = self._m_orthonormalize(np.hstack([p, vec]), m)
         return EigenPairs(np.concatenate([np.zeros(n_r), lam]), vec, n_r)
+
+
+def _factored_copy(k: Any, m: Any, sigma: float) -> Any:
+    """A = K − σM, a copy (K may be shared: reuse, completeness) whose pattern holds
+    M's, so that the Sturm count's A − shift·M keeps it (``_held_sturm``): for σ = 0,
+    M's pattern with zeros plus K (0 + K = K exactly).
+    """
+    if sigma != 0.0:
+        return _shifted(k, m, sigma)
+    a = m.duplicate(copy=False)
+    a.axpy(1.0, k, structure=PETSc.Mat.Structure.UNKNOWN_NONZERO_PATTERN)
+    return a
+
+
+def _mat_solve(factor: Any, comm: Any, rhs: np.ndarray, n_local: int, n: int) -> np.ndarray:
+    """A⁻¹ R by one MatMatSolve on ``factor`` for local rows R (n_local × b)."""
+    b = dense(comm, rhs, (n_local, n))
+    x = dense(comm, np.zeros_like(rhs), (n_local, n))
+    factor.matSolve(b, x)
+    out = np.array(x.getDenseArray(), copy=True)
+    b.destroy()
+    x.destroy()
+    return out
