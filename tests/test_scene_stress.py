@@ -186,3 +186,33 @@ output = {{ quantities = ["stress"], groups = ["shank"] }}
     assert len(err) == 1
     assert err[0].startswith("fxcb: error: output.groups: no surface group 'shank'")
     assert not out.exists()
+
+
+def test_simulate_writes_a_stress_scene_with_its_figure(body, tmp_path):
+    """A scene whose ``[output] quantities = ["stress"]`` runs through the CLI to the
+    end: its history, its stress figure and its summary are written (the plot entry of
+    every quantity comes from the quantity registry, so none can be missing).  The
+    recorded column is checked against Σ p_j σ_j of the stored shapes (the stress
+    recovery is linear in the modal coordinates; 1e-6 relative: the CSV keeps 10
+    significant digits).
+    """
+    from fxcb.cli import main
+
+    b, path = body
+    scene = tmp_path / "s.toml"
+    scene.write_text(f"""model = {{ file = "{path}" }}
+loads = [{{ kind = "force", at = "point1", force = [0.0, -{P}] }}]
+damping = {{ modal_ratio = 0.9 }}
+time = {{ end = 0.02, step = 1e-4 }}
+output = {{ points = ["point2"], quantities = ["stress", "modal"], every = 50 }}
+""")
+    out = tmp_path / "out"
+    assert main(["simulate", str(scene), "--out", str(out)]) == 0
+    assert (out / "stress.png").stat().st_size > 0
+    assert (out / "summary.json").is_file()
+    header = (out / "history.csv").read_text().splitlines()[0].split(",")
+    data = np.loadtxt(out / "history.csv", delimiter=",", skiprows=1)
+    last = dict(zip(header, data[-1], strict=True))
+    node = int(np.argmin(np.linalg.norm(b.node_coordinates - [L / 3, H / 2], axis=1)))
+    p = np.array([last[f"p{k + 1}"] for k in range(b.stress_shapes.shape[2])])
+    assert last["point2.sxx"] == pytest.approx(b.stress(p, nodes=[node])[0, 0], rel=1e-6)

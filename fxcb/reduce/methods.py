@@ -6,7 +6,9 @@ Wang, Niu & Feng, Actuators 2023, 12, 65.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 
 import numpy as np
 import scipy.sparse as sp
@@ -385,11 +387,127 @@ def _boundary_basis(reference: ReferenceConditions, partition: Partition) -> Con
     return restricted.basis()
 
 
+@dataclass(frozen=True)
+class MethodCall:
+    """The arguments of one reduction, the same for every method (:func:`reduce`)."""
+
+    k: Matrix
+    m: Matrix
+    partition: Partition | None
+    reference: ReferenceConditions | None
+    n_fixed: int
+    n_modes: int | None
+    backend: Backend
+    rigid: np.ndarray | None
+
+    @property
+    def cb_partition(self) -> Partition:
+        """The partition every CB method needs (ValueError when there is none)."""
+        if self.partition is None:
+            raise ValueError(f"{self.method_name} needs interfaces (a boundary partition)")
+        return self.partition
+
+    @property
+    def nodal_reference(self) -> ReferenceConditions:
+        """The reference conditions the improved methods need (ValueError when none)."""
+        if self.reference is None:
+            raise ValueError(f"{self.method_name} needs reference conditions")
+        return self.reference
+
+    method_name: str = ""
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """A reduction method with every part: its word, its builder and its rules.
+
+    Attributes:
+        method: the :class:`~fxcb.vocabulary.Method`.
+        build: :class:`MethodCall` → the reduced model.
+        reference: how the method treats reference conditions: "imposed" (the basis
+            satisfies them: normal modes, improved CB), or "kept" (a free-free basis;
+            the conditions go with the model for a scene to impose: cb, cb-orthogonal).
+        doc: its docs entry (the paper's equations).
+    """
+
+    method: Method
+    build: Callable[[MethodCall], ReducedModel]
+    reference: str
+    doc: str
+
+
+def _normal(c: MethodCall) -> ReducedModel:
+    if c.n_modes is None:
+        raise ValueError("reduction.modes is required for normal-modes")
+    return normal_modes(c.k, c.m, c.n_modes, c.reference, c.backend, c.rigid)
+
+
+def _cb(c: MethodCall) -> ReducedModel:
+    return craig_bampton(c.k, c.m, c.cb_partition, c.n_fixed, c.backend, c.rigid)
+
+
+def _cb_orthogonal(c: MethodCall) -> ReducedModel:
+    return cb_orthogonal(c.k, c.m, c.cb_partition, c.n_fixed, c.n_modes, c.backend, c.rigid)
+
+
+def _improved_1(c: MethodCall) -> ReducedModel:
+    part = c.cb_partition
+    return improved_cb_1(c.k, c.m, part, c.n_fixed, c.nodal_reference, c.n_modes, c.backend,
+                         c.rigid)
+
+
+def _improved_2(c: MethodCall) -> ReducedModel:
+    part = c.cb_partition
+    return improved_cb_2(c.k, c.m, part, c.n_fixed, c.nodal_reference, c.n_modes, c.backend,
+                         c.rigid)
+
+
+def check_methods(entries: tuple[MethodEntry, ...]) -> MappingProxyType[Method, MethodEntry]:
+    """The registry of ``entries`` by method, after checking that it is exhaustive (one
+    entry per :class:`~fxcb.vocabulary.Method`, none twice) and that each has every part.
+
+    Raises:
+        RuntimeError: naming the method that is missing, doubled or incomplete.
+    """
+    out: dict[Method, MethodEntry] = {}
+    for e in entries:
+        if e.method in out:
+            raise RuntimeError(f"reduction method {e.method.value!r} is registered twice")
+        if not callable(e.build) or e.reference not in ("imposed", "kept") or not e.doc:
+            raise RuntimeError(f"reduction method {e.method.value!r} lacks a part "
+                               "(build, reference rule or doc)")
+        out[e.method] = e
+    missing = [m.value for m in Method if m not in out]
+    if missing:
+        raise RuntimeError(f"reduction methods without a registry entry: {', '.join(missing)}")
+    return MappingProxyType(out)
+
+
+#: Every reduction method, in the order of :class:`~fxcb.vocabulary.Method`.
+METHODS: MappingProxyType[Method, MethodEntry] = check_methods((
+    MethodEntry(Method.NORMAL_MODES, _normal, "imposed",
+                "the normal-mode approach (Eqs. 10-15): the lowest modes under the "
+                "reference conditions (none: mean-axis)"),
+    MethodEntry(Method.CB, _cb, "kept",
+                "Craig-Bampton (Eqs. 16-25): constraint modes and fixed-interface modes, "
+                "non-orthogonal, physical boundary coordinates"),
+    MethodEntry(Method.CB_ORTHOGONAL, _cb_orthogonal, "kept",
+                "orthogonalised Craig-Bampton (Eqs. 26-31): the CB basis diagonalised"),
+    MethodEntry(Method.IMPROVED_CB_1, _improved_1, "imposed",
+                "improved CB 1 (Eqs. 32-37): the reference conditions imposed on the "
+                "boundary block"),
+    MethodEntry(Method.IMPROVED_CB_2, _improved_2, "imposed",
+                "improved CB 2 (Eqs. 38-43): the reference conditions imposed, then "
+                "orthogonalised"),
+))
+
+
 def reduce(k: Matrix, m: Matrix, method: Method | str, *,
            partition: Partition | None = None, reference: ReferenceConditions | None = None,
            n_fixed: int = 0, n_modes: int | None = None,
            backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
-    """Dispatch to one method by name; see the individual functions for the equations.
+    """Dispatch to one method of :data:`METHODS` by name; see the individual functions
+    for the equations.
 
     Args:
         k: symmetric sparse stiffness, n × n.
@@ -406,18 +524,5 @@ def reduce(k: Matrix, m: Matrix, method: Method | str, *,
             iterative K_ii solver of every CB method.
     """
     meth = Method.parse(method)
-    if meth is Method.NORMAL_MODES:
-        if n_modes is None:
-            raise ValueError("reduction.modes is required for normal-modes")
-        return normal_modes(k, m, n_modes, reference, backend, rigid)
-    if partition is None:
-        raise ValueError(f"{meth.value} needs interfaces (a boundary partition)")
-    if meth is Method.CB:
-        return craig_bampton(k, m, partition, n_fixed, backend, rigid)
-    if meth is Method.CB_ORTHOGONAL:
-        return cb_orthogonal(k, m, partition, n_fixed, n_modes, backend, rigid)
-    if reference is None:
-        raise ValueError(f"{meth.value} needs reference conditions")
-    if meth is Method.IMPROVED_CB_1:
-        return improved_cb_1(k, m, partition, n_fixed, reference, n_modes, backend, rigid)
-    return improved_cb_2(k, m, partition, n_fixed, reference, n_modes, backend, rigid)
+    return METHODS[meth].build(MethodCall(k, m, partition, reference, n_fixed, n_modes,
+                                          backend, rigid, meth.value))

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from fxcb.beam1d import BeamModel, BeamSection, assemble, dof, paper_beam
 from fxcb.reduce import ReducedModel
-from fxcb.vocabulary import DOFS_2D
+from fxcb.vocabulary import DOFS_2D, Method
 
 if TYPE_CHECKING:
     from fxcb.constrain import Partition, ReferenceConditions
@@ -172,37 +172,35 @@ class _Cantilever:
                           ["u1", "v1", "theta1"], name="clamped")
 
 
+#: The bases a beam scene's ``model.modes`` truncates (the others keep every coordinate).
+BEAM_TRUNCATED = frozenset({Method.NORMAL_MODES, Method.CB_ORTHOGONAL})
+
+
 def reduce_beam(config_name: str, method: str, modes: int = 6, fixed_interface_modes: int = 12,
                 elements: int = 12) -> tuple[BeamModel, ReducedModel]:
-    """The beam and its reduced model for one of :data:`CONFIGURATIONS`."""
-    from fxcb.reduce import (
-        Method,
-        cb_orthogonal,
-        craig_bampton,
-        improved_cb_1,
-        improved_cb_2,
-        normal_modes,
-    )
+    """The beam and its reduced model for one of :data:`CONFIGURATIONS`, by the method
+    registry (:data:`fxcb.reduce.methods.METHODS`): a method that imposes the reference
+    conditions gets the configuration's joints; a free-free basis (cb, cb-orthogonal)
+    keeps them with the model, so that a scene can impose them on its coordinates (or
+    hold only the frame).  ``modes`` is the count of the normal modes and the
+    truncation of cb-orthogonal (:data:`BEAM_TRUNCATED`); the other bases keep all
+    their coordinates.
+    """
+    from dataclasses import replace
+
+    from fxcb.reduce import reduce
+    from fxcb.reduce.methods import METHODS
 
     beam = assemble(paper_beam(elements))
     cfg = configuration(config_name)
     k, m, n = beam.stiffness, beam.mass, beam.section.dofs
     meth = Method.parse(method)
     ref = cfg.reference(n)
-    if meth is Method.NORMAL_MODES:
-        return beam, normal_modes(k, m, modes, ref)
-    part = cfg.partition(n)
-    if meth in (Method.CB, Method.CB_ORTHOGONAL):
-        # Free-free bases: the joints' conditions are kept with the model, so that a
-        # scene can impose them on its coordinates (or hold only the frame).
-        from dataclasses import replace
-
-        model = craig_bampton(k, m, part, fixed_interface_modes) if meth is Method.CB \
-            else cb_orthogonal(k, m, part, fixed_interface_modes, modes)
-        return beam, replace(model, reference=ref)
-    if meth is Method.IMPROVED_CB_1:
-        return beam, improved_cb_1(k, m, part, fixed_interface_modes, ref)
-    return beam, improved_cb_2(k, m, part, fixed_interface_modes, ref)
+    imposed = METHODS[meth].reference == "imposed"
+    model = reduce(k, m, meth, partition=cfg.partition(n) if meth.uses_interfaces else None,
+                   reference=ref if imposed else None, n_fixed=fixed_interface_modes,
+                   n_modes=modes if meth in BEAM_TRUNCATED else None)
+    return beam, model if imposed else replace(model, reference=ref)
 
 
 def beam_body(config_name: str, method: str, modes: int = 6, fixed_interface_modes: int = 12,

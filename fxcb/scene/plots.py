@@ -5,16 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-_KIND_OF = {"displacement": lambda c: "." in c and not c.endswith("_t") and c.split(".")[1][0]
-            in "ur",
-            "velocity": lambda c: c.endswith("_t"),
-            "modal": lambda c: c.startswith("p") and c[1:].isdigit(),
-            "interface_forces": lambda c: "." in c and c.split(".")[1][0] in "FM",
-            "strain_energy": lambda c: c == "strain_energy"}
-_UNITS = {"displacement": "displacement [m, rad]", "velocity": "velocity [m/s, rad/s]",
-          "modal": "generalized coordinate p", "interface_forces": "reaction [N, N m]",
-          "strain_energy": "strain energy [J]"}
-
 
 def _figure(width: float = 7.0, height: float = 4.0) -> Any:
     import matplotlib
@@ -26,10 +16,15 @@ def _figure(width: float = 7.0, height: float = 4.0) -> Any:
 
 
 def history_figures(result: Any) -> dict[str, Any]:
-    """One figure per requested quantity: every column of that kind against time."""
+    """One figure per requested quantity: every column its plot entry claims
+    (:data:`fxcb.scene.quantities.QUANTITIES`) against time.
+    """
+    from fxcb.scene.quantities import QUANTITIES
+
     figs = {}
     for q in result.scene.output.quantities:
-        cols = [c for c in result.columns if _KIND_OF[q](c)]
+        entry = QUANTITIES[q]
+        cols = [c for c in result.columns if entry.column(c)]
         if not cols:
             continue
         fig = _figure()
@@ -37,7 +32,7 @@ def history_figures(result: Any) -> dict[str, Any]:
         for c in cols:
             ax.plot(result.time, result.column(c), label=c, lw=1.0)
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(_UNITS[q])
+        ax.set_ylabel(entry.axis)
         ax.set_title(f"{result.scene.name}: {q} ({result.model['name']}, "
                      f"{result.model['method']})", fontsize=9)
         ax.grid(True, alpha=0.3)

@@ -83,10 +83,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fxcb.scene.profiles import LOAD_KINDS, RATE_KINDS, Profile, RateProfile
+from fxcb.scene.quantities import QUANTITY_NAMES
 from fxcb.tomlread import SpecError, Table, read_toml  # noqa: F401  (SpecError: raised)
 
-QUANTITIES = ("displacement", "velocity", "modal", "interface_forces", "strain_energy",
-              "stress")
+QUANTITIES = QUANTITY_NAMES      # the registry's names (fxcb.scene.quantities)
 EFFECT_SWITCHES = ("geometric_stiffening", "spin_softening", "coriolis", "euler",
                    "centrifugal_load")
 INTEGRATORS = ("auto", "exact-modal", "newmark")

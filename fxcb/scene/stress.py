@@ -17,6 +17,8 @@ node and step, never combined from modal values.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from fxcb.durability.stress import history_chunks, scalar_stress, von_mises
@@ -80,3 +82,33 @@ def group_maxima(body: FlexibleBody, groups: tuple[str, ...], p: np.ndarray,
     if not vals:
         return cols, np.zeros((pp.shape[0], 0))
     return cols, np.column_stack(vals)
+
+
+def point_stresses(body: FlexibleBody, points: tuple[str, ...], p: np.ndarray,
+                   system: Any) -> tuple[list[str], np.ndarray]:
+    """σ(t) = Σ_j p_j(t) σ_j at the mesh node nearest each output point (Voigt
+    components and von Mises, named ``<point>.s<ij>``, ``<point>.von_mises``) and the
+    maximum von Mises over all nodes (``max_von_mises``) [stress unit of the model].
+    """
+    if body.stress_shapes is None:
+        how = ("a matrix model has no elements to recover stress in" if body.cell_type == "none"
+               else "reduce it with output.stress = true")
+        raise ValueError(f"output.quantities: stress needs a model with stress shapes "
+                         f"({body.name} has none; {how})")
+    cols: list[str] = []
+    vals: list[np.ndarray] = []
+    for name in points:
+        loc = system.location(name, "output.points")
+        if loc.interface:
+            raise ValueError(f"output.points: {name!r} is an interface node; stress is "
+                             "recovered at material points (output points) only")
+        node = int(np.argmin(np.linalg.norm(body.node_coordinates - loc.position, axis=1)))
+        s = body.stress(p, nodes=np.array([node]))[:, 0, :]
+        cols += [f"{name}.s{c}" for c in body.stress_components] + [f"{name}.von_mises"]
+        vals += [s, von_mises(s)[:, None]]
+    peak = np.zeros(p.shape[0])
+    for _sel, block in history_chunks(body.stress_shapes, p):
+        peak = np.maximum(peak, von_mises(block).max(axis=1))
+    cols.append("max_von_mises")
+    vals.append(peak[:, None])
+    return cols, np.hstack(vals)

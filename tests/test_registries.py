@@ -1,0 +1,128 @@
+"""The registries: every member of each has every part, an unknown or half-registered
+member is refused at import (by the registry's own check, exercised here on broken
+entry lists), and dispatch goes through the registry, never by falling through to a
+default.
+
+References: the parts a member needs are those listed in each registry's docstring;
+the docs entry of a member is checked against the spec reference it belongs to (the
+docstring of :mod:`fxcb.spec` for methods, of :mod:`fxcb.scene.spec` for quantities),
+which is the text users read.
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from fxcb import spec as specmod
+from fxcb.reduce.methods import METHODS, MethodEntry, check_methods
+from fxcb.scene import spec as scenespec
+from fxcb.scene.quantities import QUANTITIES, Quantity, check_registry
+from fxcb.vocabulary import Method
+
+# --- reduction methods --------------------------------------------------------------
+
+
+def test_every_method_has_every_part():
+    assert list(METHODS) == list(Method)
+    for meth, entry in METHODS.items():
+        assert entry.method is meth
+        assert callable(entry.build)
+        assert entry.reference in ("imposed", "kept")
+        assert entry.doc.strip()
+        # docs entry: the spec reference lists the method's word
+        assert re.search(rf"\b{re.escape(meth.value)}\b", specmod.__doc__ or ""), meth
+
+
+def test_a_missing_or_doubled_method_is_refused():
+    entries = tuple(METHODS.values())
+    with pytest.raises(RuntimeError, match="improved-cb-2"):
+        check_methods(entries[:-1])
+    with pytest.raises(RuntimeError, match="registered twice"):
+        check_methods(entries + entries[:1])
+    broken = dataclasses.replace(entries[0], reference="sometimes")
+    with pytest.raises(RuntimeError, match="lacks a part"):
+        check_methods((broken, *entries[1:]))
+    assert isinstance(entries[0], MethodEntry)
+
+
+@pytest.mark.parametrize("method", list(Method))
+def test_dispatch_reaches_each_method(method):
+    """Each method's beam model is that method's (a fall-through to a default method
+    would return another's), and the reference rule of its entry holds: the joints'
+    conditions are imposed by the basis or kept with a free-free one.  The paper's
+    clamped-free beam (Table 1 data) is the test body.
+    """
+    from fxcb.scene.beam import reduce_beam
+
+    _beam, model = reduce_beam("cantilever", method.value, modes=4, fixed_interface_modes=6)
+    assert model.method is method
+    assert model.reference is not None
+    assert np.all(np.isfinite(model.frequencies_hz))
+
+
+# --- scene quantities ---------------------------------------------------------------
+
+
+def test_every_quantity_has_every_part():
+    assert tuple(QUANTITIES) == scenespec.QUANTITIES
+    for name, q in QUANTITIES.items():
+        assert q.name == name and q.doc.strip() and q.axis.strip()
+        assert callable(q.column)
+        assert (q.at_point is None) != (q.record is None), name
+        # docs entry: the scene spec reference lists the quantity
+        assert re.search(rf"\b{name}\b", scenespec.__doc__ or ""), name
+
+
+def test_a_half_registered_quantity_is_refused():
+    entries = tuple(QUANTITIES.values())
+    no_builder = Quantity("x", "doc", "axis", lambda c: False)
+    with pytest.raises(RuntimeError, match="exactly one builder"):
+        check_registry((*entries, no_builder))
+    with pytest.raises(RuntimeError, match="no axis"):
+        check_registry((Quantity("x", "doc", " ", lambda c: False, record=lambda r: ([], [])),))
+    with pytest.raises(RuntimeError, match="twice"):
+        check_registry(entries + entries[:1])
+
+
+def test_an_unknown_quantity_is_a_spec_error():
+    with pytest.raises(scenespec.SpecError, match="output.quantities"):
+        scenespec.parse({"model": {"beam": "cantilever"}, "time": {"end": 0.01, "step": 1e-3},
+                         "output": {"quantities": ["pressure"]}})
+
+
+@pytest.mark.parametrize("name", [q for q in QUANTITIES if q != "stress"])
+def test_each_quantity_plots_the_columns_it_records(name):
+    """The plot entry of a quantity claims exactly the columns its builder recorded, and
+    no other quantity's entry claims them (a beam scene; stress needs stress shapes:
+    tests/test_scene_stress.py).
+    """
+    from fxcb.scene import parse
+    from fxcb.scene.plots import history_figures
+    from fxcb.scene.run import run
+
+    scene = parse({"model": {"beam": "cantilever", "method": "improved-cb-2"},
+                   "time": {"end": 0.01, "step": 1e-3},
+                   "output": {"points": ["node13"], "quantities": [name]}})
+    result = run(scene)
+    assert result.columns
+    for c in result.columns:
+        owners = [q for q, entry in QUANTITIES.items() if entry.column(c)]
+        assert owners == [name], (c, owners)
+    figs = history_figures(result)
+    assert list(figs) == [name]
+
+
+def test_stress_columns_belong_to_stress_only():
+    """The columns :func:`fxcb.scene.stress.point_stresses` and
+    :func:`fxcb.scene.stress.group_maxima` name (Voigt components in 2D and 3D, von
+    Mises, the group maxima) are claimed by the stress entry alone.
+    """
+    from fxcb.scene.stress import GROUP_COLUMNS
+
+    cols = [f"point2.s{c}" for c in ("xx", "yy", "zz", "yz", "xz", "xy")]
+    cols += ["point2.von_mises", "max_von_mises"] + [f"end_xL.{c}" for c in GROUP_COLUMNS]
+    for c in cols:
+        assert [q for q, e in QUANTITIES.items() if e.column(c)] == ["stress"], c
