@@ -53,7 +53,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("study", ("fxcb.study.families", "fxcb.study.rows", "fxcb.study.sweep_rows",
                "fxcb.study.report", "fxcb.study.run", "fxcb.study")),
     ("scene", ("fxcb.scene.profiles", "fxcb.scene.modal", "fxcb.scene.newmark",
-               "fxcb.scene.system", "fxcb.scene.stress", "fxcb.scene.quantities",
+               "fxcb.scene.system", "fxcb.scene.stress", "fxcb.scene.quantities", "fxcb.scene.terms",
                "fxcb.scene.plots", "fxcb.scene.beam", "fxcb.scene.spec", "fxcb.scene.effects",
                "fxcb.scene.rotating", "fxcb.scene.campbell", "fxcb.scene.outputs",
                "fxcb.scene.forcing", "fxcb.scene.rotating_run", "fxcb.scene.run",

@@ -126,3 +126,53 @@ def test_stress_columns_belong_to_stress_only():
     cols += ["point2.von_mises", "max_von_mises"] + [f"end_xL.{c}" for c in GROUP_COLUMNS]
     for c in cols:
         assert [q for q, e in QUANTITIES.items() if e.column(c)] == ["stress"], c
+
+
+# --- effect terms of rotating scenes ------------------------------------------------
+
+
+def test_every_effect_term_has_every_part():
+    from fxcb.scene.terms import TERMS, Term, check_terms
+
+    assert scenespec.EFFECT_SWITCHES == tuple(TERMS)
+    for key, term in TERMS.items():
+        assert term.key == key and term.label.strip() and term.doc.strip()
+        assert re.search(rf"\b{key}\b", scenespec.__doc__ or ""), key
+    with pytest.raises(RuntimeError, match="twice"):
+        check_terms((*TERMS.values(), Term("other", TERMS["euler"].label, "doc")))
+    with pytest.raises(RuntimeError, match="lacks a part"):
+        check_terms((Term("x", "", "doc"),))
+
+
+def _spin_scene():
+    from fxcb.scene import parse
+
+    return parse({"model": {"beam": "cantilever", "method": "normal-modes", "modes": 4},
+                  "motion": {"kind": "rotation", "joint": "O", "axis": [0.0, 0.0, 1.0],
+                             "rate_profile": "ramp", "rate": 100.0, "ramp_time": 0.01},
+                  "time": {"end": 0.02, "step": 1e-3},
+                  "output": {"points": ["node13"], "quantities": ["displacement"]}})
+
+
+def test_effects_are_found_by_key_not_by_label(monkeypatch):
+    """Relabelling every term changes what a run reports, not what it computes: the
+    frequencies at the final rate (stiffening, softening and Coriolis on) are the same
+    to the last bit.  Before, the final frequencies looked the terms up by label, so a
+    renamed label silently dropped the term.
+    """
+    from types import MappingProxyType
+
+    from fxcb.scene import terms
+    from fxcb.scene.run import run
+
+    before = run(_spin_scene())
+    relabelled = MappingProxyType({k: dataclasses.replace(t, label=f"term {k}")
+                                   for k, t in terms.TERMS.items()})
+    monkeypatch.setattr(terms, "TERMS", relabelled)
+    after = run(_spin_scene())
+    assert {e.name for e in after.effects} >= {f"term {k}" for k in terms.TERM_KEYS}
+    assert before.rotating_frequencies_hz.size
+    np.testing.assert_array_equal(after.rotating_frequencies_hz,
+                                  before.rotating_frequencies_hz)
+    # and the terms matter: without stiffening and softening the frequencies differ
+    assert not np.array_equal(before.rotating_frequencies_hz, before.frequencies_hz)

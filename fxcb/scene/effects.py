@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from fxcb.scene.spec import Scene
 
-__all__ = ["Effect", "switch"]
+__all__ = ["Effect", "switch", "switched"]
 
 
 @dataclass(frozen=True)
@@ -17,6 +17,7 @@ class Effect:
     name: str
     included: bool
     reason: str
+    key: str = ""       # the term's key in fxcb.scene.terms.TERMS ("": not switchable)
 
     def as_dict(self) -> dict:
         """The effect as a JSON-ready mapping."""
@@ -33,3 +34,13 @@ def switch(scene: Scene, name: str, auto: bool, why: str) -> tuple[bool, str]:
         return auto, why
     return forced, f"forced {'on' if forced else 'off'} by effects.{name}" + \
         ("" if forced == auto else f" (automatic choice: {'on' if auto else 'off'}: {why})")
+
+
+def switched(scene: Scene, key: str, auto: bool, why: str) -> Effect:
+    """The effect of the registered term ``key`` (:data:`fxcb.scene.terms.TERMS`): its
+    label, whether it is on and why (:func:`switch`).
+    """
+    from fxcb.scene.terms import TERMS
+
+    on, reason = switch(scene, key, auto, why)
+    return Effect(TERMS[key].label, on, reason, key)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from fxcb.scene.effects import Effect, switch
+from fxcb.scene.effects import Effect, switched
 from fxcb.scene.spec import Scene
 
 __all__ = ["final_frequencies", "percent_progress", "run_rotating"]
@@ -18,13 +18,12 @@ def final_frequencies(scene: Scene, system: Any, effects: list) -> tuple[float, 
     """Ω at the end of a rotating scene and the frequencies there (the included terms)."""
     from fxcb.scene.campbell import campbell
 
-    on = {e.name: e.included for e in effects}
+    on = {e.key: e.included for e in effects if e.key}
     assert scene.motion.rate is not None           # a rotating scene has its rate
     rate = float(scene.motion.rate.omega(np.array([scene.end]))[0])
     c = campbell(system.body, np.array([0.0, rate]), np.asarray(scene.motion.axis, float),
-                 scene.motion.joint, stiffening=on.get("geometric (centrifugal) stiffening", False),
-                 softening=on.get("spin softening", False),
-                 coriolis=on.get("Coriolis (gyroscopic) coupling", False), system=system)
+                 scene.motion.joint, stiffening=on["geometric_stiffening"],
+                 softening=on["spin_softening"], coriolis=on["coriolis"], system=system)
     return rate, c.frequencies_hz[-1]
 
 
@@ -62,22 +61,20 @@ def run_rotating(scene: Scene, system: Any, t: np.ndarray, g_modal: np.ndarray,
     w_max = rate.max_rate(scene.end)
     accel = rate.accelerates(scene.end)
     where = f"about {list(np.round(axis, 6))} through {motion.joint}, |Ω| ≤ {w_max:.6g} rad/s"
-    on_stiff, why_stiff = switch(scene, "geometric_stiffening", True,
-                                 f"the frame rotates {where}: centrifugal prestress stiffens "
-                                 "the body (geometric stiffness from the model file)")
+    stiff = switched(scene, "geometric_stiffening", True,
+                     f"the frame rotates {where}: centrifugal prestress stiffens "
+                     "the body (geometric stiffness from the model file)")
+    on_stiff = stiff.included
     terms = RotatingTerms.build(system, axis, loc.position, on_stiff)
     omega, omega_dot = rate.omega(t), rate.omega_dot(t)
-    on_cor, why_cor = switch(scene, "coriolis", True, f"the frame rotates {where}")
-    on_soft, why_soft = switch(scene, "spin_softening", True, f"the frame rotates {where}")
-    on_cf, why_cf = switch(scene, "centrifugal_load", True, f"the frame rotates {where}")
-    on_eul, why_eul = switch(scene, "euler", accel,
-                             f"ω(t) changes ({rate.kind} profile)" if accel
-                             else "ω is constant: no angular acceleration")
-    effects += [Effect("Coriolis (gyroscopic) coupling", on_cor, why_cor),
-                Effect("spin softening", on_soft, why_soft),
-                Effect("centrifugal load", on_cf, why_cf),
-                Effect("Euler (angular-acceleration) coupling", on_eul, why_eul),
-                Effect("geometric (centrifugal) stiffening", on_stiff, why_stiff)]
+    cor = switched(scene, "coriolis", True, f"the frame rotates {where}")
+    soft = switched(scene, "spin_softening", True, f"the frame rotates {where}")
+    cf = switched(scene, "centrifugal_load", True, f"the frame rotates {where}")
+    eul = switched(scene, "euler", accel,
+                   f"ω(t) changes ({rate.kind} profile)" if accel
+                   else "ω is constant: no angular acceleration")
+    on_cor, on_soft, on_cf, on_eul = cor.included, soft.included, cf.included, eul.included
+    effects += [cor, soft, cf, eul, stiff]
     r = system.size
     f = g_modal.copy()
     c_terms, k_terms = [], []

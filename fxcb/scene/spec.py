@@ -84,11 +84,11 @@ from pathlib import Path
 
 from fxcb.scene.profiles import LOAD_KINDS, RATE_KINDS, Profile, RateProfile
 from fxcb.scene.quantities import QUANTITY_NAMES
+from fxcb.scene.terms import TERM_KEYS
 from fxcb.tomlread import SpecError, Table, read_toml  # noqa: F401  (SpecError: raised)
 
 QUANTITIES = QUANTITY_NAMES      # the registry's names (fxcb.scene.quantities)
-EFFECT_SWITCHES = ("geometric_stiffening", "spin_softening", "coriolis", "euler",
-                   "centrifugal_load")
+EFFECT_SWITCHES = TERM_KEYS       # the registry's keys (fxcb.scene.terms)
 INTEGRATORS = ("auto", "exact-modal", "newmark")
 MOTIONS = ("fixed", "rotation", "base-acceleration")
 JOINTS = ("constrain", "frame-only")
