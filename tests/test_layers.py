@@ -41,6 +41,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("paper", ("fxcb.paper", "fxcb.plots")),
     ("modelio", ("fxcb.modelio.files", "fxcb.modelio.body", "fxcb.modelio.prestress",
                  "fxcb.modelio.hdf5", "fxcb.modelio.xdmf", "fxcb.modelio.exudyn",
+                 "fxcb.modelio.exporters",
                  "fxcb.modelio")),
     ("spec", ("fxcb.spec.values", "fxcb.spec.types", "fxcb.spec.geometry", "fxcb.spec.data",
               "fxcb.spec")),

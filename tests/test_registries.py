@@ -176,3 +176,36 @@ def test_effects_are_found_by_key_not_by_label(monkeypatch):
                                   before.rotating_frequencies_hz)
     # and the terms matter: without stiffening and softening the frequencies differ
     assert not np.array_equal(before.rotating_frequencies_hz, before.frequencies_hz)
+
+
+# --- exporters ----------------------------------------------------------------------
+
+
+def test_every_exporter_has_every_part_and_is_offered_by_the_command(capsys):
+    from fxcb.cli import main
+    from fxcb.modelio.exporters import EXPORTERS, Exporter, check_exporters
+
+    assert EXPORTERS
+    for name, e in EXPORTERS.items():
+        assert e.name == name and e.doc.strip()
+        assert all(callable(f) for f in (e.write, e.report, e.manifest))
+    with pytest.raises(SystemExit):
+        main(["export", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name, e in EXPORTERS.items():     # docs entry: the command's help carries it
+        assert f"--to {name} writes" in text and " ".join(e.doc.split())[:40] in text
+    entry = next(iter(EXPORTERS.values()))
+    with pytest.raises(RuntimeError, match="lacks a part"):
+        check_exporters((dataclasses.replace(entry, doc=""),))
+    with pytest.raises(RuntimeError, match="twice"):
+        check_exporters((entry, entry))
+    assert isinstance(entry, Exporter)
+
+
+def test_an_unknown_export_target_is_refused(capsys, tmp_path):
+    from fxcb.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["export", str(tmp_path / "m.h5"), "--to", "adams"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'adams'" in capsys.readouterr().err
