@@ -35,14 +35,6 @@ if TYPE_CHECKING:  # the lazy names of _LAZY, for type checkers
 KINDS: tuple[str, ...] = MESHED_KINDS
 """Accepted values of ``kind``."""
 
-_BUILDERS: dict[str, tuple[str, str]] = {
-    "rod2d": ("rod", "build_rod2d"),
-    "rod3d": ("rod", "build_rod3d"),
-    "conrod2d": ("conrod", "build_conrod2d"),
-    "conrod3d": ("conrod", "build_conrod3d"),
-    "file": ("fromfile", "build_file"),
-}
-
 _LAZY: dict[str, str] = {
     "GeometryResult": "common",
     "CELL_GROUP": "common",
@@ -88,7 +80,10 @@ def build(
         ValueError: naming ``geometry.<key>``, ``mesh.size``/``mesh.order``, or the file.
         FileNotFoundError: for kind "file", naming the missing path.
     """
-    if kind not in _BUILDERS:
+    from .kinds import KINDS as REGISTRY
+
+    entry = REGISTRY.get(kind) if isinstance(kind, str) else None
+    if entry is None or entry.builder is None:
         raise error("geometry.kind", f"{kind!r} is not one of {', '.join(KINDS)}"
                     + suggest(str(kind), KINDS, list_all=False))
     if not isinstance(params, Mapping):
@@ -97,7 +92,7 @@ def build(
     # a .msh without mesh.size is used as it is (size 0: none given)
     size = 0.0 if kind == "file" and mesh_size == 0.0 else params_mod.check_mesh_size(mesh_size)
     geometric_order = params_mod.check_order(order)
-    module, function = _BUILDERS[kind]
+    module, function = entry.builder
     builder = getattr(importlib.import_module(f".{module}", __name__), function)
     result: GeometryResult = builder(params, size, geometric_order, cuts)
     return result

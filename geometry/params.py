@@ -91,18 +91,6 @@ def resolved(kind: str, given: Mapping[str, float | str], system: str) -> dict[s
     return {k: float(given.get(k, v)) for k, v in scaled_defaults(kind, system).items()}
 
 
-def x_extent(kind: str, given: Mapping[str, float | str], system: str) -> tuple[float, float] | None:
-    """The body's x-extent [spec length unit] from its parameters (None for files and matrix models):
-    [0, L] for a rod, [−R_s, c + R_b] for a conrod.
-    """
-    if kind in ("file", "matrices"):
-        return None
-    p = {**scaled_defaults(kind, system), **given}
-    if kind.startswith("rod"):
-        return 0.0, float(p["length"])
-    return -float(p["small_boss_radius"]), float(p["centre_distance"]) + float(p["big_boss_radius"])
-
-
 def check_mesh_size(mesh_size: float) -> float:
     """mesh_size [length unit] as float; ValueError naming ``mesh.size`` unless finite and > 0."""
     value = as_float(mesh_size, "mesh.size")

@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("geometry", ("geometry.params", "geometry.filecheck", "geometry.session",
                   "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.rod",
                   "geometry.conrod", "geometry.fromfile", "geometry.parameters",
-                  "geometry.inspect", "geometry.select", "geometry")),
+                  "geometry.inspect", "geometry.select", "geometry.kinds", "geometry")),
     ("assemble", ("fxcb.assemble.elasticity", "fxcb.assemble.mesh", "fxcb.assemble.surfaces",
                   "fxcb.assemble.matrices", "fxcb.assemble.inertia", "fxcb.assemble.prestress",
                   "fxcb.assemble.stress", "fxcb.assemble")),

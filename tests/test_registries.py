@@ -209,3 +209,48 @@ def test_an_unknown_export_target_is_refused(capsys, tmp_path):
         main(["export", str(tmp_path / "m.h5"), "--to", "adams"])
     assert exc.value.code == 2
     assert "invalid choice: 'adams'" in capsys.readouterr().err
+
+
+# --- geometry kinds -----------------------------------------------------------------
+
+
+def test_every_geometry_kind_has_every_part():
+    from fxcb.spec.geometry import GEOMETRY_PARAMS
+    from fxcb.vocabulary import GEOMETRY_DIM, MESHED_KINDS
+    from geometry.kinds import KINDS
+
+    assert tuple(KINDS) == tuple(GEOMETRY_DIM)
+    assert tuple(k for k, e in KINDS.items() if e.builder is not None) == MESHED_KINDS
+    for name, kind in KINDS.items():
+        assert kind.name == name and kind.gdim == GEOMETRY_DIM[name] and kind.doc.strip()
+        assert GEOMETRY_PARAMS[name] == kind.params
+        assert callable(kind.check)
+        if kind.defaults:            # a generated body: everything checked before meshing
+            assert kind.builder and kind.extent and kind.budget
+            extents, fill = kind.budget(kind.defaults, kind.extent(kind.defaults))
+            assert extents and all(v > 0 for v in extents.values()) and 0 < fill <= 1
+        # docs entry: the spec reference names the kind
+        assert re.search(rf"\b{name}\b", specmod.__doc__ or ""), name
+
+
+def test_a_missing_doubled_or_half_registered_kind_is_refused():
+    from geometry.kinds import KINDS, check_kinds
+
+    entries = tuple(KINDS.values())
+    with pytest.raises(RuntimeError, match="do not match"):
+        check_kinds(entries[:-1])
+    with pytest.raises(RuntimeError, match="twice"):
+        check_kinds(entries + entries[:1])
+    with pytest.raises(RuntimeError, match="builder, x-extent and mesh budget"):
+        check_kinds((dataclasses.replace(entries[0], budget=None), *entries[1:]))
+    with pytest.raises(RuntimeError, match="lacks a part"):
+        check_kinds((dataclasses.replace(entries[0], doc=""), *entries[1:]))
+
+
+def test_build_refuses_a_kind_without_a_builder():
+    import geometry
+
+    with pytest.raises(ValueError, match="geometry.kind"):
+        geometry.build("matrices", {}, 0.1, 1)
+    with pytest.raises(ValueError, match="geometry.kind"):
+        geometry.build("torus", {}, 0.1, 1)

@@ -41,7 +41,8 @@ CUTOFF_FRACTION = 0.5
 
 def _depth_and_length(spec: ComponentSpec) -> tuple[float, float] | None:
     """(thinnest section depth, length) of a generated part [spec length unit]."""
-    from geometry.params import resolved, x_extent
+    from geometry.kinds import x_extent
+    from geometry.params import resolved
 
     kind = spec.geometry.kind
     if kind in ("file", "matrices"):

@@ -220,7 +220,7 @@ def early_reference_check(spec: ComponentSpec) -> None:
     reference conditions that fit the method, and (when every interface position is
     known from the spec, ``node`` or ``at``) conditions that leave rigid motion.
     """
-    from geometry.params import x_extent
+    from geometry.kinds import x_extent
 
     extent = x_extent(spec.geometry.kind, spec.geometry.as_dict(), spec.units.system)
     if extent is not None:

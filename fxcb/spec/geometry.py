@@ -4,7 +4,6 @@ inside a rod or a conrod's extent, the mesh budget), all before any meshing.
 """
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -13,30 +12,13 @@ from typing import Any
 from fxcb.spec.types import GeometrySpec, MeshSpec
 from fxcb.spec.values import ValueReader
 from fxcb.tomlread import show, suggest
-from fxcb.vocabulary import GEOMETRY_KINDS, MATRICES_KIND
+from fxcb.vocabulary import GEOMETRY_KINDS
+from geometry.kinds import KINDS
 
 __all__ = ["GEOMETRY_PARAMS", "GeometryReader", "is_msh"]
 
-CONROD_PARAMS = (
-    "centre_distance",
-    "small_hole_radius",
-    "small_boss_radius",
-    "big_hole_radius",
-    "big_boss_radius",
-    "shank_width",
-    "thickness",
-)
-GEOMETRY_PARAMS: dict[str, tuple[str, ...]] = {
-    "rod2d": ("length", "height", "thickness"),
-    "rod3d": ("length", "radius"),
-    "conrod2d": CONROD_PARAMS,
-    "conrod3d": CONROD_PARAMS,
-    "file": ("path", "thickness", "parameters", "trust_geo_code"),
-    "matrices": ("stiffness", "mass", "nodes", "stiffness_name", "mass_name",
-                 "dofs_per_node"),
-}
-assert tuple(GEOMETRY_PARAMS) == GEOMETRY_KINDS
-REQUIRED_PARAMS: dict[str, tuple[str, ...]] = {"file": ("path",), "matrices": ("stiffness",)}
+GEOMETRY_PARAMS: dict[str, tuple[str, ...]] = {n: k.params for n, k in KINDS.items()}
+REQUIRED_PARAMS: dict[str, tuple[str, ...]] = {n: k.required for n, k in KINDS.items()}
 PATH_PARAMS = ("path", "stiffness", "mass", "nodes")
 
 
@@ -86,12 +68,6 @@ class GeometryReader(ValueReader):
                 continue
             else:
                 params[k] = self.quantity(v, key, "length", positive=True)
-        if kind == "file" and "path" in params:     # a script or an unknown file type
-            from geometry.fromfile import unsupported
-
-            problem = unsupported(Path(str(params["path"])))
-            if problem:
-                raise self.error("geometry.path", problem)
         file_parameters: dict[str, float] = {}
         if "parameters" in tbl:
             ptbl = self.table(tbl["parameters"], "geometry.parameters")
@@ -103,22 +79,9 @@ class GeometryReader(ValueReader):
         for k in REQUIRED_PARAMS.get(kind, ()):
             if k not in params:
                 raise self.error(f"geometry.{k}", f"required for kind {kind!r}")
-        if kind == "file":     # size limits, .msh header, .geo code (before any meshing)
-            from geometry.filecheck import check_file
-
-            try:
-                check_file(Path(str(params["path"])), bool(params.get("trust_geo_code", False)),
-                           allow_empty=True)
-            except ValueError as exc:
-                raise self.error("geometry.path", str(exc)) from None
-        if kind.startswith("conrod"):
-            for end in ("small", "big"):
-                hole, boss = f"{end}_hole_radius", f"{end}_boss_radius"
-                if hole in params and boss in params and \
-                        float(params[hole]) >= float(params[boss]):
-                    raise self.error(f"geometry.{hole}",
-                                     f"must be smaller than geometry.{boss} "
-                                     f"({params[hole]} >= {params[boss]})")
+        fault = KINDS[kind].check(params)      # the kind's own rules (geometry.kinds)
+        if fault is not None:
+            raise self.error(*fault)
         return GeometrySpec(kind=kind, params=tuple(sorted(params.items())),
                             parameters=tuple(sorted(file_parameters.items())))
 
@@ -140,21 +103,20 @@ class GeometryReader(ValueReader):
         """Refuse, before meshing, an output point outside a rod (exact: the section is
         known) or outside a conrod's x-extent (12.: checked before the expensive part).
         """
-        from geometry.params import resolved, x_extent
+        from geometry.kinds import x_extent
+        from geometry.params import resolved
 
         kind = geometry.kind
-        if kind in ("file", MATRICES_KIND) or not points:
+        entry = KINDS[kind]
+        if entry.extent is None or not points:
             return
         par = resolved(kind, geometry.as_dict(), self.system)
         lo, hi = x_extent(kind, geometry.as_dict(), self.system) or (0.0, 0.0)
         tol = 1e-9 * (hi - lo)
         for j, p in enumerate(points):
-            x = p[0]
-            inside = lo - tol <= x <= hi + tol
-            if inside and kind == "rod2d":
-                inside = abs(p[1]) <= par["height"] / 2 + tol
-            elif inside and kind == "rod3d":
-                inside = math.hypot(p[1], p[2] if len(p) > 2 else 0.0) <= par["radius"] + tol
+            inside = lo - tol <= p[0] <= hi + tol
+            if inside and entry.inside is not None:
+                inside = entry.inside(par, p, tol)
             if not inside:
                 raise self.error(f"output.points[{j}]", f"point {tuple(p)} lies outside the "
                                  f"body ({kind}, x from {lo:g} to {hi:g})")
@@ -164,28 +126,17 @@ class GeometryReader(ValueReader):
         (:func:`fxcb.budget.check_mesh`; a user file is judged by its reader).
         """
         from fxcb import budget
-        from geometry.params import resolved, x_extent
+        from geometry.kinds import x_extent
+        from geometry.params import resolved
 
         kind = geometry.kind
-        if kind in ("file", MATRICES_KIND):
+        entry = KINDS[kind]
+        if entry.budget is None or entry.gdim is None:
             return
         par = resolved(kind, geometry.as_dict(), self.system)
-        fill = 1.0
-        if kind == "rod2d":
-            extents = {"geometry.length": par["length"], "geometry.height": par["height"]}
-        elif kind == "rod3d":
-            d = 2.0 * par["radius"]
-            extents = {"geometry.length": par["length"], "geometry.radius": d}
-            extents["geometry.radius "] = d          # the section's second extent
-            fill = math.pi / 4.0
-        else:
-            lo, hi = x_extent(kind, geometry.as_dict(), self.system) or (0.0, 0.0)
-            extents = {"geometry.centre_distance": hi - lo,
-                       "geometry.big_boss_radius": 2.0 * par["big_boss_radius"]}
-            if kind == "conrod3d":
-                extents["geometry.thickness"] = par["thickness"]
-            fill = 0.3                                  # bosses and shank: a low estimate
-        gdim = 3 if kind.endswith("3d") else 2
+        extents, fill = entry.budget(par, x_extent(kind, geometry.as_dict(), self.system)
+                                     or (0.0, 0.0))
+        gdim = entry.gdim
         try:
             budget.check_mesh(extents, fill, mesh.size, gdim, mesh.order)
         except ValueError as exc:
