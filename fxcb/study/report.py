@@ -11,6 +11,7 @@ from dataclasses import replace
 from typing import Any
 
 from fxcb.study.rows import CSV_COLUMNS, N_FREQ, THRESHOLDS, StudyReference, StudyRow
+from fxcb.vocabulary import LENGTH_SCALE
 
 
 def pareto(points: Sequence[tuple[float, float]]) -> list[int]:
@@ -74,8 +75,16 @@ def _fmt(v: Any) -> Any:
     return v
 
 
+def mesh_mm(size: float, unit_system: str) -> float:
+    """A mesh size in the length unit of ``unit_system`` in millimetres: h / s · 1000,
+    s the system's length unit per metre (:data:`fxcb.vocabulary.LENGTH_SCALE`).
+    """
+    return size / LENGTH_SCALE[unit_system] * 1e3
+
+
 def _setting(r: StudyRow) -> str:
-    return (f"P{r.order}, h = {r.mesh_size * 1e3:.3g} mm ({r.mesh_factor:g} h₀), "
+    return (f"P{r.order}, h = {mesh_mm(r.mesh_size, r.unit_system):.3g} mm "
+            f"({r.mesh_factor:g} h₀), "
             f"k = {r.k_modes}")
 
 
@@ -96,7 +105,8 @@ def summary_markdown(rows: Sequence[StudyRow], references: dict[str, StudyRefere
                   f"{len(sub)} points ({len(sub) - len(ok)} failed), "
                   f"{min((r.dofs or 0 for r in ok), default=0)}–"
                   f"{max((r.dofs or 0 for r in ok), default=0)} DOFs.", "",
-                  f"Reference: normal modes, P2, h = {ref.mesh_size * 1e3:.3g} mm, "
+                  f"Reference: normal modes, P2, h = "
+                  f"{mesh_mm(ref.mesh_size, ref.unit_system):.3g} mm, "
                   f"{ref.dofs} DOFs ({ref.t_total_s:.1f} s): first {N_FREQ} "
                   "frequencies " + ", ".join(f"{f:.2f}" for f in ref.frequencies_hz)
                   + " Hz."]

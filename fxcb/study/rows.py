@@ -48,6 +48,7 @@ class StudyRow:
         mesh_factor: h / h₀ (h₀ the spec's mesh.size).
         k_modes: fixed-interface modes requested.
         rss_scope: what ``peak_rss_mb`` covers.
+        unit_system: the spec's unit system (the length unit of ``mesh_size``).
         dofs: full FE DOFs (None when the point failed).
         coordinates: reduced coordinates r.
         fixed_modes_kept: fixed-interface modes kept (a cluster may add some).
@@ -75,6 +76,7 @@ class StudyRow:
     mesh_factor: float
     k_modes: int
     rss_scope: str = "process"
+    unit_system: str = "SI"
     dofs: int | None = None
     coordinates: int | None = None
     fixed_modes_kept: int | None = None
@@ -144,6 +146,7 @@ class StudyReference:
         reference_1d_hz: the 1D beam's first frequencies (rods; else None) [Hz].
         in_plane_hz: the reference's in-plane frequencies beside them [Hz].
         max_rel_err_1d: max relative difference of those to the 1D beam.
+        unit_system: the spec's unit system (the length unit of ``mesh_size``).
     """
 
     geometry: str
@@ -158,6 +161,7 @@ class StudyReference:
     reference_1d_hz: tuple[float, ...] | None = None
     in_plane_hz: tuple[float, ...] | None = None
     max_rel_err_1d: float | None = None
+    unit_system: str = "SI"
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON record (fields that are None omitted)."""

@@ -115,7 +115,8 @@ def reference_solution(spec: Any, factor: float, comm: Any = None) -> StudyRefer
     ref = StudyReference(geometry=spec.name, order=2, mesh_factor=factor,
                          mesh_size=s.mesh.size, dofs=cm.full_dofs,
                          frequencies_hz=tuple(float(x) for x in f), t_total_s=t,
-                         timings_s=dict(cm.timings_s), peak_rss_mb=peak_rss_mb())
+                         timings_s=dict(cm.timings_s), peak_rss_mb=peak_rss_mb(),
+                         unit_system=spec.units.system)
     body = to_body(cm) if reference1d.applies(spec) else None
     if body is not None:                      # rank 0 holds the gathered body
         beam = reference1d.compare_to_beam(s, np.asarray(cm.frequencies_hz),
@@ -152,7 +153,8 @@ def run_group(spec: Any, order: int, factor: float, ks: Sequence[int],
         for k in sorted(ks):
             s = point_spec(spec, order, size, k)
             row = StudyRow(geometry=spec.name, order=order, mesh_size=size,
-                           mesh_factor=factor, k_modes=k, rss_scope=rss_scope)
+                           mesh_factor=factor, k_modes=k, rss_scope=rss_scope,
+                           unit_system=spec.units.system)
             kii_before = FACTORISATIONS["kii"]
             t0 = time.perf_counter()
             try:
