@@ -52,6 +52,8 @@ class Kind:
         check: the kind's own rules on the given parameters → (key, message) of the
             first fault, or None.
         doc: its docs entry.
+        depth: resolved parameters → the thinnest section depth [spec length] (the
+            advice on slenderness and mesh layers), or None when not known before meshing.
     """
 
     name: str
@@ -65,6 +67,7 @@ class Kind:
     budget: Budget | None
     check: Callable[[Params], tuple[str, str] | None]
     doc: str
+    depth: Callable[[Mapping[str, float]], float] | None = None
 
 
 def _no_rules(_params: Params) -> None:
@@ -159,9 +162,10 @@ def check_kinds(entries: tuple[Kind, ...]) -> MappingProxyType[str, Kind]:
         if not k.doc.strip() or not callable(k.check) or not set(k.required) <= set(k.params):
             raise RuntimeError(f"geometry kind {k.name!r} lacks a part (doc, rules, or a "
                                "required key that is not a parameter)")
-        if k.defaults and (k.builder is None or k.extent is None or k.budget is None):
+        if k.defaults and (k.builder is None or k.extent is None or k.budget is None
+                           or k.depth is None):
             raise RuntimeError(f"geometry kind {k.name!r}: a generated body needs its builder, "
-                               "x-extent and mesh budget")
+                               "x-extent, mesh budget and section depth")
         if not set(k.defaults) <= set(k.params):
             raise RuntimeError(f"geometry kind {k.name!r}: defaults for unknown parameters")
         out[k.name] = k
@@ -177,16 +181,20 @@ def check_kinds(entries: tuple[Kind, ...]) -> MappingProxyType[str, Kind]:
 KINDS: MappingProxyType[str, Kind] = check_kinds((
     Kind("rod2d", 2, ("length", "height", "thickness"), (), DEFAULTS["rod2d"],
          ("rod", "build_rod2d"), _rod_extent, _rod2d_inside, _rod2d_budget, _no_rules,
-         "a plane-stress strip [0, L] × [−h/2, h/2] of thickness t"),
+         "a plane-stress strip [0, L] × [−h/2, h/2] of thickness t",
+         lambda p: p["height"]),
     Kind("rod3d", 3, ("length", "radius"), (), DEFAULTS["rod3d"],
          ("rod", "build_rod3d"), _rod_extent, _rod3d_inside, _rod3d_budget, _no_rules,
-         "a solid circular cylinder of radius r along x, length L"),
+         "a solid circular cylinder of radius r along x, length L",
+         lambda p: 2.0 * p["radius"]),
     Kind("conrod2d", 2, CONROD_PARAMS, (), DEFAULTS["conrod2d"],
          ("conrod", "build_conrod2d"), _conrod_extent, None, _conrod_budget(False),
-         _conrod_rules, "a plane-stress connecting rod: two bosses with holes and a shank"),
+         _conrod_rules, "a plane-stress connecting rod: two bosses with holes and a shank",
+         lambda p: p["shank_width"]),
     Kind("conrod3d", 3, CONROD_PARAMS, (), DEFAULTS["conrod3d"],
          ("conrod", "build_conrod3d"), _conrod_extent, None, _conrod_budget(True),
-         _conrod_rules, "the connecting rod extruded to thickness t"),
+         _conrod_rules, "the connecting rod extruded to thickness t",
+         lambda p: min(p["shank_width"], p["thickness"])),
     Kind("file", None, ("path", "thickness", "parameters", "trust_geo_code"), ("path",),
          DEFAULTS["file"], ("fromfile", "build_file"), None, None, None, _file_rules,
          "a user's .step/.stp, .geo or .msh file"),

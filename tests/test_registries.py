@@ -226,7 +226,8 @@ def test_every_geometry_kind_has_every_part():
         assert GEOMETRY_PARAMS[name] == kind.params
         assert callable(kind.check)
         if kind.defaults:            # a generated body: everything checked before meshing
-            assert kind.builder and kind.extent and kind.budget
+            assert kind.builder and kind.extent and kind.budget and kind.depth
+            assert kind.depth(kind.defaults) > 0
             extents, fill = kind.budget(kind.defaults, kind.extent(kind.defaults))
             assert extents and all(v > 0 for v in extents.values()) and 0 < fill <= 1
         # docs entry: the spec reference names the kind
@@ -241,7 +242,7 @@ def test_a_missing_doubled_or_half_registered_kind_is_refused():
         check_kinds(entries[:-1])
     with pytest.raises(RuntimeError, match="twice"):
         check_kinds(entries + entries[:1])
-    with pytest.raises(RuntimeError, match="builder, x-extent and mesh budget"):
+    with pytest.raises(RuntimeError, match="builder, x-extent, mesh budget"):
         check_kinds((dataclasses.replace(entries[0], budget=None), *entries[1:]))
     with pytest.raises(RuntimeError, match="lacks a part"):
         check_kinds((dataclasses.replace(entries[0], doc=""), *entries[1:]))
@@ -254,3 +255,46 @@ def test_build_refuses_a_kind_without_a_builder():
         geometry.build("matrices", {}, 0.1, 1)
     with pytest.raises(ValueError, match="geometry.kind"):
         geometry.build("torus", {}, 0.1, 1)
+
+
+
+# --- component pipelines --------------------------------------------------------------
+
+
+def test_every_geometry_kind_has_one_pipeline():
+    from fxcb.pipeline.body import PIPELINES, check_pipelines
+    from fxcb.vocabulary import GEOMETRY_KINDS
+    from geometry.kinds import KINDS
+
+    assert tuple(PIPELINES) == GEOMETRY_KINDS
+    for kind, pipe in PIPELINES.items():
+        assert callable(pipe.build) and callable(pipe.gather) and pipe.name
+        # cells exactly where gmsh builds a mesh
+        assert pipe.has_elements == (KINDS[kind].builder is not None), kind
+    with pytest.raises(RuntimeError, match="without a pipeline"):
+        check_pipelines({k: p for k, p in PIPELINES.items() if k != "matrices"})
+
+
+def test_no_module_branches_on_the_matrices_kind_outside_its_own():
+    """The word "matrices" as a geometry kind (or MATRICES_KIND) is compared with only
+    in the spec reader, the vocabulary, the geometry registry and the pipeline registry;
+    every other module asks the pipeline (read from the source with ast).
+    """
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    allowed = {"fxcb/vocabulary.py", "fxcb/pipeline/body.py", "geometry/kinds.py"}
+    bad = []
+    for path in sorted([*root.glob("fxcb/**/*.py"), *root.glob("geometry/**/*.py")]):
+        rel = str(path.relative_to(root))
+        if rel in allowed or rel.startswith("fxcb/spec/"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare):
+                names = [n for n in ast.walk(node)
+                         if (isinstance(n, ast.Constant) and n.value == "matrices")
+                         or (isinstance(n, ast.Name) and n.id == "MATRICES_KIND")]
+                if names:
+                    bad.append(f"{rel}:{node.lineno}")
+    assert not bad, bad

@@ -147,8 +147,6 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
     from fxcb.modelio.xdmf import mode_shapes as nodal_modes
     from fxcb.modelio.xdmf import write_model_and_modes
     from fxcb.pipeline import reference1d
-    from fxcb.pipeline.component import build_component
-    from fxcb.pipeline.gather import to_body
 
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
@@ -172,14 +170,17 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         if rank0:
             print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
 
-    if spec.geometry.kind == "matrices":
+    from fxcb.pipeline.body import pipeline_for
+
+    pipe = pipeline_for(spec)
+    if not pipe.has_elements:          # no cells: no XDMF, no 1D-beam comparison
         return _run_matrices(args, spec, out, progress)
     from fxcb.pipeline.advice import model_warnings, spec_warnings
 
     if rank0:
         for line in spec_warnings(spec):
             print(f"fxcb: {line}", file=sys.stderr, flush=True)
-    cm = build_component(spec, comm, progress=progress)
+    cm = pipe.build(spec, comm, progress=progress)
     warning = completeness_warning(cm)
     if warning and rank0:
         print(warning, file=sys.stderr, flush=True)
@@ -188,7 +189,7 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
             print(f"fxcb: {line}", file=sys.stderr, flush=True)
     progress("write")
     t_write = time.perf_counter()
-    body = to_body(cm)
+    body = pipe.gather(cm)
     xdmf_path = None
     if body is not None:                      # rank 0 holds the gathered body
         want_xdmf = spec.output.xdmf and not args.no_xdmf
@@ -226,18 +227,16 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
 
 def _run_matrices(args: argparse.Namespace, spec: Any, out: Path, progress: Any) -> int:
     """``fxcb reduce`` of a matrix model (serial): the model file, no XDMF."""
-    from mpi4py import MPI
-
     from fxcb import modelio
-    from fxcb.pipeline.gather import matrices_to_body
-    from fxcb.pipeline.matrix_component import build_matrix_component
+    from fxcb.pipeline.body import pipeline_for
 
-    if MPI.COMM_WORLD.size > 1:
-        raise ValueError("geometry.kind: a matrix model is reduced on one process")
-    mc = build_matrix_component(spec, progress=progress)
+    pipe = pipeline_for(spec)
+    mc = pipe.build(spec, progress=progress)
     progress("write")
     t_write = time.perf_counter()
-    modelio.write(matrices_to_body(mc), out)
+    body = pipe.gather(mc)
+    assert body is not None            # serial: this process holds the body
+    modelio.write(body, out)
     mc = mc.with_timing("write", time.perf_counter() - t_write)
     result = summary(mc, str(out), None)
     if args.json:

@@ -118,7 +118,9 @@ def run(args: argparse.Namespace) -> int:
 
     specs = [specmod.parse(specmod.with_overrides(data, {key: value(v)}), source=str(path))
              for v in values]                      # validate every point before any work
-    if specs[0].geometry.kind == "matrices":
+    from fxcb.pipeline.body import pipeline_for
+
+    if not pipeline_for(specs[0]).has_elements:
         raise ValueError("geometry.kind: a sweep regenerates a mesh; a matrix model has none")
     for s in specs:                                # .geo parameters and shape queries
         file_faces(s)

@@ -41,22 +41,16 @@ CUTOFF_FRACTION = 0.5
 
 def _depth_and_length(spec: ComponentSpec) -> tuple[float, float] | None:
     """(thinnest section depth, length) of a generated part [spec length unit]."""
-    from geometry.kinds import x_extent
+    from geometry.kinds import KINDS, x_extent
     from geometry.params import resolved
 
     kind = spec.geometry.kind
-    if kind in ("file", "matrices"):
+    depth = KINDS[kind].depth
+    if depth is None:                      # not known before meshing (files, matrices)
         return None
     par = resolved(kind, spec.geometry.as_dict(), spec.units.system)
     lo, hi = x_extent(kind, spec.geometry.as_dict(), spec.units.system) or (0.0, 0.0)
-    if kind == "rod2d":
-        depth = par["height"]
-    elif kind == "rod3d":
-        depth = 2.0 * par["radius"]
-    else:
-        depth = par["shank_width"] if kind == "conrod2d" else min(par["shank_width"],
-                                                                  par["thickness"])
-    return depth, hi - lo
+    return depth(par), hi - lo
 
 
 def spec_warnings(spec: ComponentSpec) -> list[str]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fxcb.assemble.inertia import Invariants
 from fxcb.constrain import Partition, ReferenceConditions
@@ -25,6 +26,8 @@ from fxcb.spec import ComponentSpec
 if TYPE_CHECKING:
     from fxcb.assemble.elasticity import Material
     from fxcb.assemble.mesh import MeshData
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["Assembled", "ComponentModel", "Coupled", "InterfaceInfo", "Invariants",
            "material_of", "without_rigid_modes"]
@@ -47,7 +50,7 @@ class InterfaceInfo:
     name: str
     group: str
     coupling: str
-    position: np.ndarray
+    position: FloatArray
     surface_nodes: int
     area: float
     dof_labels: tuple[str, ...]
@@ -82,7 +85,7 @@ class Coupled:
     partition: Partition
     reference: ReferenceConditions | None
     timings_s: dict[str, float]
-    rigid: np.ndarray
+    rigid: FloatArray
 
 
 @dataclass(frozen=True)
@@ -113,9 +116,9 @@ class ComponentModel:
     reduced: ReducedModel
     coupling: Coupling
     interfaces: tuple[InterfaceInfo, ...]
-    interface_modes: np.ndarray
-    points: np.ndarray
-    point_modes: np.ndarray
+    interface_modes: FloatArray
+    points: FloatArray
+    point_modes: FloatArray
     invariants: Invariants
     full_dofs: int
     coupled_dofs: int
@@ -123,15 +126,15 @@ class ComponentModel:
     timings_s: Mapping[str, float]
     rigid_modes: int
     coupled: Coupled = field(compare=False, repr=False)
-    full_modes: np.ndarray = field(compare=False, repr=False)
-    prestress: Mapping[str, np.ndarray] = field(default_factory=dict, compare=False,
+    full_modes: FloatArray = field(compare=False, repr=False)
+    prestress: Mapping[str, FloatArray] = field(default_factory=dict, compare=False,
                                                 repr=False)
     cache_hits: tuple[str, ...] = ()
     completeness: Completeness | None = field(default=None, compare=False)
-    stress_shapes: np.ndarray | None = field(default=None, compare=False, repr=False)
+    stress_shapes: FloatArray | None = field(default=None, compare=False, repr=False)
 
     @property
-    def frequencies_hz(self) -> np.ndarray:
+    def frequencies_hz(self) -> FloatArray:
         """Natural frequencies of the reduced model (r,) [Hz]."""
         return self.reduced.frequencies_hz
 

@@ -19,7 +19,7 @@ class Effect:
     reason: str
     key: str = ""       # the term's key in fxcb.scene.terms.TERMS ("": not switchable)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, str | bool]:
         """The effect as a JSON-ready mapping."""
         return {"name": self.name, "included": self.included, "reason": self.reason}
 

@@ -7,17 +7,20 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fxcb.scene.quantities import QUANTITIES, Record, reaction_conditions
 from fxcb.scene.spec import Scene
 from fxcb.scene.stress import point_stresses as stress_outputs
 
+FloatArray = NDArray[np.float64]
+
 __all__ = ["outputs", "reaction_conditions", "stress_outputs"]
 
 
-def outputs(scene: Scene, system: Any, t: np.ndarray, eta: np.ndarray, eta_t: np.ndarray,
-            g_modal: np.ndarray, rig_load: np.ndarray, rotating: bool
-            ) -> tuple[tuple[str, ...], np.ndarray]:
+def outputs(scene: Scene, system: Any, t: FloatArray, eta: FloatArray, eta_t: FloatArray,
+            g_modal: FloatArray, rig_load: FloatArray, rotating: bool
+            ) -> tuple[tuple[str, ...], FloatArray]:
     """The output histories the scene asks for, from the modal state η(t), η̇(t) (n + 1, r):
     for each output point its per-point quantities (displacements, velocities), then the
     others in registry order (modal coordinates p = T η, stresses, the strain energy
@@ -27,7 +30,7 @@ def outputs(scene: Scene, system: Any, t: np.ndarray, eta: np.ndarray, eta_t: np
         The column names and the (n + 1, n_columns) values.
     """
     cols: list[str] = []
-    vals: list[np.ndarray] = []
+    vals: list[FloatArray] = []
     wanted = [QUANTITIES[q] for q in QUANTITIES if q in scene.output.quantities]
     rec = Record(scene.output.points, scene.output.groups, system, t, eta, eta_t, g_modal,
                  rig_load, rotating)

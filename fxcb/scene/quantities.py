@@ -19,12 +19,15 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fxcb.scene import system as sysmod
 
+FloatArray = NDArray[np.float64]
+
 __all__ = ["QUANTITIES", "QUANTITY_NAMES", "Quantity", "Record", "check_registry"]
 
-Columns = tuple[list[str], list[np.ndarray]]
+Columns = tuple[list[str], list[FloatArray]]
 
 
 @dataclass(frozen=True)
@@ -46,15 +49,15 @@ class Record:
     points: tuple[str, ...]
     groups: tuple[str, ...]
     system: Any
-    t: np.ndarray
-    eta: np.ndarray
-    eta_t: np.ndarray
-    g_modal: np.ndarray
-    rig_load: np.ndarray
+    t: FloatArray
+    eta: FloatArray
+    eta_t: FloatArray
+    g_modal: FloatArray
+    rig_load: FloatArray
     rotating: bool
 
     @property
-    def p(self) -> np.ndarray:
+    def p(self) -> FloatArray:
         """(n + 1, r') the model's coordinates p = T η."""
         return np.asarray(self.eta @ self.system.transform.T)
 
@@ -77,15 +80,15 @@ class Quantity:
     doc: str
     axis: str
     column: Callable[[str], bool]
-    at_point: Callable[[Record, str, np.ndarray, tuple[str, ...]], Columns] | None = None
+    at_point: Callable[[Record, str, FloatArray, tuple[str, ...]], Columns] | None = None
     record: Callable[[Record], Columns] | None = None
 
 
-def _displacement(rec: Record, name: str, rows: np.ndarray, dofs: tuple[str, ...]) -> Columns:
+def _displacement(rec: Record, name: str, rows: FloatArray, dofs: tuple[str, ...]) -> Columns:
     return [f"{name}.{d}" for d in dofs], [rec.eta @ rows.T]
 
 
-def _velocity(rec: Record, name: str, rows: np.ndarray, dofs: tuple[str, ...]) -> Columns:
+def _velocity(rec: Record, name: str, rows: FloatArray, dofs: tuple[str, ...]) -> Columns:
     return [f"{name}.{d}_t" for d in dofs], [rec.eta_t @ rows.T]
 
 

@@ -147,9 +147,9 @@ def refuse_stiffening(spec: Any, source: Any) -> None:
     would need the geometric stiffness of ``spec`` and it is a matrix model, which has
     no elements to assemble it on.
     """
-    from fxcb.vocabulary import MATRICES_KIND
+    from fxcb.pipeline.body import pipeline_for
 
-    if spec.geometry.kind == MATRICES_KIND:
+    if not pipeline_for(spec).has_elements:
         raise ValueError(f"effects.geometric_stiffening: the rotating frame stiffens the "
                          f"body, but {source} is a matrix model, which has no elements to "
                          "assemble the geometric stiffness on; set "
@@ -157,18 +157,12 @@ def refuse_stiffening(spec: Any, source: Any) -> None:
 
 
 def body_of_spec(spec: Any, progress: Callable[[str], None] | None = None) -> FlexibleBody:
-    """The reduced model of a component spec, meshed or a matrix model, in memory."""
-    from fxcb.pipeline.gather import to_body
-    from fxcb.vocabulary import MATRICES_KIND
+    """The reduced model of a component spec, meshed or a matrix model, in memory
+    (:func:`fxcb.pipeline.body.reduced_body`).
+    """
+    from fxcb.pipeline.body import reduced_body
 
-    if spec.geometry.kind == MATRICES_KIND:
-        from fxcb.pipeline.gather import matrices_to_body
-        from fxcb.pipeline.matrix_component import build_matrix_component
-
-        return matrices_to_body(build_matrix_component(spec, progress=progress))
-    from fxcb.pipeline.component import build_component
-
-    body = to_body(build_component(spec, progress=progress))
+    _model, body = reduced_body(spec, progress=progress)
     if body is None:                  # scenes run serially: rank 0 holds the body
         raise RuntimeError("scene: the reduced model was gathered on another process")
     return body
