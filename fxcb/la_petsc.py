@@ -266,11 +266,15 @@ def factor_solve(solver: Any, x: np.ndarray) -> np.ndarray:
     KSP of :func:`factorize` or its factor matrix: one blocked MatMatSolve for all m
     columns → local rows.
     """
+    xin = np.asarray(x, dtype=float)
+    if xin.shape[1] == 0:
+        # no load (no free interface DOF, no output point): MUMPS refuses zero
+        # right-hand sides (INFOG(1) = -45), and the answer is the empty block
+        return np.zeros_like(xin)
     if is_iterative(solver):
-        return krylov_solve(solver, x)
+        return krylov_solve(solver, xin)
     factor = solver.getPC().getFactorMatrix() if isinstance(solver, PETSc.KSP) else solver
     rows, glob = factor.getLocalSize()[0], factor.getSize()[0]
-    xin = np.asarray(x, dtype=float)
     b = dense(factor.getComm(), xin, (rows, glob))
     out = dense(factor.getComm(), np.zeros_like(xin), (rows, glob))
     factor.matSolve(b, out)

@@ -88,7 +88,8 @@ class ModeCheck:
         max_residual: max_j ‖K φ_j − λ_j M φ_j‖ / (‖K‖ ‖φ_j‖).
         max_mode_residual: max over elastic modes of ‖K φ − λ M φ‖ / (λ ‖M φ‖).
         max_orthonormality_error: ‖Φᵀ M Φ − I‖_max.
-        min_omega2_relative: min_j λ_j / (‖K‖₁/‖M‖₁).
+        min_omega2_relative: min_j λ_j / (‖K‖₁/‖M‖₁); None for a solve of no pairs
+            (k = 0, e.g. a Guyan reduction's fixed-interface stage: no minimum).
         sturm_shift: σ of the Sturm-sequence check (None: not run).
         sturm_count: eigenvalues below σ by the inertia of K − σM.
         sturm_expected: eigenvalues below σ among those found.
@@ -113,7 +114,7 @@ class ModeCheck:
     max_residual: float
     max_mode_residual: float
     max_orthonormality_error: float
-    min_omega2_relative: float
+    min_omega2_relative: float | None
     sturm_shift: float | None = None
     sturm_count: int | None = None
     sturm_expected: int | None = None
@@ -191,7 +192,7 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
     """Apply the thresholds to backend-computed measures; raise on failure."""
     lam = q.omega2
     if lam.size == 0:
-        return ModeCheck(stage, 0, 0.0, 0.0, 0.0, np.inf)
+        return ModeCheck(stage, 0, 0.0, 0.0, 0.0, None)
     if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(q.residual))):
         raise EigenCheckError(f"{stage}: non-finite eigenvalues or vectors")
     res = q.residual / (q.k_norm * q.phi_norm)
@@ -203,9 +204,9 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
     mode_res = np.maximum(q.residual[elastic] - floor[elastic], 0.0) / (
         lam[elastic] * q.m_phi_norm[elastic])
     orth = float(np.max(np.abs(q.gram - np.eye(lam.size))))
+    lowest = float(lam.min() / scale)
     check = ModeCheck(stage, int(lam.size), float(res.max()),
-                      float(mode_res.max()) if mode_res.size else 0.0, orth,
-                      float(lam.min() / scale))
+                      float(mode_res.max()) if mode_res.size else 0.0, orth, lowest)
     failures: list[str] = []
     if check.max_residual > RESIDUAL_RTOL:
         worst = int(np.argmax(res))
@@ -217,7 +218,7 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
                      f"exceeds {MODE_RESIDUAL_RTOL:.0e}", failures)
     if orth > ORTHONORMALITY_ATOL:
         _fail(stage, f"‖ΦᵀMΦ − I‖_max = {orth:.2e} exceeds {ORTHONORMALITY_ATOL:.0e}", failures)
-    if check.min_omega2_relative < -RESIDUAL_RTOL:
+    if lowest < -RESIDUAL_RTOL:
         _fail(stage, f"negative eigenvalue {lam.min():.3e} beyond round-off (indefinite K?)",
               failures)
     return replace(check, failures=tuple(failures))
