@@ -100,6 +100,10 @@ class Shape:
         groups: Names of the physical groups that hold this entity.
         samples: (n, 3) points on the entity [m] (its surface-mesh nodes), used by the
             ``nearest`` query of :mod:`geometry.select`.
+        facets: (m, dim + 1) rows of ``samples`` spanning the entity's surface-mesh
+            elements (triangles of a face, segments of a curve; corner nodes only): the
+            ``nearest`` query measures the distance to these, so a point on the entity
+            is at distance 0 however coarse the sample mesh is against the entity.
     """
 
     dim: int
@@ -115,6 +119,8 @@ class Shape:
     groups: tuple[str, ...] = ()
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), compare=False,
                                 repr=False)
+    facets: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64),
+                               compare=False, repr=False)
 
     @property
     def kind(self) -> str:
@@ -305,9 +311,10 @@ def _describe(p: Path, fmt: str, dimension: int, parameters: tuple[Any, ...],
     size = math.dist(box[:3], box[3:])
     samples = _surface_samples(dimension - 1, size) if fmt != "msh" else _mesh_nodes(dimension - 1)
     shapes = []
+    none = (np.zeros((0, 3)), np.zeros((0, dimension), dtype=np.int64))
     for _, tag in gmsh.model.getEntities(dimension - 1):
         shapes.append(_shape(dimension - 1, int(tag), cad, tuple(names_of.get((dimension - 1, tag), ())),
-                             samples.get(int(tag), np.zeros((0, 3))), fmt == "msh"))
+                             samples.get(int(tag), none), fmt == "msh"))
     cells = [_cell(dimension, int(tag), cad) for _, tag in gmsh.model.getEntities(dimension)]
     return FileReport(path=str(p), format=fmt, dimension=dimension, unit=unit,
                       groups=tuple(groups), shapes=tuple(shapes), cells=tuple(cells),
@@ -328,9 +335,10 @@ def _has_occ(dimension: int) -> bool:
         return False
 
 
-def _surface_samples(dim: int, size: float) -> dict[int, np.ndarray]:
+def _surface_samples(dim: int, size: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Mesh the model up to ``dim`` coarsely and return each entity's node coordinates
-    (boundary included); the mesh is cleared afterwards.
+    (boundary included) and elements (:func:`_mesh_nodes`); the mesh is cleared
+    afterwards.
     """
     import gmsh
 
@@ -344,13 +352,33 @@ def _surface_samples(dim: int, size: float) -> dict[int, np.ndarray]:
     return out
 
 
-def _mesh_nodes(dim: int) -> dict[int, np.ndarray]:
+def _mesh_nodes(dim: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per entity of dimension ``dim``: its mesh nodes (n, 3) [m], boundary included,
+    and its elements as rows of corner-node indices into them (m, dim + 1); a
+    quadrangle is split into two triangles, higher-order nodes are left out.
+    """
     import gmsh
 
     out = {}
     for _, tag in gmsh.model.getEntities(dim):
-        _, xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
-        out[int(tag)] = np.asarray(xyz, float).reshape(-1, 3)
+        node_tags, xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
+        tags = np.asarray(node_tags, dtype=np.int64)
+        order = np.argsort(tags)
+        rows: list[np.ndarray] = []
+        types, _, enodes = gmsh.model.mesh.getElements(dim, tag)
+        for etype, nodes in zip(types, enodes, strict=True):
+            props = gmsh.model.mesh.getElementProperties(int(etype))
+            edim, n_nodes, n_corner = int(props[1]), int(props[3]), int(props[5])
+            if edim != dim or n_corner not in (2, 3, 4):
+                continue
+            conn = np.asarray(nodes, dtype=np.int64).reshape(-1, n_nodes)[:, :n_corner]
+            at = np.clip(np.searchsorted(tags[order], conn), 0, max(tags.size - 1, 0))
+            ids = np.where(tags[order][at] == conn, order[at], -1) if tags.size else conn * 0 - 1
+            if n_corner == 4:                       # quadrangle → two triangles
+                ids = np.vstack([ids[:, [0, 1, 2]], ids[:, [0, 2, 3]]])
+            rows.append(ids[np.all(ids >= 0, axis=1)])
+        facets = np.vstack(rows) if rows else np.zeros((0, dim + 1), dtype=np.int64)
+        out[int(tag)] = (np.asarray(xyz, float).reshape(-1, 3), facets)
     return out
 
 
@@ -367,8 +395,8 @@ def _bbox(dim: int, tag: int, from_mesh: bool) -> tuple[float, ...]:
     return tuple(float(v) for v in (*x.min(axis=0), *x.max(axis=0)))
 
 
-def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...], samples: np.ndarray,
-           from_mesh: bool) -> Shape:
+def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...],
+           mesh: tuple[np.ndarray, np.ndarray], from_mesh: bool) -> Shape:
     import gmsh
 
     kind = gmsh.model.getType(dim, tag)
@@ -395,7 +423,7 @@ def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...], samples: np.n
         axis = _sign_free(n / np.linalg.norm(n))
     return Shape(dim=dim, tag=tag, type=kind, measure=measure, centre=centre,  # type: ignore[arg-type]
                  bbox=bbox, axis=axis, radius=radius, axis_point=axis_point,  # type: ignore[arg-type]
-                 fit_residual=residual, groups=groups, samples=samples)
+                 fit_residual=residual, groups=groups, samples=mesh[0], facets=mesh[1])
 
 
 def _cell(dim: int, tag: int, cad: bool) -> Cell:

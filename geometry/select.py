@@ -17,7 +17,9 @@ one whose axis line passes nearest to the point.  Faces of one cylinder (same ax
 line and radius; CAD often splits a bore into two half-faces) are returned together.
 
 ``nearest`` returns the face (curve in 2D) nearest the point, measured to the face's
-sample points (its surface-mesh nodes, spacing 1/40 of the model size).
+surface-mesh elements (triangles, segments in 2D; spacing 1/40 of the model size): a
+point on a planar face is at distance 0 from it however narrow the face, and its
+neighbours at their true distance.
 
 The default tolerance, 1e-3, absorbs CAD export and unit-conversion round-off
 (~1e-9 relative) and a nominal radius written with four significant digits, and still
@@ -163,6 +165,9 @@ def _nearest(shapes: Sequence[Shape], q: NearestQuery, key: str, size: float) ->
     p = np.asarray(q.point)
     dist = []
     for s in shapes:
+        if len(s.facets):
+            dist.append(facet_distance(s.samples, s.facets, p))
+            continue
         pts = s.samples if len(s.samples) else (np.asarray([s.centre]) if s.centre else None)
         dist.append(np.inf if pts is None else float(np.min(np.linalg.norm(pts - p, axis=1))))
     if not shapes or not np.isfinite(min(dist)):
@@ -180,6 +185,47 @@ def _nearest(shapes: Sequence[Shape], q: NearestQuery, key: str, size: float) ->
                          f"from the nearest face ({best.tag}), far outside the body (size "
                          f"{size:.3g})")
     return (best.tag,)
+
+
+def facet_distance(nodes: np.ndarray, facets: np.ndarray, p: np.ndarray) -> float:
+    """Distance [model length unit] from ``p`` (3,) to the union of mesh elements:
+    segments (facets (m, 2)) or triangles (facets (m, 3)) with corners ``nodes`` (n, 3).
+
+    A triangle's closest point is the projection of p on its plane when that lies
+    inside (barycentric coordinates all ≥ 0), else the closest point of its three edges;
+    a segment's is p's projection clamped to [0, 1] along it.
+    """
+    x = np.asarray(nodes, float)[np.asarray(facets, dtype=np.int64)]   # (m, c, 3)
+    p = np.asarray(p, float)
+    if x.shape[1] == 2:
+        return float(_segment_distance(x[:, 0], x[:, 1], p).min())
+    a, b, c = x[:, 0], x[:, 1], x[:, 2]
+    edges = np.minimum(np.minimum(_segment_distance(a, b, p), _segment_distance(b, c, p)),
+                       _segment_distance(c, a, p))
+    n = np.cross(b - a, c - a)
+    area2 = np.einsum("ij,ij->i", n, n)
+    ok = area2 > 0
+    inside = np.full(len(x), np.inf)
+    if np.any(ok):
+        nn = n[ok] / np.sqrt(area2[ok])[:, None]
+        h = np.einsum("ij,ij->i", p - a[ok], nn)
+        q = p - h[:, None] * nn                    # projection on the plane
+        # barycentric signs: q on the inner side of each edge
+        s1 = np.einsum("ij,ij->i", np.cross(b[ok] - a[ok], q - a[ok]), nn)
+        s2 = np.einsum("ij,ij->i", np.cross(c[ok] - b[ok], q - b[ok]), nn)
+        s3 = np.einsum("ij,ij->i", np.cross(a[ok] - c[ok], q - c[ok]), nn)
+        hit = (s1 >= 0) & (s2 >= 0) & (s3 >= 0)
+        inside[np.flatnonzero(ok)[hit]] = np.abs(h[hit])
+    return float(np.minimum(edges, inside).min())
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distances (m,) from p (3,) to the segments a→b (m, 3 each)."""
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.where(dd > 0, np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    return np.linalg.norm(a + t[:, None] * d - p, axis=1)
 
 
 def _families(found: Sequence[Shape], tol: float, size: float) -> list[list[Shape]]:
