@@ -263,6 +263,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     gdim = md.gdim
     lo, hi = bounding_box(md.mesh, comm)
     check_at_inside(spec, lo, hi, gdim)
+    check_points_inside(spec, md.mesh, gdim)
     thickness = 1.0
     if gdim == 2:
         if "thickness" not in md.geometry.parameters:
@@ -273,6 +274,25 @@ def assemble_component(spec: ComponentSpec, comm: Any,
         mat = material_of(spec)
         ops = assemble(md.mesh, mat, mesh_spec.order, thickness=thickness)
     return Assembled(md, ops, thickness, dict(clock.t))
+
+
+def check_points_inside(spec: ComponentSpec, mesh: Any, gdim: int) -> None:
+    """Refuse, right after meshing and before any solve, an output point that no cell
+    of the mesh contains (a bounding box, the spec-level check, cannot see a hole or a
+    re-entrant corner of a file part).
+
+    Raises:
+        ValueError: naming ``output.points[j]``.
+    """
+    from fxcb.assemble.surfaces import locate_in_mesh
+
+    if not spec.output.points:
+        return
+    pts = np.asarray(spec.output.points, float).reshape(-1, gdim)
+    for j, (owner, _cell) in enumerate(locate_in_mesh(mesh, pts)):
+        if owner < 0:
+            raise ValueError(f"output.points[{j}]: point {tuple(pts[j])} lies outside the "
+                             "mesh of the body")
 
 
 def couple_component(assembled: Assembled, spec: ComponentSpec,

@@ -102,9 +102,16 @@ def locate_points(space: Any, points: np.ndarray) -> list[tuple[int, int]]:
     """For each point, (owning process, local cell) of a cell that contains it; the
     process is −1 for points outside the body.
     """
+    return locate_in_mesh(space.mesh, points)
+
+
+def locate_in_mesh(mesh: Any, points: np.ndarray) -> list[tuple[int, int]]:
+    """:func:`locate_points` on a mesh (no function space needed): for each point
+    (p, gdim) [length unit], (owning process, local cell), the process −1 for a point
+    outside the body.  Collective.
+    """
     from dolfinx import geometry as dgeo
 
-    mesh = space.mesh
     comm = mesh.comm
     pts = np.zeros((len(points), 3))
     pts[:, : points.shape[1]] = points
