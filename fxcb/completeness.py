@@ -16,7 +16,7 @@ from fxcb.reduce import ReducedModel
 from fxcb.reduce.residual import Completeness
 from fxcb.spec import ComponentSpec
 from fxcb.timing import Clock
-from fxcb.vocabulary import NODE_DOFS
+from fxcb.vocabulary import NODE_DOFS, point_name
 
 if TYPE_CHECKING:
     from fxcb.component import ComponentModel, Coupled
@@ -87,7 +87,7 @@ def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.nd
             row = int(node) * gdim + d
             if f_lo <= row < f_hi:
                 f_pt[row - f_lo, j * gdim + d] = 1.0
-            labels.append(f"point {j + 1}.{names[d]}")
+            labels.append(f"{point_name(j)}.{names[d]}")
     f = np.hstack([f_if, matmul_transpose(t_mat, f_pt)]) if pts.size else f_if
     return f, tuple(labels), where
 
@@ -99,7 +99,7 @@ class StaticLoads:
     Attributes:
         f: (n_local, p) local rows of K̂'s layout, one column per load [N, or N·m for a
             unit moment at a rotation DOF].
-        labels: (p,) one name per load ('big.rz', 'point 1.ux', …).
+        labels: (p,) one name per load ('big.rz', 'point0.ux', …; :func:`fxcb.vocabulary.point_name`).
         where: (n_points, gdim) the mesh node each output point is loaded at [m].
     """
 

@@ -75,6 +75,22 @@ NODE_DOFS: MappingProxyType[int, tuple[str, ...]] = MappingProxyType({
 DOFS_2D = NODE_DOFS[2]
 DOFS_3D = NODE_DOFS[3]
 
+#: The prefix of an output point's name: point j (0-based, the row of ``output.points``)
+#: is ``point<j>`` in scenes, exports, completeness labels and messages alike.
+POINT_PREFIX = "point"
+
+
+def point_name(j: int) -> str:
+    """The name of output point ``j`` (0-based row of ``output.points``), e.g. 'point0'."""
+    return f"{POINT_PREFIX}{j}"
+
+
+def point_index(name: str) -> int | None:
+    """The row j of a ``point<j>`` name (:func:`point_name`), or None for any other."""
+    digits = name[len(POINT_PREFIX):]
+    return int(digits) if name.startswith(POINT_PREFIX) and digits.isdigit() else None
+
+
 #: The rigid-body motions of a body per dimension (3 in 2D, 6 in 3D).
 RIGID_MOTIONS: MappingProxyType[int, int] = MappingProxyType({2: 3, 3: 6})
 

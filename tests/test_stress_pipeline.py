@@ -87,7 +87,7 @@ def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv
     c0, c1 = without_rv.completeness, with_rv.completeness
     assert c0.labels == c1.labels
     assert c0.labels[:3] == ("O.rz", "A.ux", "A.rz")             # free interface DOFs
-    assert c0.labels[3:] == ("point 1.ux", "point 1.uy", "point 2.ux", "point 2.uy")
+    assert c0.labels[3:] == ("point0.ux", "point0.uy", "point1.ux", "point1.uy")
     assert np.all(c0.ratio <= 1 + 1e-9)                          # Galerkin: never softer
     assert c0.ratio.min() < 0.99                                 # 4 modes are incomplete
     assert c1.residual_vectors > 0 and c0.residual_vectors == 0
@@ -155,7 +155,7 @@ def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
     from fxcb.la_petsc import matmul
 
     f, x, labels, k = _static(with_rv)
-    j = labels.index("point 2.uy")                  # free-end transverse point load
+    j = labels.index("point1.uy")                  # free-end transverse point load
     psi = with_rv.reduced.transform
     q = np.linalg.solve(psi.T @ (k @ psi), psi.T @ f[:, j])
     direct = recover(with_rv.space, material_of(with_rv.spec),
@@ -281,7 +281,7 @@ def test_stored_strain_of_a_static_case_equals_the_direct_fe_strain(with_rv):
     body = to_body(with_rv)
     idx, sign = _stored_index_and_sign(with_rv, body)
     f, x, labels, k = _static(with_rv)
-    j = labels.index("point 2.uy")                  # free-end transverse point load
+    j = labels.index("point1.uy")                  # free-end transverse point load
     psi = with_rv.reduced.transform
     q = np.linalg.solve(psi.T @ (k @ psi), psi.T @ f[:, j])
     u = matmul(with_rv.coupled.t_mat, x[:, [j]])[:, 0]

@@ -121,3 +121,24 @@ def test_a_blocked_solve_of_no_right_hand_side_is_empty():
     np.testing.assert_allclose(factor_solve(ksp, np.ones((3, 1))), 0.5 * np.ones((3, 1)))
     ksp.destroy()
     a.destroy()
+
+
+def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, capsys):
+    """Output point j is ``point<j>`` (0-based, its row of ``output.points``) in the
+    completeness labels (and so in the completeness warning), in the Exudyn manifest
+    and as a scene location; it used to be ``point <j+1>`` in the labels."""
+    from fxcb.vocabulary import point_index, point_name
+
+    spec = _cantilever(tmp_path, "improved-cb-2")
+    d = tomllib.loads(spec.read_text())
+    d["output"]["points"] = [[0.2, 0.0, 0.0], [0.1, 0.0, 0.0]]
+    spec.write_text(_toml(d))
+    s = _reduce(spec, capsys)
+    labels = s["static_completeness"]["labels"]
+    assert labels == [f"{point_name(j)}.{c}" for j in (0, 1) for c in ("ux", "uy", "uz")]
+    assert main(["export", s["output"], "--to", "exudyn", "--out", str(tmp_path / "x"),
+                 "--json"]) == 0
+    manifest = json.loads(capsys.readouterr().out)
+    assert [p["name"] for p in manifest["points"]] == ["point0", "point1"]
+    assert [point_index(point_name(j)) for j in (0, 7, 12)] == [0, 7, 12]
+    assert point_index("points") is None and point_index("tip") is None

@@ -39,6 +39,7 @@ import numpy as np
 
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer, strict_json
+from fxcb.vocabulary import point_name
 
 EPS = np.zeros((3, 3, 3))
 EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
@@ -179,7 +180,7 @@ def manifest(body: FlexibleBody, cms_name: str) -> dict[str, Any]:
     for i, x in enumerate(body.output_points):
         d = np.linalg.norm(body.node_coordinates - x, axis=1)
         k = int(np.argmin(d))
-        pts.append({"name": f"point{i}", "position": np.asarray(x).tolist(), "nearest_node": k,
+        pts.append({"name": point_name(i), "position": np.asarray(x).tolist(), "nearest_node": k,
                     "distance": float(d[k])})
     return {
         "format": "fxcb export for Exudyn ObjectFFRFreducedOrder (FEM.ObjectFFRFreducedOrderInterface)",

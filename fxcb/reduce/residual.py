@@ -60,7 +60,7 @@ class Completeness:
     C = fᵀ K_ff⁻¹ f and reduced C̄ = (Ψᵀf)ᵀ (ΨᵀKΨ)⁻¹ (Ψᵀf) (Galerkin: C̄ ≤ C).
 
     Attributes:
-        labels: (p,) one name per unit load ('O.ux', 'point 1.uy', …).
+        labels: (p,) one name per unit load ('O.ux', 'point0.uy', …).
         full: (p,) C [length/force, or rad/(force·length) for rotations].
         reduced: (p,) C̄ of the basis as stored (with its residual vectors, if any).
         before: (p,) C̄ of the basis before residual vectors were added (= reduced

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from fxcb.modelio import FlexibleBody
+from fxcb.vocabulary import point_index, point_name
 
 RIGID_RTOL = 1e-9      # ω² below this fraction of the largest: a rigid-body mode
 AXES = "xyz"
@@ -90,11 +91,11 @@ class ModalSystem:
         idx = None
         if name in names:
             idx = names.index(name)
-        elif name.startswith("point") and name[5:].isdigit():
-            idx = int(name[5:])
+        elif point_index(name) is not None:
+            idx = point_index(name)
         n_pts = b.output_points.shape[0]
         if idx is None or idx >= n_pts:
-            have = list(b.interface_names) + [f"point0…point{n_pts - 1}" if n_pts else ""]
+            have = list(b.interface_names) + [f"{point_name(0)}…{point_name(n_pts - 1)}" if n_pts else ""]
             have += names[:1] + (["…", names[-1]] if len(names) > 1 else [])
             raise ValueError(f"{key}: {name!r} is not a location of model {b.name} "
                              f"(have {', '.join(h for h in have if h)})")
@@ -270,7 +271,7 @@ def checked_point_basis(body: FlexibleBody) -> tuple[np.ndarray, str]:
         err = float(np.abs(ref - rows[i]).max()) / scale
         if err > POINT_BASIS_RTOL:
             rows[i] = ref
-            bad.append(f"point{i} (stored rows off by {err:.1e} of max|Φ|)")
+            bad.append(f"{point_name(i)} (stored rows off by {err:.1e} of max|Φ|)")
     if not bad:
         return rows, ""
     return rows, ("the model file's point basis disagrees with its own mode shapes at "
