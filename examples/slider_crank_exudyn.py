@@ -27,13 +27,17 @@ frequency.  Checks, printed with their references:
   sn_steel.toml) and its growth with crank speed (a small sweep, plotted).
 
 The references are closed forms: the slider-crank's kinematics and d'Alembert forces,
-and N / A, M c / I of the rectangular shank section (w × t of the spec's geometry).
+and N / A, M c / I of the shank section, A and I integrated over the part's own mesh
+cut at the shank station (:func:`mesh_section`; whatever the part, not the built-in
+conrod's w × t).
 
-    .venv/bin/python examples/slider_crank_exudyn.py [--out results/slider_crank]
+    .venv/bin/python examples/slider_crank_exudyn.py [--out DIR] [--spec SPEC.toml]
     .venv/bin/python examples/slider_crank_exudyn.py --quick --out DIR
 
-The full run uses results/conrod3d_stress.h5 (running ``fxcb reduce
-examples/conrod3d_stress.toml``, mesh.size = 4 mm, if it is missing) and simulates
+Every file goes to DIR (default: the repository's results/local/slider_crank,
+ignored by git), from any working directory.  The full run uses
+DIR/conrod3d_stress.h5 (``fxcb reduce SPEC --out DIR/conrod3d_stress.h5``,
+mesh.size = 4 mm, if it is missing) and simulates
 0.16 s (a 0.1 s ramp, three revolutions at speed, Δt = 1e-4 s) at 2000, 3000 and
 4000 rpm plus the rigid limit.  ``--quick`` reduces the same spec at mesh.size = 8 mm
 into the output directory, ramps in 0.04 s, runs two revolutions at Δt = 2e-4 s and
@@ -187,7 +191,11 @@ def tdc_indices(res: dict) -> np.ndarray:
 def main(argv: list[str] | None = None) -> dict:
     """Run the example (``--quick`` or the full run); returns the report it writes."""
     ap = argparse.ArgumentParser(description="A flexible slider-crank in Exudyn.")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "slider_crank")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "local" / "slider_crank",
+                    help="output directory (default: results/local/slider_crank of the "
+                         "repository, ignored by git)")
+    ap.add_argument("--spec", type=Path, default=ROOT / "examples" / "conrod3d_stress.toml",
+                    help="the rod's spec: two interfaces small and big, stress shapes")
     ap.add_argument("--quick", action="store_true",
                     help="mesh.size 8 mm (reduced into --out), a 0.04 s ramp, two "
                          "revolutions at dt = 2e-4 s, 3000 rpm only")
@@ -199,6 +207,7 @@ def main(argv: list[str] | None = None) -> dict:
     for key in ("step", "end", "rpm"):
         if getattr(args, key) is not None:
             mode[key] = getattr(args, key)
+    args.out = args.out.expanduser().absolute()
     args.out.mkdir(parents=True, exist_ok=True)
 
     from fxcb import modelio
@@ -206,14 +215,13 @@ def main(argv: list[str] | None = None) -> dict:
     from fxcb.durability.fatigue import modal_damage
 
     py = [sys.executable, "-m", "fxcb"]
-    spec_file = ROOT / "examples" / "conrod3d_stress.toml"
+    spec_file = args.spec.expanduser().absolute()
+    model = args.out / f"{spec_file.stem}.h5"
     if args.quick:
-        model = args.out / "conrod3d_stress.h5"
         _reduce(spec_file, model, mode["mesh_size"])
-    else:
-        model = ROOT / "results" / "conrod3d_stress.h5"
-        if not model.is_file():
-            subprocess.run([*py, "reduce", str(spec_file)], check=True)
+    elif not model.is_file():
+        subprocess.run([*py, "reduce", str(spec_file), "--out", str(model), "--no-xdmf"],
+                       check=True)
     subprocess.run([*py, "export", "--to", "exudyn", str(model), "--out", str(args.out)],
                    check=True, capture_output=True)
     body = modelio.load(model)
@@ -379,21 +387,19 @@ def cut_loads(body, rho: float, theta: np.ndarray, omega: float, length: float,
 def _shank_check(body, res: dict, idx: np.ndarray, mesh_size: float) -> dict:
     """σ_xx at mid-shank from the modal coordinates: the section mean against N / A at
     TDC, each fibre's mean against N / A ∓ M c / I over the last revolution."""
-    import geometry
-
     length, omega = res["length"], res["omega"]
     spec = body.provenance["spec"]
     rho = float(spec["material"]["density"])
-    par = {**geometry.CONROD_DEFAULTS, **spec["geometry"]}
-    width, thick = float(par["shank_width"]), float(par["thickness"])
-    area, inertia = width * thick, thick * width**3 / 12
     xyz = body.node_coordinates                      # body frame: small end at x = 0
     half = max(1.5e-3, 0.51 * mesh_size / 2)         # at least one column of P2 nodes
     nodes = np.flatnonzero(np.abs(xyz[:, 0] - length / 2) < half)
     cut = float(xyz[nodes, 0].mean())
+    sec = mesh_section(xyz, body.cells[:, :4], cut)
+    area, inertia = sec["area"], sec["second_moment"]
     n_tdc, m_tdc = cut_loads(body, rho, res["theta"][idx], omega, length, cut)
     sxx_tdc = body.stress(res["q"][idx], nodes=nodes)[:, :, 0].mean(axis=1)
     out = {"area_m2": area, "second_moment_m4": inertia, "cut_x_m": cut,
+           "section_centroid_y_m": sec["centroid_y"],
            "section_nodes": int(nodes.size), "segment_mass_kg": _segment_mass(body, rho, cut),
            "tdc_axial_force_n": n_tdc.tolist(), "tdc_moment_nm": m_tdc.tolist(),
            "tdc_sigma_ref_pa": (n_tdc / area).tolist(), "tdc_sigma_xx_pa": sxx_tdc.tolist(),
@@ -402,9 +408,10 @@ def _shank_check(body, res: dict, idx: np.ndarray, mesh_size: float) -> dict:
     one = t >= t[-1] - 2 * np.pi / omega            # the last revolution
     n_t, m_t = cut_loads(body, rho, res["theta"][one], omega, length, cut)
     fibres = {}
-    for name, side in (("top", 1.0), ("bottom", -1.0)):
-        sel = nodes[side * xyz[nodes, 1] > 0.99 * width / 2]
-        eta = float(xyz[sel, 1].mean())
+    for name, side, edge in (("top", 1.0, sec["y_max"]), ("bottom", -1.0, sec["y_min"])):
+        c = side * (edge - sec["centroid_y"])            # extreme fibre from the centroid
+        sel = nodes[side * (xyz[nodes, 1] - sec["centroid_y"]) > 0.99 * c]
+        eta = float(xyz[sel, 1].mean()) - sec["centroid_y"]
         fe = body.stress(res["q"][one], nodes=sel)[:, :, 0].mean(axis=1)
         fibres[name] = (sel.size, fe, n_t / area - m_t * eta / inertia)
     scale = max(float(np.abs(ref).max()) for _, _, ref in fibres.values())
@@ -421,6 +428,47 @@ def _shank_check(body, res: dict, idx: np.ndarray, mesh_size: float) -> dict:
                         **{f"{k}_sigma_xx_pa": v[1].tolist() for k, v in fibres.items()},
                         **{f"{k}_ref_pa": v[2].tolist() for k, v in fibres.items()}}}
     return out
+
+
+def mesh_section(xyz: np.ndarray, tets: np.ndarray, x: float) -> dict:
+    """The section of a tetrahedral mesh by the plane ξ = ``x``: area A, centroid ȳ and
+    second moment I_z = ∫ (y − ȳ)² dA [m⁴] (bending in the x–y plane), and the y
+    extent, integrated exactly over the polygons where the plane cuts each
+    tetrahedron (a triangle or a convex quadrangle, fanned into triangles, with
+    ∫_T y² dA = A_T (y₁² + y₂² + y₃² + y₁y₂ + y₂y₃ + y₃y₁) / 6).
+
+    Straight-sided cells (``tets`` (m, 4) vertex rows of ``xyz`` (n, 3)) are cut
+    exactly; a plane through a vertex layer would leave the faces lying in it to
+    neither side, so the plane is moved off the vertices by 1e-9 of the mesh length.
+    """
+    p = xyz[tets]                                        # (m, 4, 3)
+    span = float(np.ptp(xyz[:, 0])) or 1.0
+    while np.any(np.abs(p[:, :, 0] - x) < 1e-9 * span):
+        x += 3e-9 * span
+    d = p[:, :, 0] - x
+    cut = p[(d.min(axis=1) < 0) & (d.max(axis=1) > 0)]
+    dc = cut[:, :, 0] - x
+    area = first = second = 0.0
+    y_lo, y_hi = np.inf, -np.inf
+    for q, dq in zip(cut, dc, strict=True):
+        pts = [q[a] + dq[a] / (dq[a] - dq[b]) * (q[b] - q[a])
+               for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+               if dq[a] * dq[b] < 0]
+        yz = np.asarray(pts)[:, 1:]
+        mid = yz.mean(axis=0)
+        yz = yz[np.argsort(np.arctan2(yz[:, 1] - mid[1], yz[:, 0] - mid[0]))]
+        y_lo, y_hi = min(y_lo, float(yz[:, 0].min())), max(y_hi, float(yz[:, 0].max()))
+        for k in range(1, len(yz) - 1):
+            t = yz[[0, k, k + 1]]
+            a = 0.5 * abs((t[1, 0] - t[0, 0]) * (t[2, 1] - t[0, 1])
+                          - (t[2, 0] - t[0, 0]) * (t[1, 1] - t[0, 1]))
+            y = t[:, 0]
+            area += a
+            first += a * y.sum() / 3
+            second += a * (y @ y + y[0] * y[1] + y[1] * y[2] + y[2] * y[0]) / 6
+    ybar = first / area
+    return {"area": area, "centroid_y": ybar, "second_moment": second - area * ybar**2,
+            "y_min": y_lo, "y_max": y_hi, "x": x}
 
 
 def _segment_mass(body, rho: float, cut: float) -> float:

@@ -69,6 +69,7 @@ def test_quick_slider_crank_meets_the_closed_forms(report):
     assert report["flexible_piston_max_dev_m"] > 100 * report["rigid_piston_max_err_m"]
 
     shank = report["mid_shank"]
+    # the mesh cut of the straight shank (planar faces) is exact: 18 × 20 mm
     assert shank["area_m2"] == pytest.approx(0.018 * 0.020, rel=1e-12)
     assert shank["second_moment_m4"] == pytest.approx(0.020 * 0.018**3 / 12, rel=1e-12)
     assert abs(shank["cut_x_m"] - L / 2) < 2e-3
@@ -87,3 +88,57 @@ def test_quick_slider_crank_meets_the_closed_forms(report):
     s_ar = peak / (1 - peak / 1000.0)
     bound = 10 / (1e6 * (330.0 / s_ar) ** 15)
     assert 0 < hot["damage_per_revolution"] <= bound
+
+
+def _example():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "slider_crank_exudyn", ROOT / "examples" / "slider_crank_exudyn.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("x", [0.1, 0.05, 0.008 * 7])
+def test_the_shank_section_is_integrated_over_the_parts_own_mesh(x):
+    """The section check takes A and I from the part's mesh, not from the built-in
+    conrod's parameters: the bar of examples/parts/bar.msh (linear tetrahedra, planar
+    faces, so the cut is exact) has A = w h = 0.02 × 0.012 m and I_z = h w³ / 12 about
+    its centroid y = 0, to round-off (1e-12 relative), also where the plane passes
+    through a layer of vertices (x = 7 × 8 mm)."""
+    import meshio
+
+    m = meshio.read(ROOT / "examples" / "parts" / "bar.msh")
+    sec = _example().mesh_section(m.points, m.cells_dict["tetra"], x)
+    w, h = 0.02, 0.012
+    assert sec["area"] == pytest.approx(w * h, rel=1e-12)
+    assert sec["second_moment"] == pytest.approx(h * w**3 / 12, rel=1e-12)
+    assert abs(sec["centroid_y"]) < 1e-12 * w
+    assert sec["y_min"] == pytest.approx(-w / 2) and sec["y_max"] == pytest.approx(w / 2)
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_the_full_run_works_from_any_directory_and_writes_only_its_out(tmp_path):
+    """The full (non-quick) path reduces the spec into --out and exports from there;
+    it used to reduce into the working directory's results/ and read the repository's,
+    exiting 2 unless run from the repository root.  A coarse copy of the spec (8 mm)
+    and a short run keep it quick; the closed-form checks are those of the quick run."""
+    from test_exudyn import _exudyn
+
+    _exudyn()
+    spec = (ROOT / "examples" / "conrod3d_stress.toml").read_text()
+    spec = spec.replace("size = 0.004 ", "size = 0.008 ", 1)
+    (tmp_path / "rod.toml").write_text(spec)
+    run = subprocess.run([sys.executable, str(ROOT / "examples" / "slider_crank_exudyn.py"),
+                          "--spec", "rod.toml", "--out", "out", "--step", "4e-4",
+                          "--rpm", "3000"], capture_output=True, text=True, timeout=600,
+                         cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "rod.toml"]
+    report = json.loads((tmp_path / "out" / "slider_crank.json").read_text())
+    omega = RPM * 2 * math.pi / 60
+    f_ref = M_P * R * omega**2 * (1 + R / L)
+    assert all(abs(f / f_ref - 1) < 0.01 for f in report["tdc_force_n"])
+    assert report["mid_shank"]["revolution_rel_err"] < 0.05
