@@ -120,23 +120,59 @@ def completeness_summary(c: Any) -> dict[str, Any] | None:
             "point_nodes": c.point_nodes.tolist()}
 
 
-def completeness_warning(cm: Any) -> str | None:
-    """One line when the reduced static compliance at a load falls more than
-    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, else None.
+def _deficits(cm: Any) -> tuple[list[tuple[str, float]], list[tuple[str, float]]]:
+    """The completeness loads whose reduced compliance falls more than
+    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, as
+    (label, 1 − C̄/C), split into those at the spec's ``output.loads`` (every load when
+    it is not given) and the others; each list worst first.
     """
     from fxcb.pipeline.completeness import COMPLIANCE_WARNING
 
     c = cm.completeness
-    if c is None:
+    if c is None or not c.labels:
+        return [], []
+    declared = cm.spec.output.loads
+    deficit = 1.0 - c.ratio
+    order = np.argsort(-deficit, kind="stable")
+    low = [(c.labels[j], float(deficit[j])) for j in order if deficit[j] > COMPLIANCE_WARNING]
+    if declared is None:
+        return low, []
+    return ([d for d in low if d[0] in declared], [d for d in low if d[0] not in declared])
+
+
+def completeness_warning(cm: Any) -> str | None:
+    """One line when the reduced static compliance at a load the model is meant to
+    carry (``output.loads``; default: every completeness load) falls more than
+    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, else None.
+    """
+    from fxcb.pipeline.completeness import COMPLIANCE_WARNING
+
+    warn, _ = _deficits(cm)
+    if not warn:
         return None
-    label, deficit = c.worst()
-    if deficit <= COMPLIANCE_WARNING:
-        return None
+    c = cm.completeness
+    label, deficit = warn[0]
     hint = "" if c.residual_vectors else "; reduction.residual_vectors = true restores it"
-    low = int(np.count_nonzero(c.ratio < 1.0 - COMPLIANCE_WARNING))
     return (f"fxcb: warning: static completeness: the {cm.reduced.size} coordinates keep "
-            f"{1.0 - deficit:.1%} of the full static compliance at {label} ({low} of "
+            f"{1.0 - deficit:.1%} of the full static compliance at {label} ({len(warn)} of "
             f"{len(c.labels)} unit loads below {1.0 - COMPLIANCE_WARNING:.0%}){hint}")
+
+
+def completeness_line(cm: Any) -> str | None:
+    """The report's line on the loads outside ``output.loads`` whose compliance the
+    basis does not keep (no load of the model acts there: not a warning), else None.
+    """
+    from fxcb.pipeline.completeness import COMPLIANCE_WARNING
+
+    _, other = _deficits(cm)
+    if not other:
+        return None
+    c = cm.completeness
+    label, deficit = other[0]
+    hint = "" if c.residual_vectors else "; reduction.residual_vectors = true restores them"
+    return (f"static completeness: {len(other)} unit loads outside output.loads keep less "
+            f"than {1.0 - COMPLIANCE_WARNING:.0%} of the full compliance, lowest "
+            f"{1.0 - deficit:.1%} at {label} (no load of the model acts there){hint}")
 
 
 def _run(args: argparse.Namespace, spec: Any) -> int:
@@ -292,6 +328,9 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
     lines += ["", "verification: " + "; ".join(
         f"{c['stage']}: residual {c['max_residual']:.1e}, ‖ΦᵀMΦ−I‖ {c['max_orthonormality_error']:.1e}"
         for c in ver)]
+    extra = completeness_line(cm)
+    if extra:
+        lines.append(extra)
     lines.append("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result["timings_s"].items()))
     lines.append(f"wrote {result['output']}" + (f" and {result['xdmf']}" if result["xdmf"] else ""))
     return "\n".join(lines)

@@ -177,9 +177,12 @@ from fxcb.vocabulary import (
     GEOMETRY_KINDS,
     MATRICES_KIND,
     MEAN_AXIS,
+    NODE_DOFS,
     SOLVERS,
     UNIT_SYSTEMS,
     Method,
+    point_index,
+    point_name,
 )
 from geometry.select import Query, parse_query
 
@@ -252,7 +255,7 @@ class _Parser(GeometryReader):
                                  "(only normal-modes with reference.conditions = "
                                  "\"mean-axis\" needs none)")
         reference = self.reference(ref_table, interfaces, geometry)
-        output = self.output(data.get("output", {}), name)
+        output = self.output(data.get("output", {}), name, interfaces)
         self.points_inside(geometry, output.points)
         damping = self.damping(data.get("damping", {}))
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
@@ -507,7 +510,8 @@ class _Parser(GeometryReader):
         return ReductionSpec(method=method, fixed_interface_modes=n_fixed, modes=modes,
                              solver=solver, residual_vectors=residual, eigensolver=eigensolver)
 
-    def output(self, value: Any, name: str) -> OutputSpec:
+    def output(self, value: Any, name: str,
+               interfaces: tuple[InterfaceSpec, ...] = ()) -> OutputSpec:
         tbl = self.table(value, "output")
         self.check_keys(tbl, TABLE_KEYS["output"], "output")
         file = self.string(tbl.get("file", f"results/{name}.h5"), "output.file",
@@ -530,8 +534,42 @@ class _Parser(GeometryReader):
                                                          "to assemble the geometric "
                                                          "stiffness of a prestress on"))
         points = tuple(self.point(p, f"output.points[{j}]") for j, p in enumerate(raw))
+        loads = self.load_labels(tbl["loads"], interfaces, len(points)) if "loads" in tbl \
+            else None
         return OutputSpec(file=file, points=points, xdmf=xdmf, stress=stress,
-                          prestress=prestress)
+                          prestress=prestress, loads=loads)
+
+    def load_labels(self, raw: Any, interfaces: tuple[InterfaceSpec, ...],
+                    n_points: int) -> tuple[str, ...]:
+        """``output.loads``: '<interface>.<dof>' (dof of :data:`NODE_DOFS`) or
+        'point<j>.<u>' (u in ux, uy, uz; j < the number of output points).
+        """
+        if not is_array(raw):
+            raise self.error("output.loads", f"expected an array of load names like "
+                                             f"\"A.uy\" or \"point0.uy\", got {show(raw)}")
+        names = {i.name for i in interfaces}
+        out = []
+        for j, lab in enumerate(raw):
+            key = f"output.loads[{j}]"
+            if not isinstance(lab, str) or lab.count(".") != 1:
+                raise self.error(key, f"expected \"<interface>.<dof>\" or "
+                                      f"\"point<j>.<u>\", got {show(lab)}")
+            where, dof = lab.split(".")
+            j_pt = point_index(where)
+            if where in names:
+                ok = dof in NODE_DOFS[3]
+            elif j_pt is not None and j_pt < n_points:
+                ok = dof in NODE_DOFS[3][:3]
+            else:
+                have = sorted(names) + ([f"{point_name(0)}…{point_name(n_points - 1)}"]
+                                        if n_points else [])
+                raise self.error(key, f"{where!r} is neither an interface nor an output "
+                                      f"point (have {', '.join(have) or 'none'})")
+            if not ok:
+                raise self.error(key, f"{dof!r} is not a DOF of {where} (valid: "
+                                      f"{', '.join(NODE_DOFS[3] if where in names else NODE_DOFS[3][:3])})")
+            out.append(lab)
+        return tuple(out)
 
     def output_grids(self, raw: Sequence[Any]) -> tuple[int, ...]:
         """A matrix model's output points: grid ids (positive integers, each once)."""

@@ -184,6 +184,7 @@ def to_dict(spec: ComponentSpec) -> dict:
             "xdmf": spec.output.xdmf,
             "stress": spec.output.stress,
             "prestress": spec.output.prestress,
+            **({"loads": list(spec.output.loads)} if spec.output.loads is not None else {}),
         },
     })
     return out

@@ -32,7 +32,7 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "reference": ("conditions",),
     "reduction": ("method", "fixed_interface_modes", "modes", "solver", "residual_vectors",
                   "eigensolver"),
-    "output": ("file", "points", "xdmf", "stress", "prestress"),
+    "output": ("file", "points", "xdmf", "stress", "prestress", "loads"),
     "damping": ("modal_ratio", "modal_ratios", "rayleigh"),
 }
 INTERFACE_KEYS = ("group", "at", "cylinder", "nearest", "grids", "coupling", "node")
@@ -188,6 +188,11 @@ class OutputSpec:
     stress: bool = False
     prestress: bool = False
     grids: tuple[int, ...] = ()       # a matrix model's output points, by grid id
+    #: the unit loads the model is meant to carry, '<interface>.<dof>' or
+    #: 'point<j>.<u>' (completeness labels); None: every free interface DOF and every
+    #: output-point direction.  A completeness deficit at one of them is a warning, at
+    #: any other load a line of the report.
+    loads: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
