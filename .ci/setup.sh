@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Idempotent set-up on Debian 12: install the missing system packages, create .venv
+# Idempotent set-up on Debian 12: install the missing system packages (calculix-ccx: the
+# independent FE code of tests/test_calculix.py and benchmarks/calculix_peer.py), create .venv
 # from Debian's python3 with the system site-packages, install fxcb into it (editable).
 # A second run installs nothing and takes about a second.
 set -euo pipefail
@@ -9,6 +10,7 @@ PACKAGES=(
   python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh
   python3-meshio python3-scipy python3-h5py python3-matplotlib openmpi-bin
   libopenblas0-pthread python3-venv python3-pytest python3-hypothesis
+  calculix-ccx
 )
 
 missing=()
