@@ -157,6 +157,8 @@ class CcxResult:
             order; NaN at nodes without a value), or None if not asked for.
         seconds: wall time of the ccx process [s].
         peak_rss_mb: the ccx process's peak resident set [MB].
+        cpu_seconds: its user + system CPU time [s] (less sensitive than the wall
+            time to other jobs on the machine).
     """
 
     eigenvalues: np.ndarray
@@ -166,6 +168,7 @@ class CcxResult:
     node_stress: np.ndarray | None
     seconds: float
     peak_rss_mb: float
+    cpu_seconds: float = 0.0
 
 
 def executable() -> str | None:
@@ -324,7 +327,7 @@ def run(mesh: TetMesh, material: Elastic, step: Frequency | Static, *, timeout: 
         where = Path(workdir) if workdir is not None else Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
         (where / "job.inp").write_text(text)
-        seconds, rss = _run_ccx(exe, where, timeout, threads)
+        seconds, rss, cpu = _run_ccx(exe, where, timeout, threads)
         dat = (where / "job.dat").read_text(errors="replace")
         frd = (where / "job.frd").read_text(errors="replace") \
             if isinstance(step, Static) and step.nodal_stress else None
@@ -333,15 +336,17 @@ def run(mesh: TetMesh, material: Elastic, step: Frequency | Static, *, timeout: 
         if lam.size < step.modes:
             raise CalculixError(f"ccx returned {lam.size} eigenvalues of the {step.modes} asked for")
         empty = np.zeros((0, 3))
-        return CcxResult(lam, hz, empty, np.zeros((0, 4, 6)), None, seconds, rss)
+        return CcxResult(lam, hz, empty, np.zeros((0, 4, 6)), None, seconds, rss, cpu)
     disp = _displacements(dat, np.asarray(step.print_nodes, np.int64))
     est = _element_stress(dat, np.asarray(step.print_elements, np.int64))
     nst = parse_frd_stress(frd, mesh.nodes.shape[0]) if frd is not None else None
-    return CcxResult(np.zeros(0), np.zeros(0), disp, est, nst, seconds, rss)
+    return CcxResult(np.zeros(0), np.zeros(0), disp, est, nst, seconds, rss, cpu)
 
 
-def _run_ccx(exe: str, where: Path, timeout: float, threads: int) -> tuple[float, float]:
-    """Run ``ccx -i job`` in ``where``; (wall seconds, peak RSS of that process [MB])."""
+def _run_ccx(exe: str, where: Path, timeout: float, threads: int) -> tuple[float, float, float]:
+    """Run ``ccx -i job`` in ``where``; (wall seconds, peak RSS of that process [MB],
+    its CPU seconds).
+    """
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), OPENBLAS_NUM_THREADS=str(threads),
                CCX_NPROC_EQUATION_SOLVER=str(threads))
     log = where / "job.log"
@@ -368,7 +373,7 @@ def _run_ccx(exe: str, where: Path, timeout: float, threads: int) -> tuple[float
         raise CalculixError(f"ccx timed out after {timeout:g} s")
     if proc.returncode != 0 or "*ERROR" in tail or not (where / "job.dat").exists():
         raise CalculixError(f"ccx failed (exit {proc.returncode}):\n{tail}")
-    return seconds, usage.ru_maxrss / 1024.0
+    return seconds, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime
 
 
 _FLOAT = r"[-+]?\d*\.?\d+(?:[eE][-+]?\d+)?"
