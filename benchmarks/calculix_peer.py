@@ -4,12 +4,14 @@
                                 [--cases clamped free] [--save DIR] [--timeout S]
 
 The problem: the 3D connecting rod (``examples/conrod3d.toml``, P2 on curved gmsh
-order-2 tetrahedra), its element size chosen to approach ``--dofs`` full DOFs, K modes:
+order-2 tetrahedra), its element size chosen to approach ``--dofs`` full DOFs (or any
+3D spec with ``--size`` and ``--clamp``), K modes:
 
 * ``clamped``: the big-end bore surface fixed (a rigid interface node with its six DOFs
   as reference conditions = every node of the surface fixed; ccx: ``*BOUNDARY`` on the
-  surface's nodes), the small end an averaging interface (RBE3-like, no stiffness);
-* ``free``: both interfaces averaging, mean axes (ccx: no boundary, K + 6 modes, the
+  surface's nodes), every other interface averaging (RBE3-like, no stiffness: the FE
+  model is the bare mesh in both codes);
+* ``free``: all interfaces averaging, mean axes (ccx: no boundary, K + 6 modes, the
   first six rigid).
 
 Per case, one thread each (OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = 1), one after the
@@ -78,22 +80,29 @@ def _toml(data: dict[str, Any], prefix: str = "") -> str:
     return "\n".join(lines)
 
 
-def case_spec(base: dict[str, Any], case: str, h: float, modes: int, out: Path) -> dict[str, Any]:
-    """The spec of ``case`` (clamped | free) at element size ``h`` (a copy of ``base``)."""
+def case_spec(base: dict[str, Any], case: str, h: float | None, modes: int, out: Path,
+              clamp: str, base_dir: Path) -> dict[str, Any]:
+    """The spec of ``case`` (clamped | free) at element size ``h`` (None: the spec's) with
+    interface ``clamp`` clamped (a copy of ``base``, read from ``base_dir``; every other
+    interface averaging)."""
     data = json.loads(json.dumps(base))
-    data["mesh"].update(size=h, order=2)
-    data["interfaces"]["small"]["coupling"] = "averaging"
+    data.setdefault("mesh", {})["order"] = 2
+    if h is not None:
+        data["mesh"]["size"] = h
+    for iface in data["interfaces"].values():
+        iface["coupling"] = "averaging"
     if case == "clamped":
-        data["interfaces"]["big"]["coupling"] = "rigid"
-        data["reference"] = {"conditions": [f"big.{d}" for d in ("ux", "uy", "uz", "rx", "ry",
-                                                                 "rz")]}
+        data["interfaces"][clamp]["coupling"] = "rigid"
+        data["reference"] = {"conditions": [f"{clamp}.{d}" for d in ("ux", "uy", "uz", "rx",
+                                                                     "ry", "rz")]}
     else:
-        data["interfaces"]["big"]["coupling"] = "averaging"
         data["reference"] = {"conditions": "mean-axis"}
     # fxcb reduce: improved-cb-2 needs nodal conditions; a free body reduces by cb-orthogonal
     data["reduction"].update(method="improved-cb-2" if case == "clamped" else "cb-orthogonal",
                              modes=modes, fixed_interface_modes=20)
     data["output"] = {"file": str(out), "xdmf": False}
+    if "geometry" in data and "path" in data["geometry"]:     # a part file: keep it found
+        data["geometry"]["path"] = str((base_dir / data["geometry"]["path"]).resolve())
     data["name"] = f"calculix_peer_{case}"
     return data
 
@@ -134,19 +143,19 @@ def _run_wait4(cmd: list[str], cwd: Path, timeout: float) -> dict[str, Any]:
             "cpu_s": usage.ru_utime + usage.ru_stime, "stdout": stdout}
 
 
-def _ccx(model_file: Path, case: str, modes: int, spec: dict[str, Any],
+def _ccx(model_file: Path, case: str, modes: int, spec_path: Path, clamp: str,
          timeout: float) -> dict[str, Any]:
-    """ccx ``*FREQUENCY`` on the mesh stored in ``model_file``."""
+    """ccx ``*FREQUENCY`` on the mesh stored in ``model_file``, the material of the spec."""
     from fxcb import modelio
+    from fxcb import spec as specmod
     from fxcb.modelio import calculix as cx
 
     body = modelio.load(model_file)
     t0 = time.perf_counter()
     mesh = cx.mesh_from_body(body)
-    step = cx.Frequency(modes, ("big",)) if case == "clamped" else cx.Frequency(modes + 6)
-    mat = spec["material"]
-    material = cx.Elastic(float(mat["youngs_modulus"]), float(mat["poissons_ratio"]),
-                          float(mat["density"]))
+    step = cx.Frequency(modes, (clamp,)) if case == "clamped" else cx.Frequency(modes + 6)
+    mat = specmod.load(spec_path).meshed[1]          # in the spec's unit system
+    material = cx.Elastic(mat.youngs_modulus, mat.poissons_ratio, mat.density)
     deck_s = time.perf_counter() - t0
     res = cx.run(mesh, material, step, timeout=timeout, threads=1)
     hz = res.frequencies_hz if case == "clamped" else res.frequencies_hz[6:]
@@ -156,22 +165,22 @@ def _ccx(model_file: Path, case: str, modes: int, spec: dict[str, Any],
             "rigid_eigenvalues": res.eigenvalues[:6].tolist() if case == "free" else []}
 
 
-def run_case(base: dict[str, Any], case: str, h: float, modes: int, tmp: Path,
-             timeout: float, say: Any) -> dict[str, Any]:
+def run_case(base: dict[str, Any], base_dir: Path, case: str, h: float | None, modes: int,
+             clamp: str, tmp: Path, timeout: float, say: Any) -> dict[str, Any]:
     """One case: fxcb modes, fxcb reduce, ccx, one after the other."""
     load_before = os.getloadavg()
-    spec = case_spec(base, case, h, modes, tmp / f"{case}.h5")
+    spec = case_spec(base, case, h, modes, tmp / f"{case}.h5", clamp, base_dir)
     spec_path = tmp / f"{case}.toml"
     spec_path.write_text(_toml(spec) + "\n")
     modes_file = tmp / f"{case}_normal.h5"
-    row: dict[str, Any] = {"case": case, "h": h, "modes": modes}
+    row: dict[str, Any] = {"case": case, "h": h, "modes": modes, "clamped_interface": clamp}
     row["fxcb_modes"] = _fxcb("modes", spec_path, modes_file, timeout)
     say(f"  fxcb modes  {row['fxcb_modes']['seconds']:8.1f} s  (cpu "
         f"{row['fxcb_modes']['cpu_s']:.1f} s)  {row['fxcb_modes']['peak_rss_mb']:7.0f} MB")
     row["fxcb_reduce"] = _fxcb("reduce", spec_path, tmp / f"{case}_reduced.h5", timeout)
     say(f"  fxcb reduce {row['fxcb_reduce']['seconds']:8.1f} s  (cpu "
         f"{row['fxcb_reduce']['cpu_s']:.1f} s)  {row['fxcb_reduce']['peak_rss_mb']:7.0f} MB")
-    row["ccx"] = _ccx(modes_file, case, modes, spec, timeout)
+    row["ccx"] = _ccx(modes_file, case, modes, spec_path, clamp, timeout)
     say(f"  ccx         {row['ccx']['seconds']:8.1f} s  (cpu {row['ccx']['cpu_s']:.1f} s)  "
         f"{row['ccx']['peak_rss_mb']:7.0f} MB  "
         f"(deck {row['ccx']['deck_s']:.1f} s)")
@@ -228,7 +237,10 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--spec", type=Path, default=DEFAULT_SPEC)
-    ap.add_argument("--dofs", type=int, default=165_000, help="target full DOF count")
+    ap.add_argument("--dofs", type=int, default=165_000,
+                    help="target full DOF count (the conrod's element size for it)")
+    ap.add_argument("--size", type=float, help="element size instead (another part)")
+    ap.add_argument("--clamp", help="the interface clamped (default: big, else the first)")
     ap.add_argument("--modes", type=int, default=12)
     ap.add_argument("--cases", nargs="+", default=["clamped", "free"],
                     choices=["clamped", "free"])
@@ -242,14 +254,16 @@ def main(argv: list[str] | None = None) -> int:
         print("calculix_peer: ccx is not installed (Debian calculix-ccx)", file=sys.stderr)
         return 2
     base = tomllib.loads(args.spec.read_text())
-    h = H0 * (N0 / args.dofs) ** (1.0 / P)
-    print(f"# target {args.dofs} DOFs: h = {h * 1e3:.3f} mm, {args.modes} modes")
+    h = args.size if args.size is not None else H0 * (N0 / args.dofs) ** (1.0 / P)
+    names = list(base.get("interfaces", {}))
+    clamp = args.clamp or ("big" if "big" in names else names[0])
+    print(f"# {args.spec.name}: h = {h:.6g}, {args.modes} modes, {clamp} clamped")
     rows = []
     with tempfile.TemporaryDirectory(prefix="fxcb_ccx_peer_") as tmp:
         for case in args.cases:
             print(f"# {case}", flush=True)
-            rows.append(run_case(base, case, h, args.modes, Path(tmp), args.timeout,
-                                 lambda *a: print(*a, flush=True)))
+            rows.append(run_case(base, args.spec.resolve().parent, case, h, args.modes, clamp,
+                                 Path(tmp), args.timeout, lambda *a: print(*a, flush=True)))
     ver = subprocess.run([str(cx.executable()), "-v"], capture_output=True, text=True).stdout
     meta = {"ccx": " ".join(ver.split()[-1:]) or "?", "argv": " ".join(argv or sys.argv[1:]),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
