@@ -149,7 +149,7 @@ def test_absent_ccx_is_one_clear_error(monkeypatch):
 def _assemble(name: str):
     from mpi4py import MPI
 
-    from fxcb.component import assemble_component
+    from fxcb.pipeline.component import assemble_component
 
     logging.disable(logging.INFO)
     spec, clamp = _spec(name, free=False)
@@ -166,7 +166,7 @@ def _nodes_of(asm, group: str) -> np.ndarray:
 def _interface_nodes(spec, asm, interface: str) -> np.ndarray:
     """The mesh nodes of an interface surface as fxcb's coupling finds them (a group,
     a cut section or a shape query alike)."""
-    from fxcb.component import couple_component
+    from fxcb.pipeline.component import couple_component
 
     cpl = couple_component(asm, spec)
     return next(s.nodes for s in cpl.coupling.interfaces if s.name == interface)
@@ -225,7 +225,7 @@ def test_deck_matches_ccx_to_its_printed_digits(name, tmp_path):
 
 # -- fxcb's normal modes against ccx ------------------------------------------------------
 def _fxcb_and_ccx(name: str, free: bool, tmp_path: Path):
-    from fxcb.component import build_component, to_body
+    from fxcb.pipeline.component import build_component, to_body
 
     logging.disable(logging.INFO)
     spec, clamp = _spec(name, free)
