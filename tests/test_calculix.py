@@ -342,3 +342,60 @@ def test_static_displacement_and_stress_agree_with_calculix(tmp_path):
     assert du <= 1e-6
     assert ds <= 1e-6
     assert dn <= 1e-2
+
+
+@needs_ccx
+@pytest.mark.slow
+def test_rigid_interface_load_agrees_with_calculix_rigid_body(tmp_path):
+    """bar.msh, root clamped, the tip face tied rigidly to its interface node (fxcb
+    ``coupling = "rigid"``: u = T q̂ with the surface following the node's rigid motion)
+    and loaded there by F = (0, 200, −1000) N and M = (5, 0, 0) N·m; fxcb's coupled full
+    FE solution K̂ q̂ = f̂ (K̂ = Tᵀ K T, the root node's six DOFs fixed) against ccx with
+    ``*RIGID BODY`` on the tip nodes (reference node at fxcb's interface node).
+
+    The six tip motions agree to ≤ 1e-6 of the largest translation and of the largest
+    rotation (measured 5.5e-8, 6.1e-8): the same mesh and exact stiffness on straight
+    cells, ccx prints 7 digits, and a linear ``*STATIC`` step uses the rigid body
+    linearised, as fxcb's T is (tip rotations here reach 0.03 rad, and yet they agree).
+    """
+    import scipy.sparse.linalg as spla
+
+    from fxcb.assemble.matrices import petsc_to_scipy
+    from fxcb.pipeline.component import assemble_component, couple_component
+    from fxcb.spec import parse, with_overrides
+
+    logging.disable(logging.INFO)
+    path = EXAMPLES / "bar_msh.toml"
+    spec = parse(with_overrides(tomllib.loads(path.read_text()),
+                                {"interfaces.tip.coupling": "rigid",
+                                 "interfaces.root.coupling": "rigid"}), source=str(path))
+    from mpi4py import MPI
+
+    asm = assemble_component(spec, MPI.COMM_WORLD)
+    cpl = couple_component(asm, spec)
+    coupling = cpl.coupling
+    k_hat = petsc_to_scipy(cpl.k_hat)
+    labels = [f"tip.{d}" for d in ("ux", "uy", "uz", "rx", "ry", "rz")]
+    tip_idx = np.array([coupling.label_index(lab) for lab in labels])
+    root_idx = np.array([coupling.label_index(lab.replace("tip", "root")) for lab in labels])
+    load = np.array([0.0, 200.0, -1000.0, 5.0, 0.0, 0.0])
+    f = np.zeros(k_hat.shape[0])
+    f[tip_idx] = load
+    free = np.setdiff1d(np.arange(k_hat.shape[0]), root_idx)
+    q = np.zeros(k_hat.shape[0])
+    q[free] = spla.spsolve(k_hat[free][:, free].tocsc(), f[free])
+    q_tip = q[tip_idx]
+
+    surf = {s.name: s for s in coupling.interfaces}
+    position = tuple(float(c) for c in surf["tip"].position)
+    mesh = cx.mesh_from_space(asm.operators.space, {"root": surf["root"].nodes,
+                                                    "tip": surf["tip"].nodes})
+    step = cx.Static(("root",), np.zeros(0, np.int64), np.zeros((0, 3)),
+                     print_nodes=np.zeros(0, np.int64),
+                     rigid=(cx.Rigid("tip", position, (0.0, 200.0, -1000.0), (5.0, 0.0, 0.0)),))
+    res = cx.run(mesh, _elastic(spec), step, timeout=300, workdir=tmp_path)
+    got = res.rigid_motion[0]
+    du = np.abs(got[:3] - q_tip[:3]).max() / np.abs(q_tip[:3]).max()
+    dr = np.abs(got[3:] - q_tip[3:]).max() / np.abs(q_tip[3:]).max()
+    print(f"rigid tip: fxcb {q_tip}, ccx {got}; translations {du:.1e}, rotations {dr:.1e}")
+    assert du <= 1e-6 and dr <= 1e-6

@@ -22,7 +22,8 @@ Steps:
   same kind of clamp; displacements at chosen nodes (``*NODE PRINT``), stresses at
   the 4 integration points of chosen elements (``*EL PRINT``), and the nodal stresses
   ccx extrapolates from the integration points and averages over the elements at a
-  node (``*EL FILE`` into the ``.frd``).
+  node (``*EL FILE`` into the ``.frd``); a surface may be tied rigidly to a loaded
+  reference point (:class:`Rigid`, ``*RIGID BODY``: fxcb's ``coupling = "rigid"``).
 
 ccx prints 7 significant digits in the ``.dat`` (E14.7-style fields) and 6 in the
 ``.frd`` (E12.5): a comparison cannot be sharper than 1e-7 and 1e-6 relative.
@@ -123,6 +124,25 @@ class Frequency:
 
 
 @dataclass(frozen=True)
+class Rigid:
+    """A node set tied rigidly to a reference point (``*RIGID BODY``): ccx adds a
+    translation node at ``position`` and a rotation node (its u_1..u_3 are the
+    rotations θ_x, θ_y, θ_z), loaded by ``force`` and ``moment``.
+
+    Attributes:
+        nset: the node set tied (a surface's nodes).
+        position: (3,) the reference point [length] (fxcb: the interface node).
+        force: (3,) force on the reference point [force].
+        moment: (3,) moment about it [force·length].
+    """
+
+    nset: str
+    position: tuple[float, float, float]
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Static:
     """A ``*STATIC`` step, K u = f.
 
@@ -133,6 +153,8 @@ class Static:
         print_nodes: (P,) nodes whose displacement is printed to the ``.dat``.
         print_elements: (Q,) 0-based elements whose integration-point stresses are printed.
         nodal_stress: also write the extrapolated nodal stresses to the ``.frd``.
+        rigid: node sets tied rigidly to a loaded reference point each; their motions
+            (u, θ) are returned.
     """
 
     fixed: tuple[str, ...]
@@ -141,6 +163,7 @@ class Static:
     print_nodes: np.ndarray
     print_elements: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     nodal_stress: bool = False
+    rigid: tuple[Rigid, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -155,6 +178,8 @@ class CcxResult:
             ``Static.print_elements``, Voigt xx, yy, zz, yz, xz, xy [stress].
         node_stress: (N, 6) ccx's extrapolated, element-averaged nodal σ (Voigt
             order; NaN at nodes without a value), or None if not asked for.
+        rigid_motion: (R, 6) u_x, u_y, u_z [length], θ_x, θ_y, θ_z [rad] of each
+            ``Static.rigid`` reference point.
         seconds: wall time of the ccx process [s].
         peak_rss_mb: the ccx process's peak resident set [MB].
         cpu_seconds: its user + system CPU time [s] (less sensitive than the wall
@@ -169,6 +194,7 @@ class CcxResult:
     seconds: float
     peak_rss_mb: float
     cpu_seconds: float = 0.0
+    rigid_motion: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
 
 def executable() -> str | None:
@@ -262,12 +288,24 @@ def deck(mesh: TetMesh, material: Elastic, step: Frequency | Static) -> str:
     out = ["** fxcb mesh as C3D10: nodes are fxcb's DOF points", "*NODE, NSET=NALL"]
     ids = np.arange(1, mesh.nodes.shape[0] + 1)
     out += [f"{i},{x:.12e},{y:.12e},{z:.12e}" for i, (x, y, z) in zip(ids, mesh.nodes, strict=True)]
+    rigid = step.rigid if isinstance(step, Static) else ()
+    n = mesh.nodes.shape[0]
+    for r in rigid:
+        if r.nset not in mesh.node_sets:
+            raise ValueError(f"no node set {r.nset!r} to tie (sets: {sorted(mesh.node_sets)})")
+    if rigid:                       # reference node n + 2k + 1, rotation node n + 2k + 2
+        out.append("*NODE")
+        for k, r in enumerate(rigid):
+            x, y, z = (float(c) for c in r.position)
+            out += [f"{n + 2 * k + 1},{x:.12e},{y:.12e},{z:.12e}",
+                    f"{n + 2 * k + 2},{x:.12e},{y:.12e},{z:.12e}"]
     out.append("*ELEMENT, TYPE=C3D10, ELSET=EALL")
     cells = positive_cells(mesh.nodes, np.asarray(mesh.cells, np.int64)) + 1
     out += [f"{e}," + ",".join(map(str, c)) for e, c in enumerate(cells.tolist(), start=1)]
     sets = dict(mesh.node_sets)
     if isinstance(step, Static):
-        sets["FXCB_PRINT"] = np.asarray(step.print_nodes)
+        sets["FXCB_PRINT"] = np.concatenate([np.asarray(step.print_nodes, np.int64),
+                                             n + np.arange(2 * len(rigid), dtype=np.int64)])
     for name, idx in sets.items():
         if np.asarray(idx).size:
             out += [f"*NSET, NSET={name}", *_id_lines(np.asarray(idx))]
@@ -276,7 +314,10 @@ def deck(mesh: TetMesh, material: Elastic, step: Frequency | Static) -> str:
     out += ["*MATERIAL, NAME=FXCB", "*ELASTIC",
             f"{material.youngs_modulus:.12e},{material.poissons_ratio:.12e}",
             "*DENSITY", f"{material.density:.12e}",
-            "*SOLID SECTION, ELSET=EALL, MATERIAL=FXCB", "*STEP"]
+            "*SOLID SECTION, ELSET=EALL, MATERIAL=FXCB"]
+    out += [f"*RIGID BODY, NSET={r.nset}, REF NODE={n + 2 * k + 1}, ROT NODE={n + 2 * k + 2}"
+            for k, r in enumerate(rigid)]
+    out.append("*STEP")
     if isinstance(step, Frequency):
         out += ["*FREQUENCY, SOLVER=SPOOLES", f"{int(step.modes)}"]
     else:
@@ -289,11 +330,14 @@ def deck(mesh: TetMesh, material: Elastic, step: Frequency | Static) -> str:
         nodes = np.asarray(step.load_nodes, np.int64)
         if f.shape != (nodes.size, 3):
             raise ValueError(f"loads must be (L, 3) for L = {nodes.size} nodes, got {f.shape}")
-        cl = [f"{n + 1}, {d + 1}, {f[i, d]:.12e}" for i, n in enumerate(nodes)
+        cl = [f"{j + 1}, {d + 1}, {f[i, d]:.12e}" for i, j in enumerate(nodes)
               for d in range(3) if f[i, d] != 0.0]
+        for k, r in enumerate(rigid):
+            cl += [f"{n + 2 * k + 1 + w}, {d + 1}, {float(v[d]):.12e}"
+                   for w, v in ((0, r.force), (1, r.moment)) for d in range(3) if v[d] != 0.0]
         if cl:
             out += ["*CLOAD", *cl]
-        if np.asarray(step.print_nodes).size:
+        if sets["FXCB_PRINT"].size:
             out += ["*NODE PRINT, NSET=FXCB_PRINT", "U"]
         if step.print_elements.size:
             out += ["*EL PRINT, ELSET=FXCB_EPRINT", "S"]
@@ -338,9 +382,12 @@ def run(mesh: TetMesh, material: Elastic, step: Frequency | Static, *, timeout: 
         empty = np.zeros((0, 3))
         return CcxResult(lam, hz, empty, np.zeros((0, 4, 6)), None, seconds, rss, cpu)
     disp = _displacements(dat, np.asarray(step.print_nodes, np.int64))
+    n = mesh.nodes.shape[0]
+    ref = _displacements(dat, n + np.arange(2 * len(step.rigid), dtype=np.int64))
+    motion = ref.reshape(-1, 6)                       # (u of ref node, θ of rot node)
     est = _element_stress(dat, np.asarray(step.print_elements, np.int64))
     nst = parse_frd_stress(frd, mesh.nodes.shape[0]) if frd is not None else None
-    return CcxResult(np.zeros(0), np.zeros(0), disp, est, nst, seconds, rss, cpu)
+    return CcxResult(np.zeros(0), np.zeros(0), disp, est, nst, seconds, rss, cpu, motion)
 
 
 def _run_ccx(exe: str, where: Path, timeout: float, threads: int) -> tuple[float, float, float]:
