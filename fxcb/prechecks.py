@@ -64,8 +64,10 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
     values = spec.geometry.file_parameters
     if not queries and not values and not groups and not spec.output.points:
         return FileFaces()
+    trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
     return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
-                       queries, groups, spec.output.points, UNITS[spec.units.system]["length"])
+                       queries, groups, spec.output.points, UNITS[spec.units.system]["length"],
+                       trust)
 
 
 def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
@@ -100,15 +102,18 @@ def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
 @functools.lru_cache(maxsize=8)
 def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
-                points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m") -> FileFaces:
+                points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m",
+                trust: bool = False) -> FileFaces:
     from geometry.inspect import inspect_file
     from geometry.parameters import resolve
     from geometry.select import select_faces
 
-    resolved = resolve(path, dict(values)) if values else {}
     if not queries and not groups and not points:
+        resolved = resolve(path, dict(values), trust=trust) if values else {}
         return FileFaces(parameters=tuple(sorted(resolved.items())))
-    report = inspect_file(path, dict(values) if values else None, length_unit)
+    # the report's parameters are the values used: the validated ones of the spec's keys
+    report = inspect_file(path, dict(values) if values else None, length_unit, trust)
+    resolved = _resolved(report, values)
     _check_groups_and_points(report, groups, points)
     if not queries:
         return FileFaces(parameters=tuple(sorted(resolved.items())))
@@ -159,6 +164,19 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
         surfaces.append((iname, tuple(names)))
     return FileFaces(parameters=tuple(sorted(resolved.items())), surfaces=tuple(surfaces),
                      new_groups=tuple(new_groups))
+
+
+def _resolved(report: Any, values: tuple[tuple[str, float], ...]) -> dict[str, float]:
+    """ONELAB name → value of the spec's parameter keys, from a report read with them
+    (the child resolved and checked each key against the file's parameters).
+    """
+    out: dict[str, float] = {}
+    for key, _value in values:
+        match = [q for q in report.parameters if q.name == key] or \
+            [q for q in report.parameters if q.key == key]
+        if len(match) == 1:
+            out[match[0].name] = float(match[0].default)
+    return out
 
 
 def add_groups(result: Any, new_groups: tuple[tuple[str, tuple[int, int]], ...]) -> Any:

@@ -31,7 +31,8 @@ files a trusted ``.geo`` includes or merges (whose names must then be literal st
 """
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import gmsh
@@ -159,20 +160,10 @@ def build_file(
     is_step = suffix in (".step", ".stp")
     # spec length units per unit of the gmsh model (a STEP is read in metres)
     scale = CAD_SCALE[unit] if is_step else 1.0
-    start_model(path.stem or "file", mesh_size / scale)
-    _merge(path, is_step)
-
-    gdim = gmsh.model.getDimension()
-    if gdim not in (2, 3):
-        raise ValueError(f"{path}: expected a 2D or 3D model, got dimension {gdim}")
-    box = tuple(scale * v for v in gmsh.model.getBoundingBox(-1, -1))
-    tol = geometric_tolerance((box[0], box[3]), max(box[4] - box[1], box[5] - box[2]))
-    if gdim == 2 and max(abs(box[2]), abs(box[5])) > tol:
-        raise ValueError(f"{path}: a 2D model must lie in the plane z = 0 (z from {box[2]:g} to {box[5]:g})")
-
-    if is_step and not gmsh.model.getPhysicalGroups():
-        _name_step_entities(gdim)
     if suffix == ".msh":
+        start_model(path.stem or "file", 0.0)
+        _merge(path, False)
+        gdim = _model_dimension(path)
         _check_nodes(path)
         if mesh_order(gdim) == 0:
             raise ValueError(f"{path}: the file has no elements of dimension {gdim}")
@@ -184,25 +175,16 @@ def build_file(
     else:
         if not mesh_size > 0.0:
             raise ValueError("mesh.size: required for a .geo or STEP file")
-        _check_budget(path, box, gdim, mesh_size, order)
-        set_mesh_options(mesh_size / scale)
-        # mesh.size caps every size; a .geo's own sizes refine down to mesh.size / 4
-        # (see the module docstring); a STEP file has none: mesh.size alone
-        if is_step:
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-        else:
-            gmsh.option.setNumber("Mesh.MeshSizeMin", mesh_size / scale / GEO_REFINEMENT)
-        gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
-        gmsh.option.setNumber("Mesh.ElementOrder", 1)
-        gmsh.model.mesh.clear()
-        try:
-            straightened = generate(gdim, order)
-        finally:
-            gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 1)
-        if scale != 1.0:
-            _scale_nodes(scale)
+        from .confine import run
+
+        values = _onelab_numbers()
+        result, data = run("mesh", path, trust, values=values, mesh_size=mesh_size,
+                           order=order, scale=scale)
+        straightened = _handed_back(path, result, data)
+        gdim = _model_dimension(path)
         _check_nodes(path)
+        if mesh_order(gdim) != order:
+            raise ValueError(f"{path}: the mesh handed back by gmsh is not of order {order}")
 
     groups, subdomains = _collect_groups(path, gdim)
     x = gmsh.model.mesh.getNodes()[1].reshape(-1, 3)[:, 0]
@@ -221,6 +203,132 @@ def build_file(
         subdomains=subdomains,
         straightened=straightened,
     )
+
+
+
+def _onelab_numbers() -> dict[str, float]:
+    """The ONELAB numbers set in this process (the .geo parameters of the build, set by
+    :func:`geometry.parameters.onelab_values`), handed to the child.
+    """
+    import json
+
+    from .common import ensure_session
+
+    ensure_session()
+    data = json.loads(gmsh.onelab.get() or "{}")
+    out = {}
+    for entry in data.get("onelab", {}).get("parameters", []):
+        name = str(entry.get("name", ""))
+        values = entry.get("values") or []
+        if entry.get("type") == "number" and len(values) == 1 and \
+                not name.startswith(("Gmsh/", "ONELAB/")):
+            out[name] = float(values[0])
+    return out
+
+
+def _model_dimension(path: Path) -> int:
+    gdim = gmsh.model.getDimension()
+    if gdim not in (2, 3):
+        raise ValueError(f"{path}: expected a 2D or 3D model, got dimension {gdim}")
+    box = gmsh.model.getBoundingBox(-1, -1)
+    tol = geometric_tolerance((box[0], box[3]), max(box[4] - box[1], box[5] - box[2]))
+    if gdim == 2 and max(abs(box[2]), abs(box[5])) > tol:
+        raise ValueError(f"{path}: a 2D model must lie in the plane z = 0 (z from {box[2]:g} to {box[5]:g})")
+    return int(gdim)
+
+
+def _handed_back(path: Path, result: Mapping[str, object], data: bytes | None) -> int:
+    """Read the child's mesh into a fresh model of this process; its straightened count."""
+    import tempfile
+
+    from .filecheck import check_msh_header
+
+    straightened = result.get("straightened")
+    if not isinstance(straightened, int) or data is None:
+        raise ValueError(f"{path}: the gmsh process handed back an unreadable result")
+    with tempfile.TemporaryDirectory(prefix="fxcb-mesh-") as tmp:
+        msh = Path(tmp) / "mesh.msh"
+        msh.write_bytes(data)
+        try:
+            check_msh_header(msh)
+        except ValueError:
+            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh") from None
+        start_model(path.stem or "file", 0.0)
+        try:
+            errors = run_gmsh(lambda: gmsh.merge(str(msh)))
+        except Exception:
+            errors = ["unreadable"]
+        if errors:
+            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh")
+    return straightened
+
+
+def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: float,
+              order: int, scale: float) -> dict[str, object]:
+    """Read a ``.geo`` or STEP file in this process and mesh it (the child's part of
+    :func:`build_file`, :mod:`geometry.confine`): the size guard on its bounding box,
+    ``mesh.size`` as the largest element size, the order, a STEP's groups and units;
+    the mesh is written to ``out`` (``.msh`` 4.1, every element, binary).
+
+    Args:
+        path: The file (in the child's scratch directory unless trusted).
+        out: The ``.msh`` to write.
+        values: ONELAB numbers to set before reading (the .geo's parameters).
+        mesh_size: Largest element size [spec length unit].
+        order: 1 or 2.
+        scale: Spec length units per unit of the gmsh model (a STEP is read in metres).
+
+    Returns:
+        ``{"straightened": n}``: elements straightened by :func:`straighten_inverted`.
+
+    Raises:
+        ValueError: naming the file.
+    """
+    from .parameters import onelab_values
+
+    suffix = path.suffix.lower()
+    is_step = suffix in (".step", ".stp")
+    start_model(path.stem or "file", mesh_size / scale)
+    with onelab_values(path, values) if values else _nothing():
+        _merge(path, is_step)
+    gdim = gmsh.model.getDimension()
+    if gdim not in (2, 3):
+        raise ValueError(f"{path}: expected a 2D or 3D model, got dimension {gdim}")
+    box = tuple(scale * v for v in gmsh.model.getBoundingBox(-1, -1))
+    tol = geometric_tolerance((box[0], box[3]), max(box[4] - box[1], box[5] - box[2]))
+    if gdim == 2 and max(abs(box[2]), abs(box[5])) > tol:
+        raise ValueError(f"{path}: a 2D model must lie in the plane z = 0 (z from {box[2]:g} to {box[5]:g})")
+    if is_step and not gmsh.model.getPhysicalGroups():
+        _name_step_entities(gdim)
+    _collect_groups(path, gdim, check_only=True)
+    _check_budget(path, box, gdim, mesh_size, order)
+    set_mesh_options(mesh_size / scale)
+    # mesh.size caps every size; a .geo's own sizes refine down to mesh.size / 4
+    # (see the module docstring); a STEP file has none: mesh.size alone
+    if is_step:
+        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    else:
+        gmsh.option.setNumber("Mesh.MeshSizeMin", mesh_size / scale / GEO_REFINEMENT)
+    gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
+    gmsh.option.setNumber("Mesh.ElementOrder", 1)
+    gmsh.model.mesh.clear()
+    straightened = generate(gdim, order)
+    if scale != 1.0:
+        _scale_nodes(scale)
+    _check_nodes(path)
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.option.setNumber("Mesh.Binary", 1)
+    gmsh.option.setNumber("Mesh.SaveAll", 1)
+    gmsh.option.setNumber("Mesh.SaveParametric", 0)
+    errors = run_gmsh(lambda: gmsh.write(str(out)))
+    if errors:
+        raise ValueError(f"{path}: gmsh could not write the mesh: {_first(errors[0])}")
+    return {"straightened": int(straightened)}
+
+
+@contextmanager
+def _nothing() -> Iterator[None]:
+    yield
 
 
 def _merge(path: Path, is_step: bool) -> None:
@@ -285,8 +393,10 @@ def _name_step_entities(gdim: int) -> None:
         registry.add(f"{prefix}_{tag}", gdim - 1, [tag])
 
 
-def _collect_groups(path: Path, gdim: int) -> tuple[dict[str, tuple[int, int]], dict[str, tuple[int, ...]]]:
-    """The file's groups by name; identify "body"; drop other cell groups from the model.
+def _collect_groups(path: Path, gdim: int, check_only: bool = False
+                    ) -> tuple[dict[str, tuple[int, int]], dict[str, tuple[int, ...]]]:
+    """The file's groups by name; identify "body"; drop other cell groups from the model
+    (unless ``check_only``: then the model is left as it is).
 
     Unnamed groups are called ``f"group_{dim}_{tag}"``.
     """
@@ -318,6 +428,8 @@ def _collect_groups(path: Path, gdim: int) -> tuple[dict[str, tuple[int, int]], 
             f"({len(body_entities)} of {len(all_entities)})"
         )
     subdomains: dict[str, tuple[int, ...]] = {}
+    if check_only:
+        return groups, subdomains
     for name in cell_groups:
         if name != body:
             dim, tag = groups.pop(name)

@@ -33,7 +33,7 @@ least-squares problem, exact (to round-off) for a true cylinder; r = |ρ|.  Circ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -196,6 +196,75 @@ class FileReport:
         b = self.bbox
         return float(math.dist(b[:3], b[3:]))
 
+    def as_record(self) -> dict[str, object]:
+        """Every field as plain JSON types, the shapes' samples included (what the gmsh
+        child hands back; :meth:`from_record` reads it).
+        """
+        return {
+            "path": self.path, "format": self.format, "dimension": self.dimension,
+            "unit": self.unit, "bbox": list(self.bbox),
+            "groups": [g.__dict__ for g in self.groups],
+            "shapes": [{**{k: (list(v) if isinstance(v, tuple) else v)
+                           for k, v in s.__dict__.items() if k != "samples"},
+                        "samples": np.asarray(s.samples, float).tolist()}
+                       for s in self.shapes],
+            "cells": [c.as_dict() for c in self.cells],
+            "parameters": [q.as_dict() for q in self.parameters],
+        }
+
+    @staticmethod
+    def from_record(rec: dict[str, Any]) -> FileReport:
+        """The report of :meth:`as_record` (types checked: the record comes from
+        another process).
+
+        Raises:
+            ValueError, TypeError, KeyError: a record that is not one.
+        """
+        from .parameters import GeoParameter
+
+        def floats(v: Any, n: int | None = None) -> tuple[float, ...]:
+            out = tuple(float(x) for x in v)
+            if n is not None and len(out) != n:
+                raise ValueError("wrong length")
+            return out
+
+        def opt(v: Any, n: int | None = None) -> Any:
+            return None if v is None else floats(v, n)
+
+        def num(v: Any) -> float | None:
+            return None if v is None else float(v)
+
+        shapes = []
+        for s in rec["shapes"]:
+            samples = np.asarray(s["samples"], float).reshape(-1, 3)
+            shapes.append(Shape(
+                dim=int(s["dim"]), tag=int(s["tag"]), type=str(s["type"]),
+                measure=num(s["measure"]), centre=opt(s["centre"], 3),
+                bbox=floats(s["bbox"], 6),  # type: ignore[arg-type]
+                axis=opt(s["axis"], 3), radius=num(s["radius"]),
+                axis_point=opt(s["axis_point"], 3), fit_residual=num(s["fit_residual"]),
+                groups=tuple(str(g) for g in s["groups"]), samples=samples))
+        cells = [Cell(dim=int(c["dim"]), tag=int(c["tag"]), measure=num(c["measure"]),
+                      centre=opt(c["centre"], 3),
+                      inertia=None if c["inertia"] is None else
+                      tuple(floats(r, 3) for r in c["inertia"]))  # type: ignore[misc]
+                 for c in rec["cells"]]
+        params = [GeoParameter(name=str(q["name"]), key=str(q["key"]),
+                               default=float(q["default"]), minimum=num(q["min"]),
+                               maximum=num(q["max"]),
+                               choices=tuple(float(x) for x in q["choices"]))
+                  for q in rec["parameters"]]
+        fmt = str(rec["format"])
+        if fmt not in ("step", "geo", "msh") or str(rec["unit"]) not in LENGTH_UNITS:
+            raise ValueError("bad format or unit")
+        return FileReport(
+            path=str(rec["path"]), format=fmt, dimension=int(rec["dimension"]),
+            unit=str(rec["unit"]),
+            groups=tuple(PhysicalGroup(int(g["dim"]), int(g["tag"]), str(g["name"]),
+                                       int(g["entities"])) for g in rec["groups"]),
+            shapes=tuple(shapes), cells=tuple(cells), bbox=floats(rec["bbox"], 6),  # type: ignore[arg-type]
+            parameters=tuple(params))
+
     def as_dict(self) -> dict[str, object]:
         """The record as plain JSON types."""
         return {
@@ -219,8 +288,12 @@ def _list(v: Any) -> list[float] | None:
 
 
 def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
-                 length_unit: str = "m") -> FileReport:
-    """Read ``path`` into a fresh gmsh model and describe it (see the module docstring).
+                 length_unit: str = "m", trust: bool = False) -> FileReport:
+    """Read ``path`` and describe it (see the module docstring).
+
+    A ``.geo`` (after :func:`geometry.filecheck.check_geo`) or a STEP file is read by
+    gmsh in a confined child process (:mod:`geometry.confine`) that hands back the
+    report; a ``.msh`` is read in this process.
 
     Args:
         path: A ``.step``/``.stp``, ``.geo`` or ``.msh`` file.
@@ -229,19 +302,17 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
         length_unit: "m" or "mm": the unit a STEP file is converted to (the spec's
             length unit, ``geometry.build("file", ...)``'s ``length_unit``), and the
             unit the report states for the unitless ``.geo``/``.msh``.
+        trust: The spec's ``geometry.trust_geo_code``: a ``.geo`` may use the whole
+            language (it still runs in the child).
 
     Returns:
-        The report; gmsh's current model is left holding the file.
+        The report (for a ``.msh``, gmsh's current model is left holding the file).
 
     Raises:
         FileNotFoundError: the file does not exist (message names it).
         ValueError: an unsupported suffix, a refused ``.geo`` directive, or a file gmsh
             cannot read (one line naming the file).
     """
-    import gmsh
-
-    from .common import ensure_session, run_gmsh
-
     if length_unit not in LENGTH_UNITS:
         raise ValueError(f"length unit must be one of {', '.join(LENGTH_UNITS)}, got "
                          f"{length_unit!r}")
@@ -253,11 +324,33 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
         raise ValueError(unsupported(p) or f"{p}: unsupported file type {p.suffix!r}")
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such file")
-    fmt = {".stp": "step"}.get(suffix, suffix[1:])
-    if fmt == "geo":
+    if suffix == ".msh":
+        return inspect_here(p, None, length_unit)
+    if suffix == ".geo":
         from .filecheck import check_geo
 
-        check_geo(p, trust=False)           # a .geo is a program: the reader's own refusal
+        check_geo(p, trust=trust)        # a .geo is a program: the reader's own refusal
+    from .confine import run
+
+    result, _ = run("inspect", p, trust, values=dict(parameters or {}),
+                    length_unit=length_unit)
+    try:
+        report = FileReport.from_record(result["report"])
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise ValueError(f"{p}: the gmsh process handed back an unreadable report") from None
+    return replace(report, path=str(p))
+
+
+def inspect_here(p: Path, parameters: dict[str, float] | None, length_unit: str) -> FileReport:
+    """:func:`inspect_file` in this process (the child's part for a ``.geo`` or STEP).
+
+    gmsh's current model is left holding the file.
+    """
+    import gmsh
+
+    from .common import ensure_session, run_gmsh
+
+    fmt = {".stp": "step"}.get(p.suffix.lower(), p.suffix.lower()[1:])
     from .parameters import onelab_values, read_onelab, resolve
 
     values = resolve(p, parameters) if parameters else {}

@@ -26,6 +26,9 @@ from pathlib import Path
 
 from fxcb.tomlread import suggest
 
+_IN_CHILD = False
+"""True in the gmsh child process (:mod:`geometry.confine`): the file is read here."""
+
 _UNBOUNDED = 1e199
 """ONELAB stores an absent Min/Max as ∓1e200."""
 
@@ -76,18 +79,44 @@ class GeoParameter:
                 "min": self.minimum, "max": self.maximum, "choices": list(self.choices)}
 
 
-def list_parameters(path: str | Path) -> tuple[GeoParameter, ...]:
+def list_parameters(path: str | Path, trust: bool = False) -> tuple[GeoParameter, ...]:
     """The ``DefineConstant`` numbers of a ``.geo`` with their defaults, sorted by name.
 
-    The file is merged (after :func:`geometry.filecheck.check_geo`) into a fresh gmsh
-    model with no ONELAB values set; ONELAB's own entries ("Gmsh/…", "ONELAB/…") are
-    left out.
+    The file (after :func:`geometry.filecheck.check_geo`) is read by gmsh in a confined
+    child process (:mod:`geometry.confine`) with no ONELAB values set; ONELAB's own
+    entries ("Gmsh/…", "ONELAB/…") are left out.
+
+    Args:
+        path: The ``.geo``.
+        trust: The spec's ``geometry.trust_geo_code``.
 
     Raises:
         FileNotFoundError, ValueError: naming the file.
     """
-    p = _geo_path(path)
-    _merge(p, {})
+    return _in_child(_geo_path(path), {}, trust)
+
+
+def _in_child(p: Path, values: Mapping[str, float], trust: bool) -> tuple[GeoParameter, ...]:
+    from .confine import run
+    from .filecheck import check_geo
+
+    check_geo(p, trust=trust)
+    result, _ = run("parameters", p, trust, values=dict(values))
+    try:
+        return tuple(GeoParameter(
+            name=str(q["name"]), key=str(q["key"]), default=float(q["default"]),
+            minimum=None if q["min"] is None else float(q["min"]),
+            maximum=None if q["max"] is None else float(q["max"]),
+            choices=tuple(float(c) for c in q["choices"])) for q in result["parameters"])
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"{p}: the gmsh process handed back unreadable parameters") from None
+
+
+def parameters_here(p: Path, values: Mapping[str, float]) -> tuple[GeoParameter, ...]:
+    """The parameters of ``p`` read in this process with ``values`` set (the child's
+    part of :func:`list_parameters` and :func:`set_parameters`).
+    """
+    _merge(p, values)
     try:
         return read_onelab()
     finally:
@@ -95,19 +124,21 @@ def list_parameters(path: str | Path) -> tuple[GeoParameter, ...]:
 
 
 def resolve(path: str | Path, values: Mapping[str, float],
-            prefix: str = "geometry.parameters") -> dict[str, float]:
+            prefix: str = "geometry.parameters", trust: bool = False) -> dict[str, float]:
     """Map user keys (full or short names) to ONELAB names and validated values.
 
     Args:
         path: The ``.geo``.
         values: key -> value, keys as accepted by the module docstring.
         prefix: Spec key prefix for messages (``f"{prefix}.{key}"``).
+        trust: The spec's ``geometry.trust_geo_code``.
 
     Raises:
         ValueError: an unknown or ambiguous key (the message lists the parameters), or
             a value outside the file's Min/Max/Choices.
     """
-    params = list_parameters(path)
+    params = list_parameters(path, trust) if not _IN_CHILD else parameters_here(
+        _geo_path(path), {})
     out: dict[str, float] = {}
     for key, value in values.items():
         matches = [q for q in params if q.name == key] or [q for q in params if q.key == key]
@@ -121,13 +152,15 @@ def resolve(path: str | Path, values: Mapping[str, float],
     return out
 
 
-def set_parameters(path: str | Path, values: Mapping[str, float]) -> dict[str, float]:
-    """Merge the ``.geo`` into a fresh gmsh model with parameters set (``-setnumber``
-    semantics): gmsh's current model is left holding the file built with them.
+def set_parameters(path: str | Path, values: Mapping[str, float],
+                   trust: bool = False) -> dict[str, float]:
+    """Read the ``.geo`` with parameters set (``-setnumber`` semantics), in a confined
+    child process, and return every parameter's value as used.
 
     Args:
         path: The ``.geo``.
         values: Parameter key (full or short name) -> value [the file's units].
+        trust: The spec's ``geometry.trust_geo_code``.
 
     Returns:
         Every parameter's value as used (ONELAB name -> value), read back from gmsh.
@@ -136,12 +169,8 @@ def set_parameters(path: str | Path, values: Mapping[str, float]) -> dict[str, f
         FileNotFoundError, ValueError: naming the file or ``geometry.parameters.<key>``.
     """
     p = _geo_path(path)
-    resolved = resolve(p, values)
-    _merge(p, resolved)
-    try:
-        used = {q.name: q.default for q in read_onelab()}
-    finally:
-        _clear_onelab()
+    resolved = resolve(p, values, trust=trust)
+    used = {q.name: q.default for q in _in_child(p, resolved, trust)}
     for name, value in resolved.items():
         if used.get(name) != value:
             raise ValueError(f"{p}: parameter {name!r} kept {used.get(name)!r} instead of "
@@ -185,9 +214,7 @@ def _merge(p: Path, values: Mapping[str, float]) -> None:
     import gmsh
 
     from .common import ensure_session, run_gmsh
-    from .filecheck import check_geo
 
-    check_geo(p, trust=False)
     ensure_session()
     gmsh.clear()
     gmsh.model.add(p.stem or "geo")

@@ -103,8 +103,9 @@ def test_web_thickness_changes_volume_as_closed_form():
     for web in (p["web_thickness"], p["web_thickness"] + dweb):
         with onelab_values(PART, resolve(PART, {"web_thickness": web})):
             geometry.build("file", {"path": str(PART)}, mesh_size=0.006, order=2)
-        occ.append(sum(gmsh.model.occ.getMass(3, t) for _, t in gmsh.model.getEntities(3)))
         mesh.append(_mesh_volume())
+        # the B-rep's volume (OpenCASCADE's getMass, read by the gmsh child process)
+        occ.append(sum(c.measure for c in inspect_file(PART, {"web_thickness": web}).cells))
     assert occ[1] - occ[0] == pytest.approx(expected, rel=1e-9)
     assert mesh[1] - mesh[0] == pytest.approx(expected, rel=1e-4)
 

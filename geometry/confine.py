@@ -1,0 +1,442 @@
+"""gmsh on a user's file in a separate, confined child process.
+
+A ``.geo`` is a gmsh program and a STEP file is parsed by OpenCASCADE: either can loop,
+exhaust memory, crash the process or (a ``.geo``) run commands.  fxcb therefore never
+lets gmsh read them in its own process.  :func:`run` starts ``python -m
+geometry.confine`` with one request (read the file, mesh it, describe it or list its
+parameters); the child hands back only data: a JSON result and, for a mesh, a ``.msh``
+file in a scratch directory, which the parent then reads (a ``.msh`` is data, checked
+by :func:`geometry.filecheck.check_msh_header` first).
+
+What the child is given and denied:
+
+* its own new, empty scratch directory as the working directory (removed afterwards,
+  whatever happened); an untrusted ``.geo`` or a STEP file is copied into it and read
+  from there;
+* resource limits set with ``setrlimit`` before gmsh starts: address space
+  (``RLIMIT_AS``, :data:`MEMORY_ENV`), CPU time (``RLIMIT_CPU``), size of a file it
+  writes (``RLIMIT_FSIZE``, also its captured output), open files (``RLIMIT_NOFILE``),
+  no core file (``RLIMIT_CORE`` = 0), and, once confined, 16 processes;
+* a wall-clock timeout (:data:`TIMEOUT_ENV`): then it and its process group are
+  killed;
+* stdout and stderr captured to a file that only the parent reads: nothing gmsh prints
+  (``General.Terminal``, ``Printf``) reaches fxcb's output;
+* an environment of its own (no MPI variables: it is not an MPI process, so it can be
+  started from rank 0 of an ``mpirun``);
+* when fxcb runs as root (Linux), for an untrusted ``.geo`` and a STEP file: new
+  network and mount namespaces (no network interface but a loopback that is down;
+  every mount read-only but the scratch directory), then, once gmsh and the Python
+  modules it needs are loaded, the user nobody (65534) with no capabilities and
+  ``PR_SET_NO_NEW_PRIVS`` (it cannot remount, write a file of another user, signal or
+  trace fxcb, or gain privileges through a set-uid program).  Not root: the namespaces
+  and the user change are not available, so only the limits, the timeout, the scratch
+  working directory and the captured output apply (:class:`Confinement` records what
+  was in force).
+
+A trusted ``.geo`` (``geometry.trust_geo_code = true``) runs in the child too (limits,
+timeout, captured output, scratch working directory) but without the namespaces and the
+user change: trusted code may read and write where the user can.
+
+Whatever the child does (``Exit``, a crash, a signal, a timeout, a result that is not
+what was asked), the parent raises one :class:`ValueError` naming the file.  A signal to
+fxcb (Ctrl-C, SIGTERM) kills the child, removes the scratch directory and propagates.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+TIMEOUT_ENV = "FXCB_GEO_TIMEOUT_S"
+"""Wall-clock limit of one gmsh child [s] (default :data:`DEFAULT_TIMEOUT_S`); also its
+CPU-time limit."""
+
+MEMORY_ENV = "FXCB_GEO_MEMORY_MB"
+"""Address-space limit of one gmsh child [MiB] (default: the machine's physical memory,
+at least :data:`MIN_MEMORY_MB`)."""
+
+DEFAULT_TIMEOUT_S = 3600.0
+MIN_MEMORY_MB = 4096
+MAX_OPEN_FILES = 256
+MAX_PROCESSES = 16
+NOBODY = 65534
+
+RESULT = "result.json"
+MESH = "mesh.msh"
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits of one child.
+
+    Attributes:
+        timeout_s: Wall-clock limit [s] (and CPU-time limit, rounded up).
+        memory_bytes: Address-space limit [bytes].
+        file_bytes: Largest file it may write [bytes] (its mesh, its captured output).
+    """
+
+    timeout_s: float
+    memory_bytes: int
+    file_bytes: int
+
+
+def limits() -> Limits:
+    """The limits from :data:`TIMEOUT_ENV` and :data:`MEMORY_ENV` (or the defaults).
+
+    Raises:
+        ValueError: naming the variable, for a value that is not a positive number.
+    """
+    from .filecheck import max_input_bytes
+
+    def number(name: str, default: float) -> float:
+        text = os.environ.get(name)
+        if not text:
+            return default
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"{name}: not a number: {text!r}") from None
+        if not (value > 0 and value < 1e12):
+            raise ValueError(f"{name}: must be a positive number, got {text!r}")
+        return value
+
+    try:
+        phys_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
+    except (ValueError, OSError, AttributeError):
+        phys_mb = 8192.0
+    memory_mb = number(MEMORY_ENV, max(phys_mb, MIN_MEMORY_MB))
+    return Limits(timeout_s=number(TIMEOUT_ENV, DEFAULT_TIMEOUT_S),
+                  memory_bytes=int(memory_mb * 2**20),
+                  file_bytes=max(int(max_input_bytes()), 2**26))
+
+
+@dataclass(frozen=True)
+class Confinement:
+    """What confined the child of the last :func:`run` (for the record and the tests).
+
+    Attributes:
+        network: In a network namespace of its own (no network).
+        filesystem: Every mount read-only but its scratch directory.
+        user: Ran as nobody with no capabilities and no new privileges.
+    """
+
+    network: bool = False
+    filesystem: bool = False
+    user: bool = False
+
+
+LAST: list[Confinement] = []
+"""The confinement of the most recent child (one entry; empty before the first)."""
+
+
+def _child_env() -> dict[str, str]:
+    root = str(Path(__file__).resolve().parents[1])
+    keep = {k: v for k, v in os.environ.items()
+            if k in ("PATH", "LANG", "LC_ALL", "FXCB_MAX_INPUT_BYTES", "FXCB_MEMORY_GB")}
+    path = os.environ.get("PYTHONPATH", "")
+    keep.update({
+        "PYTHONPATH": root + (os.pathsep + path if path else ""),
+        "PYTHONDONTWRITEBYTECODE": "1", "PYTHONNOUSERSITE": "1",
+        "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+    })
+    keep.setdefault("PATH", "/usr/bin:/bin")
+    return keep
+
+
+def _signal_name(code: int) -> str:
+    try:
+        return signal.Signals(-code).name
+    except ValueError:
+        return f"signal {-code}"
+
+
+def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[str, Any], bytes | None]:
+    """Run one request in a confined child; return its result and, for ``op = "mesh"``,
+    the bytes of the ``.msh`` it wrote.
+
+    Args:
+        op: "mesh", "inspect" or "parameters" (see :func:`_serve`).
+        path: The user's file (named in every message).
+        trust: A trusted ``.geo``: read in place, without namespaces or user change.
+        **request: The operation's arguments (JSON types).
+
+    Raises:
+        ValueError: one line naming ``path``: the file's own error, or what ended the
+            child (a crash, a signal, ``Exit``, the timeout, a limit).
+        KeyboardInterrupt: a signal to this process (the child is killed first).
+    """
+    lim = limits()
+    path = Path(path).absolute()
+    confine = not trust or path.suffix.lower() != ".geo"
+    scratch = Path(tempfile.mkdtemp(prefix="fxcb-gmsh-"))
+    proc: subprocess.Popen[bytes] | None = None
+    try:
+        if confine:
+            target = scratch / ("part" + path.suffix.lower())
+            shutil.copyfile(path, target)
+            if os.geteuid() == 0:
+                os.chown(scratch, NOBODY, NOBODY)
+                os.chown(target, NOBODY, NOBODY)
+        else:
+            target = path
+        req = {"op": op, "path": str(target), "confine": confine, "scratch": str(scratch),
+               "limits": [lim.timeout_s, lim.memory_bytes, lim.file_bytes], **request}
+        log = tempfile.TemporaryFile()
+        proc = subprocess.Popen(
+            [sys.executable, "-P", "-s", "-m", "geometry.confine", json.dumps(req)],
+            cwd=scratch, env=_child_env(), stdin=subprocess.DEVNULL, stdout=log,
+            stderr=subprocess.STDOUT, start_new_session=True, close_fds=True)
+        deadline = time.monotonic() + lim.timeout_s
+        while True:
+            try:
+                code = proc.wait(timeout=0.05)
+                break
+            except subprocess.TimeoutExpired:
+                if time.monotonic() > deadline:
+                    _kill(proc)
+                    raise ValueError(
+                        f"{path}: gmsh did not finish within {lim.timeout_s:g} s ("
+                        f"{TIMEOUT_ENV}; a .geo that loops, or a mesh far too fine?)") from None
+        result = _result(scratch / RESULT, path, target)
+        if code != 0 or result is None:
+            tail = _tail(log, path, target)
+            if code < 0:
+                why = f"gmsh was killed by {_signal_name(code)}"
+                if -code == signal.SIGXCPU:
+                    why += f" (the CPU-time limit, {TIMEOUT_ENV})"
+                elif -code == signal.SIGXFSZ:
+                    why += " (the file-size limit of its output)"
+                elif -code in (signal.SIGSEGV, signal.SIGABRT, signal.SIGBUS):
+                    why += f" (a crash; out of memory under {MEMORY_ENV}?)"
+            elif code != 0:
+                why = f"gmsh ended with status {code}"
+            else:
+                why = "gmsh ended the process before handing back the model (an Exit?)"
+            raise ValueError(f"{path}: {why}" + (f": {tail}" if tail else ""))
+        if "error" in result:
+            raise ValueError(str(result["error"]))
+        if "confinement" in result and isinstance(result["confinement"], dict):
+            c = result["confinement"]
+            LAST[:] = [Confinement(bool(c.get("network")), bool(c.get("filesystem")),
+                                   bool(c.get("user")))]
+        data = None
+        if op == "mesh":
+            mesh = scratch / MESH
+            if not mesh.is_file():
+                raise ValueError(f"{path}: gmsh handed back no mesh")
+            data = mesh.read_bytes()
+        return result, data
+    except BaseException:
+        if proc is not None and proc.poll() is None:
+            _kill(proc)
+        raise
+    finally:
+        if proc is not None and proc.poll() is None:
+            _kill(proc)
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _kill(proc: subprocess.Popen[bytes]) -> None:
+    """SIGKILL the child's process group (the child and whatever it started)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.kill()
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
+def _one_line(text: str, path: Path, target: Path) -> str:
+    text = text.replace(str(target), str(path))
+    text = " ".join(text.split())
+    return text[:400] + (" …" if len(text) > 400 else "")
+
+
+def _result(file: Path, path: Path, target: Path) -> dict[str, Any] | None:
+    """The child's result (None if it wrote none); an unreadable one is an error."""
+    if not file.is_file():
+        return None
+    try:
+        if file.stat().st_size > 2**30:
+            raise ValueError("too large")
+        data = json.loads(file.read_text())
+        if not isinstance(data, dict):
+            raise ValueError("not a mapping")
+    except (ValueError, OSError, UnicodeDecodeError):
+        raise ValueError(f"{path}: the gmsh process handed back an unreadable result") from None
+    if "error" in data:
+        data["error"] = _one_line(str(data["error"]), path, target)
+    return data
+
+
+def _tail(log: Any, path: Path, target: Path) -> str:
+    """The last gmsh error line of the child's captured output, if any."""
+    try:
+        log.seek(0, os.SEEK_END)
+        size = log.tell()
+        log.seek(max(0, size - 65536))
+        text = log.read().decode("utf-8", "replace")
+    except OSError:
+        return ""
+    for line in reversed(text.splitlines()):
+        if line.startswith("Error") or "error" in line.lower():
+            return _one_line(line.removeprefix("Error   : ").removeprefix("Error: "), path,
+                             target)
+    return ""
+
+
+# ------------------------------------------------------------------ the child
+
+_CLONE_NEWNS = 0x00020000
+_CLONE_NEWNET = 0x40000000
+_MS_RDONLY, _MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 1, 2, 4, 8
+_MS_REMOUNT, _MS_NOATIME, _MS_NODIRATIME, _MS_BIND = 32, 1024, 2048, 4096
+_MS_REC, _MS_PRIVATE, _MS_RELATIME = 16384, 1 << 18, 1 << 21
+_FLAGS = {"nosuid": _MS_NOSUID, "nodev": _MS_NODEV, "noexec": _MS_NOEXEC,
+          "noatime": _MS_NOATIME, "nodiratime": _MS_NODIRATIME, "relatime": _MS_RELATIME}
+
+
+def _libc() -> Any:
+    import ctypes
+
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def _mountpoints() -> list[tuple[str, int]]:
+    """(mount point, its per-mount flags) from /proc/self/mountinfo."""
+    out = []
+    with open("/proc/self/mountinfo") as fh:
+        for line in fh:
+            fields = line.split()
+            point = fields[4].encode().decode("unicode_escape")
+            flags = 0
+            for opt in fields[5].split(","):
+                flags |= _FLAGS.get(opt, 0)
+            out.append((point, flags))
+    return out
+
+
+def _isolate(scratch: str) -> tuple[bool, bool]:
+    """New network and mount namespaces with every mount read-only but ``scratch``;
+    (network, filesystem) as obtained.
+    """
+    libc = _libc()
+    if libc.unshare(_CLONE_NEWNS | _CLONE_NEWNET) != 0:
+        return False, False
+    if libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None) != 0:
+        return True, False
+    if libc.mount(scratch.encode(), scratch.encode(), None, _MS_BIND, None) != 0:
+        return True, False
+    ok = True
+    for point, flags in _mountpoints():
+        if point == scratch:
+            continue
+        rc = libc.mount(None, point.encode(), None,
+                        _MS_REMOUNT | _MS_BIND | _MS_RDONLY | flags, None)
+        if rc != 0 and point == "/":
+            ok = False
+    return True, ok
+
+
+def _drop_user() -> bool:
+    """Become nobody with no capabilities and no new privileges."""
+    libc = _libc()
+    try:
+        os.setgroups([])
+        os.setgid(NOBODY)
+        os.setuid(NOBODY)
+    except OSError:
+        return False
+    libc.prctl(38, 1, 0, 0, 0)                  # PR_SET_NO_NEW_PRIVS
+    return os.getuid() == NOBODY
+
+
+def _set_limits(timeout_s: float, memory: int, file_bytes: int, confined: bool) -> None:
+    import resource
+
+    cpu = int(timeout_s) + 2
+
+    def cap(which: int, value: int) -> None:
+        soft, hard = resource.getrlimit(which)
+        value = value if hard == resource.RLIM_INFINITY else min(value, hard)
+        resource.setrlimit(which, (value, value))
+
+    cap(resource.RLIMIT_CPU, cpu)
+    cap(resource.RLIMIT_AS, memory)
+    cap(resource.RLIMIT_FSIZE, file_bytes)
+    cap(resource.RLIMIT_NOFILE, MAX_OPEN_FILES)
+    cap(resource.RLIMIT_CORE, 0)
+    if confined:
+        cap(resource.RLIMIT_NPROC, MAX_PROCESSES)
+
+
+def _serve(req: dict[str, Any]) -> dict[str, Any]:
+    """Carry out one request in this (child) process; the result as JSON types."""
+    op = req["op"]
+    path = Path(req["path"])
+    if op == "mesh":
+        from .fromfile import mesh_here
+
+        return mesh_here(path, Path(req["scratch"]) / MESH, req["values"],
+                         float(req["mesh_size"]), int(req["order"]), float(req["scale"]))
+    if op == "inspect":
+        from .inspect import inspect_here
+
+        report = inspect_here(path, req["values"], req["length_unit"])
+        return {"report": report.as_record()}
+    if op == "parameters":
+        from .parameters import parameters_here
+
+        return {"parameters": [q.as_dict() for q in parameters_here(path, req["values"])]}
+    raise ValueError(f"unknown request {op!r}")
+
+
+def _child(argv: list[str]) -> None:
+    req = json.loads(argv[0])
+    scratch = req["scratch"]
+    confined = bool(req["confine"]) and sys.platform.startswith("linux") and os.geteuid() == 0
+    network = filesystem = user = False
+    if confined:
+        network, filesystem = _isolate(scratch)
+    os.chdir(scratch)
+    timeout_s, memory, file_bytes = req["limits"]
+    # everything the request needs is loaded before the user change (the modules may be
+    # where nobody cannot read)
+    import numpy  # noqa: F401
+
+    import fxcb.budget  # noqa: F401
+
+    from . import fromfile, inspect, parameters, select  # noqa: F401
+
+    parameters._IN_CHILD = True
+    from .common import ensure_session
+
+    ensure_session()
+    if confined:
+        user = _drop_user()
+    _set_limits(float(timeout_s), int(memory), int(file_bytes), confined)
+    try:
+        result = _serve(req)
+    except (ValueError, FileNotFoundError) as exc:
+        result = {"error": str(exc)}
+    result["confinement"] = {"network": network, "filesystem": filesystem, "user": user}
+    tmp = Path(scratch) / (RESULT + ".tmp")
+    tmp.write_text(json.dumps(result))
+    os.replace(tmp, Path(scratch) / RESULT)
+    sys.stdout.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    _child(sys.argv[1:])
