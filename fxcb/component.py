@@ -251,6 +251,14 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     faces = file_faces(spec)
 
     def build() -> Any:
+        # gmsh meshes in a child process (geometry.confine): a file in the confined one
+        # of the file reader, fxcb's own kinds in one of their own; this process waits
+        # in Python, so a signal ends the run at once (the child is killed)
+        if spec.geometry.kind != "file":
+            from geometry.confine import build as build_in_child
+
+            return build_in_child(spec.geometry.kind, params, mesh_spec.size,
+                                  mesh_spec.order, cuts, {})
         path = Path(str(params.get("path", "")))
         with onelab_values(path, dict(faces.parameters)):
             result = geometry.build(spec.geometry.kind, params, mesh_spec.size,

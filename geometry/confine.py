@@ -69,6 +69,7 @@ MAX_OPEN_FILES = 256
 MAX_PROCESSES = 16
 NOBODY = 65534
 
+INPUT = "user-file"
 RESULT = "result.json"
 MESH = "mesh.msh"
 
@@ -159,13 +160,15 @@ def _signal_name(code: int) -> str:
 
 
 def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[str, Any], bytes | None]:
-    """Run one request in a confined child; return its result and, for ``op = "mesh"``,
-    the bytes of the ``.msh`` it wrote.
+    """Run one request in a confined child; return its result and, for ``op`` "mesh" or
+    "build", the bytes of the ``.msh`` it wrote.
 
     Args:
-        op: "mesh", "inspect" or "parameters" (see :func:`_serve`).
-        path: The user's file (named in every message).
-        trust: A trusted ``.geo``: read in place, without namespaces or user change.
+        op: "mesh", "inspect", "parameters" or "build" (see :func:`_serve`).
+        path: The user's file (named in every message); for "build" (fxcb's own
+            builders, no user file) the name used in messages.
+        trust: A trusted ``.geo``: read in place, without namespaces or user change
+            ("build" is always run so: it runs no user code).
         **request: The operation's arguments (JSON types).
 
     Raises:
@@ -175,19 +178,25 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
     """
     lim = limits()
     path = Path(path).absolute()
-    confine = not trust or path.suffix.lower() != ".geo"
+    own = op == "build"
+    confine = not own and (not trust or path.suffix.lower() != ".geo")
     scratch = Path(tempfile.mkdtemp(prefix="fxcb-gmsh-"))
     proc: subprocess.Popen[bytes] | None = None
     try:
-        if confine:
-            target = scratch / ("part" + path.suffix.lower())
+        if own:
+            target = path
+        elif confine:
+            target = scratch / (INPUT + path.suffix.lower())
             shutil.copyfile(path, target)
             if os.geteuid() == 0:
                 os.chown(scratch, NOBODY, NOBODY)
                 os.chown(target, NOBODY, NOBODY)
         else:
             target = path
-        req = {"op": op, "path": str(target), "confine": confine, "scratch": str(scratch),
+        # a confined child opens its files by names relative to its scratch directory
+        # (its working directory: nobody may be unable to reach it by its full path)
+        req = {"op": op, "path": target.name if confine else str(target),
+               "confine": confine, "scratch": str(scratch),
                "limits": [lim.timeout_s, lim.memory_bytes, lim.file_bytes], **request}
         log = tempfile.TemporaryFile()
         proc = subprocess.Popen(
@@ -228,7 +237,7 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
             LAST[:] = [Confinement(bool(c.get("network")), bool(c.get("filesystem")),
                                    bool(c.get("user")))]
         data = None
-        if op == "mesh":
+        if op in ("mesh", "build"):
             mesh = scratch / MESH
             if not mesh.is_file():
                 raise ValueError(f"{path}: gmsh handed back no mesh")
@@ -259,6 +268,8 @@ def _kill(proc: subprocess.Popen[bytes]) -> None:
 
 def _one_line(text: str, path: Path, target: Path) -> str:
     text = text.replace(str(target), str(path))
+    if target.name.startswith(INPUT):
+        text = text.replace(target.name, str(path))
     text = " ".join(text.split())
     return text[:400] + (" …" if len(text) > 400 else "")
 
@@ -294,6 +305,97 @@ def _tail(log: Any, path: Path, target: Path) -> str:
             return _one_line(line.removeprefix("Error   : ").removeprefix("Error: "), path,
                              target)
     return ""
+
+
+def write_mesh(out: Path) -> None:
+    """Write gmsh's current mesh as a ``.msh`` 4.1 (binary, every element, no
+    parametric coordinates): what a child hands back.
+
+    Raises:
+        ValueError: gmsh could not write it.
+    """
+    import gmsh
+
+    from .session import run_gmsh
+
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.option.setNumber("Mesh.Binary", 1)
+    gmsh.option.setNumber("Mesh.SaveAll", 1)
+    gmsh.option.setNumber("Mesh.SaveParametric", 0)
+    errors = run_gmsh(lambda: gmsh.write(str(out)))
+    if errors:
+        raise ValueError(f"gmsh could not write the mesh: {errors[0]}")
+
+
+def read_mesh(path: Path, data: bytes) -> None:
+    """Read a child's ``.msh`` into a fresh model of this process (header checked).
+
+    Raises:
+        ValueError: naming ``path`` (the user's file), for a mesh gmsh cannot read.
+    """
+    import gmsh
+
+    from .filecheck import check_msh_header
+    from .session import run_gmsh, start_model
+
+    with tempfile.TemporaryDirectory(prefix="fxcb-mesh-") as tmp:
+        msh = Path(tmp) / MESH
+        msh.write_bytes(data)
+        try:
+            check_msh_header(msh)
+        except ValueError:
+            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh") from None
+        start_model(path.stem or "model", 0.0)
+        try:
+            errors = run_gmsh(lambda: gmsh.merge(str(msh)))
+        except Exception:
+            errors = ["unreadable"]
+        if errors:
+            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh")
+
+
+def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
+          values: dict[str, float]) -> Any:
+    """``geometry.build`` of one of fxcb's own kinds in a child process (interruptible,
+    bounded by the limits); its mesh is left as gmsh's current model here.
+
+    Args:
+        kind: As for :func:`geometry.build`.
+        params: As for :func:`geometry.build` (JSON types).
+        mesh_size: Characteristic element size [length unit].
+        order: Geometric order, 1 or 2.
+        cuts: x positions of conforming cuts [length unit].
+        values: ONELAB numbers to set in the child (none for fxcb's own kinds).
+
+    Returns:
+        The ``GeometryResult`` the child's builder returned.
+
+    Raises:
+        ValueError: the builder's own error (naming the key) or what ended the child.
+    """
+    from .common import GeometryResult
+
+    label = Path(f"geometry ({kind})")
+    result, data = run("build", label, True, kind=kind, params=dict(params),
+                       mesh_size=mesh_size, order=order, cuts=[float(c) for c in cuts],
+                       values=values)
+    assert data is not None
+    try:
+        rec = result["result"]
+        geo = GeometryResult(
+            gdim=int(rec["gdim"]),
+            groups={str(k): (int(v[0]), int(v[1])) for k, v in rec["groups"].items()},
+            cell_group=str(rec["cell_group"]),
+            axis_cuts=tuple(float(c) for c in rec["axis_cuts"]), kind=str(rec["kind"]),
+            parameters={str(k): v for k, v in rec["parameters"].items()},
+            mesh_size=float(rec["mesh_size"]), order=int(rec["order"]),
+            x_extent=(float(rec["x_extent"][0]), float(rec["x_extent"][1])),
+            subdomains={str(k): tuple(int(t) for t in v) for k, v in rec["subdomains"].items()},
+            straightened=int(rec["straightened"]))
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise ValueError(f"{label}: the gmsh process handed back an unreadable result") from None
+    read_mesh(label, data)
+    return geo
 
 
 # ------------------------------------------------------------------ the child
@@ -388,13 +490,22 @@ def _serve(req: dict[str, Any]) -> dict[str, Any]:
     if op == "mesh":
         from .fromfile import mesh_here
 
-        return mesh_here(path, Path(req["scratch"]) / MESH, req["values"],
+        return mesh_here(path, Path(MESH), req["values"],
                          float(req["mesh_size"]), int(req["order"]), float(req["scale"]))
     if op == "inspect":
         from .inspect import inspect_here
 
         report = inspect_here(path, req["values"], req["length_unit"])
         return {"report": report.as_record()}
+    if op == "build":
+        from . import build
+        from .parameters import onelab_values
+
+        with onelab_values(path, req["values"]):
+            result = build(req["kind"], req["params"], float(req["mesh_size"]),
+                           int(req["order"]), tuple(float(c) for c in req["cuts"]))
+        write_mesh(Path(MESH))
+        return {"result": {k: getattr(result, k) for k in result.__dataclass_fields__}}
     if op == "parameters":
         from .parameters import parameters_here
 
@@ -431,9 +542,9 @@ def _child(argv: list[str]) -> None:
     except (ValueError, FileNotFoundError) as exc:
         result = {"error": str(exc)}
     result["confinement"] = {"network": network, "filesystem": filesystem, "user": user}
-    tmp = Path(scratch) / (RESULT + ".tmp")
+    tmp = Path(RESULT + ".tmp")
     tmp.write_text(json.dumps(result))
-    os.replace(tmp, Path(scratch) / RESULT)
+    os.replace(tmp, RESULT)
     sys.stdout.flush()
     os._exit(0)
 

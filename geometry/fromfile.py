@@ -239,27 +239,12 @@ def _model_dimension(path: Path) -> int:
 
 def _handed_back(path: Path, result: Mapping[str, object], data: bytes | None) -> int:
     """Read the child's mesh into a fresh model of this process; its straightened count."""
-    import tempfile
-
-    from .filecheck import check_msh_header
+    from .confine import read_mesh
 
     straightened = result.get("straightened")
     if not isinstance(straightened, int) or data is None:
         raise ValueError(f"{path}: the gmsh process handed back an unreadable result")
-    with tempfile.TemporaryDirectory(prefix="fxcb-mesh-") as tmp:
-        msh = Path(tmp) / "mesh.msh"
-        msh.write_bytes(data)
-        try:
-            check_msh_header(msh)
-        except ValueError:
-            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh") from None
-        start_model(path.stem or "file", 0.0)
-        try:
-            errors = run_gmsh(lambda: gmsh.merge(str(msh)))
-        except Exception:
-            errors = ["unreadable"]
-        if errors:
-            raise ValueError(f"{path}: the gmsh process handed back an unreadable mesh")
+    read_mesh(path, data)
     return straightened
 
 
@@ -316,13 +301,9 @@ def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: flo
     if scale != 1.0:
         _scale_nodes(scale)
     _check_nodes(path)
-    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-    gmsh.option.setNumber("Mesh.Binary", 1)
-    gmsh.option.setNumber("Mesh.SaveAll", 1)
-    gmsh.option.setNumber("Mesh.SaveParametric", 0)
-    errors = run_gmsh(lambda: gmsh.write(str(out)))
-    if errors:
-        raise ValueError(f"{path}: gmsh could not write the mesh: {_first(errors[0])}")
+    from .confine import write_mesh
+
+    write_mesh(out)
     return {"straightened": int(straightened)}
 
 
