@@ -403,7 +403,7 @@ def test_mean_axis_free_free(component):
     nodes), so the elastic modes are M-orthogonal to them up to the second-stage
     round-off (‖ΦᵀMΦ − I‖ < 1e-10); 1e-8 of the scale √m of a mass-normalised mode.
     """
-    cm = component("extended_rod3d.toml", mesh__size=1.5 * R, output__points=None,
+    cm = component("extended_rod3d.toml", mesh__size=1.5 * R, output__points=None, output__loads=None,
                    reference__conditions="mean-axis", reduction__method="cb-orthogonal",
                    reduction__modes=6)
     assert cm.rigid_modes == 0

@@ -90,7 +90,7 @@ def test_repeated_bending_pairs_have_a_reproducible_subspace():
     no preferred basis, so two runs may return different vectors.  The pair's
     subspace is what must agree (principal angles < 1e-6; the pair splits by ~1e-4
     and is separated from its neighbours by > 100 %, so the subspace is well defined)."""
-    sp = spec("extended_rod3d.toml", mesh__size=4.0e-3, output__points=None)
+    sp = spec("extended_rod3d.toml", mesh__size=4.0e-3, output__points=None, output__loads=None)
     a, b = to_body(build_component(sp)), to_body(build_component(sp))
     pa, pb = a.node_basis, b.node_basis
     for pair in ((0, 1), (2, 3)):
@@ -112,7 +112,7 @@ def test_slender_rod_l_over_r_500():
     is the coarse section: measured +1.6 … +2.0 %)."""
     r = 0.9e-3
     sp = spec("extended_rod3d.toml", geometry__radius=r, mesh__size=2 * r,
-              output__points=None, reduction__modes=8)
+              output__points=None, output__loads=None, reduction__modes=8)
     cm = build_component(sp)
     assert sp.geometry.param("length") / r > 500
     from fxcb.pipeline import reference1d
