@@ -120,23 +120,59 @@ def completeness_summary(c: Any) -> dict[str, Any] | None:
             "point_nodes": c.point_nodes.tolist()}
 
 
-def completeness_warning(cm: Any) -> str | None:
-    """One line when the reduced static compliance at a load falls more than
-    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, else None.
+def _deficits(cm: Any) -> tuple[list[tuple[str, float]], list[tuple[str, float]]]:
+    """The completeness loads whose reduced compliance falls more than
+    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, as
+    (label, 1 − C̄/C), split into those at the spec's ``output.loads`` (every load when
+    it is not given) and the others; each list worst first.
     """
     from fxcb.pipeline.completeness import COMPLIANCE_WARNING
 
     c = cm.completeness
-    if c is None:
+    if c is None or not c.labels:
+        return [], []
+    declared = cm.spec.output.loads
+    deficit = 1.0 - c.ratio
+    order = np.argsort(-deficit, kind="stable")
+    low = [(c.labels[j], float(deficit[j])) for j in order if deficit[j] > COMPLIANCE_WARNING]
+    if declared is None:
+        return low, []
+    return ([d for d in low if d[0] in declared], [d for d in low if d[0] not in declared])
+
+
+def completeness_warning(cm: Any) -> str | None:
+    """One line when the reduced static compliance at a load the model is meant to
+    carry (``output.loads``; default: every completeness load) falls more than
+    :data:`fxcb.pipeline.completeness.COMPLIANCE_WARNING` below the full one, else None.
+    """
+    from fxcb.pipeline.completeness import COMPLIANCE_WARNING
+
+    warn, _ = _deficits(cm)
+    if not warn:
         return None
-    label, deficit = c.worst()
-    if deficit <= COMPLIANCE_WARNING:
-        return None
+    c = cm.completeness
+    label, deficit = warn[0]
     hint = "" if c.residual_vectors else "; reduction.residual_vectors = true restores it"
-    low = int(np.count_nonzero(c.ratio < 1.0 - COMPLIANCE_WARNING))
     return (f"fxcb: warning: static completeness: the {cm.reduced.size} coordinates keep "
-            f"{1.0 - deficit:.1%} of the full static compliance at {label} ({low} of "
+            f"{1.0 - deficit:.1%} of the full static compliance at {label} ({len(warn)} of "
             f"{len(c.labels)} unit loads below {1.0 - COMPLIANCE_WARNING:.0%}){hint}")
+
+
+def completeness_line(cm: Any) -> str | None:
+    """The report's line on the loads outside ``output.loads`` whose compliance the
+    basis does not keep (no load of the model acts there: not a warning), else None.
+    """
+    from fxcb.pipeline.completeness import COMPLIANCE_WARNING
+
+    _, other = _deficits(cm)
+    if not other:
+        return None
+    c = cm.completeness
+    label, deficit = other[0]
+    hint = "" if c.residual_vectors else "; reduction.residual_vectors = true restores them"
+    return (f"static completeness: {len(other)} unit loads outside output.loads keep less "
+            f"than {1.0 - COMPLIANCE_WARNING:.0%} of the full compliance, lowest "
+            f"{1.0 - deficit:.1%} at {label} (no load of the model acts there){hint}")
 
 
 def _run(args: argparse.Namespace, spec: Any) -> int:
@@ -147,8 +183,6 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
     from fxcb.modelio.xdmf import mode_shapes as nodal_modes
     from fxcb.modelio.xdmf import write_model_and_modes
     from fxcb.pipeline import reference1d
-    from fxcb.pipeline.component import build_component
-    from fxcb.pipeline.gather import to_body
 
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
@@ -172,14 +206,17 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         if rank0:
             print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
 
-    if spec.geometry.kind == "matrices":
+    from fxcb.pipeline.body import pipeline_for
+
+    pipe = pipeline_for(spec)
+    if not pipe.has_elements:          # no cells: no XDMF, no 1D-beam comparison
         return _run_matrices(args, spec, out, progress)
     from fxcb.pipeline.advice import model_warnings, spec_warnings
 
     if rank0:
         for line in spec_warnings(spec):
             print(f"fxcb: {line}", file=sys.stderr, flush=True)
-    cm = build_component(spec, comm, progress=progress)
+    cm = pipe.build(spec, comm, progress=progress)
     warning = completeness_warning(cm)
     if warning and rank0:
         print(warning, file=sys.stderr, flush=True)
@@ -188,7 +225,7 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
             print(f"fxcb: {line}", file=sys.stderr, flush=True)
     progress("write")
     t_write = time.perf_counter()
-    body = to_body(cm)
+    body = pipe.gather(cm)
     xdmf_path = None
     if body is not None:                      # rank 0 holds the gathered body
         want_xdmf = spec.output.xdmf and not args.no_xdmf
@@ -226,18 +263,16 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
 
 def _run_matrices(args: argparse.Namespace, spec: Any, out: Path, progress: Any) -> int:
     """``fxcb reduce`` of a matrix model (serial): the model file, no XDMF."""
-    from mpi4py import MPI
-
     from fxcb import modelio
-    from fxcb.pipeline.gather import matrices_to_body
-    from fxcb.pipeline.matrix_component import build_matrix_component
+    from fxcb.pipeline.body import pipeline_for
 
-    if MPI.COMM_WORLD.size > 1:
-        raise ValueError("geometry.kind: a matrix model is reduced on one process")
-    mc = build_matrix_component(spec, progress=progress)
+    pipe = pipeline_for(spec)
+    mc = pipe.build(spec, progress=progress)
     progress("write")
     t_write = time.perf_counter()
-    modelio.write(matrices_to_body(mc), out)
+    body = pipe.gather(mc)
+    assert body is not None            # serial: this process holds the body
+    modelio.write(body, out)
     mc = mc.with_timing("write", time.perf_counter() - t_write)
     result = summary(mc, str(out), None)
     if args.json:
@@ -292,6 +327,9 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
     lines += ["", "verification: " + "; ".join(
         f"{c['stage']}: residual {c['max_residual']:.1e}, ‖ΦᵀMΦ−I‖ {c['max_orthonormality_error']:.1e}"
         for c in ver)]
+    extra = completeness_line(cm)
+    if extra:
+        lines.append(extra)
     lines.append("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result["timings_s"].items()))
     lines.append(f"wrote {result['output']}" + (f" and {result['xdmf']}" if result["xdmf"] else ""))
     return "\n".join(lines)

@@ -133,6 +133,14 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     faces = file_faces(spec)
 
     def build() -> Any:
+        # gmsh meshes in a child process (geometry.confine): a file in the confined one
+        # of the file reader, fxcb's own kinds in one of their own; this process waits
+        # in Python, so a signal ends the run at once (the child is killed)
+        if spec.geometry.kind != "file":
+            from geometry.confine import build as build_in_child
+
+            return build_in_child(spec.geometry.kind, params, mesh_spec.size,
+                                  mesh_spec.order, cuts, {})
         path = Path(str(params.get("path", "")))
         with onelab_values(path, dict(faces.parameters)):
             result = geometry.build(spec.geometry.kind, params, mesh_spec.size,
@@ -145,6 +153,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     gdim = md.gdim
     lo, hi = bounding_box(md.mesh, comm)
     check_at_inside(spec, lo, hi, gdim)
+    check_points_inside(spec, md.mesh, gdim)
     thickness = 1.0
     if gdim == 2:
         if "thickness" not in md.geometry.parameters:
@@ -155,6 +164,25 @@ def assemble_component(spec: ComponentSpec, comm: Any,
         mat = material_of(spec)
         ops = assemble(md.mesh, mat, mesh_spec.order, thickness=thickness)
     return Assembled(md, ops, thickness, dict(clock.t))
+
+
+def check_points_inside(spec: ComponentSpec, mesh: Any, gdim: int) -> None:
+    """Refuse, right after meshing and before any solve, an output point that no cell
+    of the mesh contains (a bounding box, the spec-level check, cannot see a hole or a
+    re-entrant corner of a file part).
+
+    Raises:
+        ValueError: naming ``output.points[j]``.
+    """
+    from fxcb.assemble.surfaces import locate_in_mesh
+
+    if not spec.output.points:
+        return
+    pts = np.asarray(spec.output.points, float).reshape(-1, gdim)
+    for j, (owner, _cell) in enumerate(locate_in_mesh(mesh, pts)):
+        if owner < 0:
+            raise ValueError(f"output.points[{j}]: point {tuple(pts[j])} lies outside the "
+                             "mesh of the body")
 
 
 def couple_component(assembled: Assembled, spec: ComponentSpec,
