@@ -52,6 +52,7 @@ def test_two_rank_sweep_equals_serial(tmp_path):
         assert main(["sweep", str(spec), "--set", POINTS, "--out", str(serial_out),
                      "--json"]) == 0
     serial = json.loads(buf.getvalue())
+    models = tmp_path / "models"
     text = mpirun(2, ROOT / "fxcb" / "__main__.py", "sweep", str(spec), "--set", POINTS,
                   "--out", str(mpi_out), "--json")
     parallel = json.loads(text)                # rank 0 alone printed the summary
@@ -64,6 +65,14 @@ def test_two_rank_sweep_equals_serial(tmp_path):
     assert sorted(p.name for p in mpi_out.iterdir()) == \
         sorted(p.name for p in serial_out.iterdir())
     assert len((mpi_out / Path(parallel["csv"]).name).read_text().splitlines()) == 5
+    # each point ran on one rank (a sub-communicator), not on both: the model files'
+    # provenance says how many processes built them
+    from fxcb import modelio
+
+    two = mpirun(2, ROOT / "fxcb" / "__main__.py", "sweep", str(spec), "--set",
+                 "geometry.length=0.2:0.35:2", "--out", str(models), "--json", "--save-models")
+    saved = [r["model"] for r in json.loads(two)["rows"]]
+    assert [modelio.load(Path(m)).provenance["processes"] for m in saved] == [1, 1]
 
 
 def test_ranks_per_point_must_divide_the_ranks():
