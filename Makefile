@@ -3,12 +3,14 @@
 #   make test       set up (once), run the checks (ruff, mypy), then the full test suite
 #   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn or
 #                   adversarial-suite tests)
+#   make docs       the documentation site under docs/_build/html (warnings are errors;
+#                   the gallery's examples run and check their numbers)
 VENV := .venv
 SETUP := $(VENV)/.fxcb-installed
 
 PYTEST := OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q --durations=15
 
-.PHONY: setup demo check test test-fast paper clean
+.PHONY: setup demo check test test-fast paper docs clean
 
 setup:
 	@bash .ci/setup.sh
@@ -29,5 +31,9 @@ test: check
 test-fast: check
 	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial"
 
+docs: setup
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
+
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache docs/_build docs/gallery

@@ -9,6 +9,7 @@ PACKAGES=(
   python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh
   python3-meshio python3-scipy python3-h5py python3-matplotlib openmpi-bin
   libopenblas0-pthread python3-venv python3-pytest python3-hypothesis
+  python3-sphinx python3-myst-parser python3-sphinx-gallery
 )
 
 missing=()

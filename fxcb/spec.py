@@ -46,13 +46,13 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # factor; taken when the factor would not fit)
     residual_vectors = true            # static correction modes for the interface DOFs
                                        # and output points (default: = output.stress)
+    eigensolver = "block"              # fixed-interface modes: "block" (blocked MUMPS
+                                       # solves) or SLEPc's "krylov-schur"
 
     [damping]                          # optional, stored with the model
     modal_ratio = 0.02                 # ζ of every mode, or modal_ratios = [ζ1, ζ2, …]
                                        # (one per retained mode), or rayleigh = [α, β]
                                        # (C = α M + β K; α [1/s], β [s])
-    eigensolver = "block"              # fixed-interface modes: "block" (blocked MUMPS
-                                       # solves) or SLEPc's "krylov-schur"
 
     [output]
     file = "results/extended_rod3d.h5" # default results/<name>.h5

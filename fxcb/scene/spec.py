@@ -51,7 +51,8 @@ spec's unit strings are::
     ramp_time = 0.5          # [s]
     rate_table = [[0, 0], [1, 10]]  # (t [s], Ω [rad/s]); also ["1 s", "600 rpm"]
     acceleration = [0, -9.81]   # base-acceleration: the frame's acceleration [m/s²]
-    profile = "step"            # … times a load profile (keys as for loads)
+    profile = "step"            # … times a load profile: profile, start, duration,
+                                # frequency_hz, phase_deg, table as for [[loads]]
 
     [time]
     end = 0.5                # [s]

@@ -1,0 +1,401 @@
+"""Reference pages generated from fxcb's own code at build time, so that they cannot
+drift from it.
+
+Directives (each renders reStructuredText made from the running code):
+
+``fxcb-keys`` ``component`` | ``scene``
+    The keys of a component spec or a scene, table by table.  The set of keys comes
+    from the schema the parsers validate against (:data:`fxcb.spec_types.TOP_KEYS`,
+    :data:`~fxcb.spec_types.TABLE_KEYS`, :data:`~fxcb.spec_types.INTERFACE_KEYS`;
+    :data:`fxcb.scene.spec.KNOWN`); the example value and the description of each key
+    come from the annotated layout in the parser module's docstring
+    (:mod:`fxcb.spec`, :mod:`fxcb.scene.spec`).  A key the schema has and the layout
+    does not describe, or one the layout describes and the schema rejects, fails the
+    build (a :class:`sphinx.errors.ExtensionError`).
+``fxcb-docstring`` MODULE
+    The prose of a module's docstring after its layout block (section titles become
+    rubrics).
+``fxcb-geometry``
+    The geometry kinds, their dimension, parameters and defaults
+    (:data:`fxcb.spec_geometry.GEOMETRY_PARAMS`, :data:`geometry.params.DEFAULTS`).
+``fxcb-units``
+    The unit table (:data:`fxcb.tomlread.UNITS`) and the unit systems
+    (:data:`fxcb.vocabulary.UNITS`).
+``fxcb-vocabulary``
+    Reduction methods, couplings, DOF names, solvers and eigensolvers
+    (:mod:`fxcb.vocabulary`).
+``fxcb-cli``
+    ``fxcb --help`` and the help of every command, from :func:`fxcb.cli.build_parser`.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import re
+import textwrap
+from dataclasses import dataclass, field
+
+from docutils import nodes
+from docutils.parsers.rst import Directive, directives
+from docutils.statemachine import StringList
+from sphinx.errors import ExtensionError
+from sphinx.util.nodes import nested_parse_with_titles
+
+
+@dataclass
+class Entry:
+    """One key of the annotated layout: its example value and description."""
+
+    key: str
+    example: str
+    text: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Table:
+    """One TOML table of the annotated layout (``""`` is the top level)."""
+
+    name: str
+    header: str
+    note: list[str] = field(default_factory=list)
+    entries: dict[str, Entry] = field(default_factory=dict)
+
+
+_TABLE = re.compile(r"^(\[\[?)([A-Za-z_.]+)(\]\]?)\s*(?:#\s?(.*))?$")
+_KEY = re.compile(r"^()([a-z_]+)\s*=\s*(.*?)$")
+
+
+def layout_block(doc: str) -> tuple[list[str], list[str], list[str]]:
+    """Split a module docstring into its prose before the first ``::`` block, that
+    block (dedented) and the prose after it.
+    """
+    lines = doc.splitlines()
+    for i, line in enumerate(lines):
+        if line.rstrip().endswith("::"):
+            j = i + 1
+            while j < len(lines) and (not lines[j].strip() or lines[j].startswith(" ")):
+                j += 1
+            block = textwrap.dedent("\n".join(lines[i + 1:j])).strip("\n").splitlines()
+            return lines[:i + 1], block, lines[j:]
+    raise ExtensionError("fxcb-keys: the module docstring has no '::' layout block")
+
+
+def _split_comment(value: str) -> tuple[str, str]:
+    """Value and comment of ``value  # comment`` (a ``#`` inside quotes is kept)."""
+    quote = ""
+    for i, ch in enumerate(value):
+        if ch in "\"'":
+            quote = "" if quote == ch else (quote or ch)
+        elif ch == "#" and not quote:
+            return value[:i].rstrip(), value[i + 1:].strip()
+    return value.rstrip(), ""
+
+
+def parse_layout(block: list[str]) -> dict[str, Table]:
+    """The tables, keys, example values and comments of an annotated TOML layout.
+
+    A comment on a line of its own continues the description of the key (or table)
+    above it; ``# key = value`` is a key shown commented out.  Interface sub-tables
+    (``[interfaces.O]``) are read as the table ``interfaces``.
+    """
+    tables: dict[str, Table] = {"": Table("", "")}
+    table = tables[""]
+    last: Entry | None = None
+    for raw in block:
+        line = raw.strip()
+        if not line:
+            continue
+        m = _TABLE.match(line)
+        if m and not line.startswith("#"):
+            name = m.group(2).split(".")[0]
+            table = tables.setdefault(name, Table(name, f"{m.group(1)}{m.group(2)}{m.group(3)}"))
+            if m.group(4):
+                table.note.append(m.group(4))
+            last = None
+            continue
+        if raw.startswith("#"):         # "# key = value  # comment" in the key column:
+            head, comment = _split_comment(line.lstrip("#").strip())   # a key left out
+        else:
+            head, comment = _split_comment(line)
+        k = _KEY.match(head) if head else None
+        if k:
+            entry = table.entries.setdefault(k.group(2), Entry(k.group(2), k.group(3)))
+            if comment:
+                entry.text.append(comment)
+            last = entry
+        elif line.startswith("#"):
+            text = line.lstrip("#").strip()
+            (last.text if last is not None and raw != line else table.note).append(text)
+        elif last is not None:          # a value continued on the next line
+            value, comment = _split_comment(line)
+            last.example += " " + value
+            if comment:
+                last.text.append(comment)
+    return tables
+
+
+def schema(kind: str) -> dict[str, tuple[str, ...]]:
+    """The keys each table accepts, as the parser validates them (``""``: top level)."""
+    if kind == "component":
+        from fxcb.spec_types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS
+
+        keys = {"": tuple(k for k in TOP_KEYS if k not in TABLE_KEYS and k != "interfaces"
+                          and k != "geometry"),
+                **{t: tuple(v) for t, v in TABLE_KEYS.items()},
+                "interfaces": tuple(INTERFACE_KEYS), "geometry": ("kind",)}
+        return keys
+    if kind == "scene":
+        from fxcb.scene.spec import KNOWN
+
+        top = tuple(k for k in KNOWN[""] if k not in KNOWN)
+        return {"": top, **{t: tuple(v) for t, v in KNOWN.items() if t}}
+    raise ExtensionError(f"fxcb-keys: unknown schema {kind!r} (component or scene)")
+
+
+def geometry_params() -> set[str]:
+    """Every parameter of every geometry kind."""
+    from fxcb.spec_geometry import GEOMETRY_PARAMS
+
+    return {p for params in GEOMETRY_PARAMS.values() for p in params}
+
+
+def mentioned(table: Table | None, key: str) -> str | None:
+    """The key of ``table`` whose description names ``key`` (as a word), or None."""
+    if table is None:
+        return None
+    for other, e in table.entries.items():
+        if re.search(rf"(?<![\w.]){re.escape(key)}(?![\w])", " ".join(e.text)):
+            return other
+    return None
+
+
+MODULES = {"component": "fxcb.spec", "scene": "fxcb.scene.spec"}
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|") if text else ""
+
+
+def keys_rst(kind: str) -> list[str]:
+    """The reStructuredText of the key tables of ``kind``; raises on drift."""
+    module = importlib.import_module(MODULES[kind])
+    _, block, _ = layout_block(inspect.getdoc(module) or "")
+    tables = parse_layout(block)
+    accepted = schema(kind)
+    problems = []
+    for name, keys in accepted.items():
+        documented = set(tables[name].entries) if name in tables else set()
+        extra_geometry = name == "geometry"
+        for key in keys:
+            if key not in documented and mentioned(tables.get(name), key) is None:
+                problems.append(f"[{name or 'top level'}] {key}: accepted but not described")
+        for key in sorted(documented - set(keys)):
+            if not extra_geometry or key not in geometry_params():
+                problems.append(f"[{name or 'top level'}] {key}: described but not accepted")
+    for name in tables:
+        if name not in accepted:
+            problems.append(f"[{name}]: described but not a table of the schema")
+    if problems:
+        raise ExtensionError(
+            f"fxcb-keys {kind}: the layout in the docstring of {MODULES[kind]} and the "
+            "schema disagree:\n  " + "\n  ".join(problems))
+    out = [f"Generated from the schema of :mod:`{MODULES[kind]}` at build time.", ""]
+    for name in tables:                       # in the order of the layout
+        table, keys = tables[name], accepted[name]
+        title = table.header or "top level"
+        out += [f".. rubric:: ``{title}``", ""]
+        if table.note:
+            out += [" ".join(table.note), ""]
+        out += [".. list-table::", "   :header-rows: 1", "   :widths: 20 30 50", "",
+                "   * - key", "     - example", "     - meaning"]
+        for key in keys:
+            e = table.entries.get(key)
+            if e is None:                      # described in another key's text
+                out += [f"   * - ``{key}``", "     -",
+                        f"     - see ``{mentioned(table, key)}``"]
+                continue
+            out += [f"   * - ``{key}``", f"     - ``{e.example}``" if e.example else "     -",
+                    f"     - {_cell(' '.join(e.text))}" if e.text else "     -"]
+        if name == "geometry":
+            out += ["   * - *parameters*", "     -",
+                    "     - every other key is a parameter of the kind (below)"]
+        out.append("")
+    return out
+
+
+def prose_rst(module_name: str) -> list[str]:
+    """The docstring prose after the layout block, section titles as rubrics."""
+    module = importlib.import_module(module_name)
+    _, _, after = layout_block(inspect.getdoc(module) or "")
+    out: list[str] = []
+    i = 0
+    while i < len(after):
+        line = after[i]
+        if i + 1 < len(after) and line.strip() and re.fullmatch(r"-{3,}", after[i + 1].strip()):
+            out += [f".. rubric:: {line.strip()}", ""]
+            i += 2
+            continue
+        out.append(line)
+        i += 1
+    return out
+
+
+def geometry_rst() -> list[str]:
+    """The geometry kinds: dimension, parameters, defaults in SI."""
+    from fxcb.spec_geometry import GEOMETRY_PARAMS, REQUIRED_PARAMS
+    from fxcb.vocabulary import GEOMETRY_DIM
+    from geometry.params import DEFAULTS
+
+    out = ["Generated from :data:`fxcb.spec_geometry.GEOMETRY_PARAMS` and "
+           ":data:`geometry.params.DEFAULTS` (defaults in metres; an mm-t-s spec "
+           "scales them by 1000).", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 15 10 75", "",
+           "   * - kind", "     - dim", "     - parameters (default [m]; *required*)"]
+    for kind, params in GEOMETRY_PARAMS.items():
+        defaults = DEFAULTS.get(kind, {})
+        cells = []
+        for p in params:
+            if p in REQUIRED_PARAMS.get(kind, ()):
+                cells.append(f"``{p}`` (*required*)")
+            elif p in defaults:
+                cells.append(f"``{p}`` ({defaults[p]:g})")
+            else:
+                cells.append(f"``{p}``")
+        dim = GEOMETRY_DIM[kind]
+        out += [f"   * - ``{kind}``", f"     - {dim if dim else 'from the file'}",
+                f"     - {', '.join(cells)}"]
+    return out + [""]
+
+
+def units_rst() -> list[str]:
+    """The unit table and the unit systems."""
+    from fxcb.tomlread import SPEC_DIMENSIONS, UNITS
+    from fxcb.vocabulary import UNITS as SYSTEMS
+
+    out = ["Generated from :data:`fxcb.tomlread.UNITS` and :data:`fxcb.vocabulary.UNITS`. "
+           "A value is a plain number in the file's unit system or a string "
+           "``\"<number> <unit>\"``; component specs accept the dimensions marked *spec* "
+           "(converted into the spec's unit system), scenes the others (converted into SI).",
+           "", ".. list-table::", "   :header-rows: 1", "   :widths: 20 10 70", "",
+           "   * - dimension", "     - where", "     - unit = factor to SI"]
+    for dim, units in UNITS.items():
+        cells = ", ".join(f"``{u}`` = {float(f):.10g}" for u, f in units.items())
+        out += [f"   * - {dim}", f"     - {'spec' if dim in SPEC_DIMENSIONS else 'scene'}",
+                f"     - {cells}"]
+    out += ["", ".. list-table::", "   :header-rows: 1", "",
+            "   * - system", *[f"     - {q}" for q in next(iter(SYSTEMS.values()))]]
+    for name, units in SYSTEMS.items():
+        out += [f"   * - ``{name}``", *[f"     - {u}" for u in units.values()]]
+    return out + [""]
+
+
+def vocabulary_rst() -> list[str]:
+    """Methods (with their rules), couplings, DOF names, solvers, eigensolvers."""
+    from fxcb import vocabulary as v
+
+    out = ["Generated from :mod:`fxcb.vocabulary`.", "",
+           ".. list-table:: reduction methods (``reduction.method``)", "   :header-rows: 1",
+           "", "   * - method", "     - M-orthonormal basis", "     - needs nodal reference",
+           "     - uses interfaces"]
+    yes = {True: "yes", False: "no"}
+    for m in v.Method:
+        out += [f"   * - ``{m.value}``", f"     - {yes[m.orthogonal]}",
+                f"     - {yes[m.needs_nodal_reference]}", f"     - {yes[m.uses_interfaces]}"]
+    out += ["", f"- couplings (``interfaces.*.coupling``): "
+            f"{', '.join(f'``{c}``' for c in v.COUPLINGS)}",
+            f"- interface-node DOFs: 2D {', '.join(v.NODE_DOFS[2])}; "
+            f"3D {', '.join(v.NODE_DOFS[3])}; or ``{v.MEAN_AXIS}``",
+            f"- solvers (``reduction.solver``): "
+            f"{', '.join(f'``{s}`` (PETSc PC {pc})' for s, pc in v.SOLVERS.items())}",
+            f"- eigensolvers (``reduction.eigensolver``): "
+            f"{', '.join(f'``{e}``' for e in v.EIGENSOLVERS)}",
+            f"- unit systems (``units.system``): "
+            f"{', '.join(f'``{s}``' for s in v.UNIT_SYSTEMS)}", ""]
+    return out
+
+
+def cli_rst() -> list[str]:
+    """``fxcb --help`` and every command's help."""
+    from fxcb.cli import build_parser
+
+    parser = build_parser()
+    parser.prog = "fxcb"
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    out = ["Generated from :func:`fxcb.cli.build_parser` at build time.", "",
+           ".. code-block:: text", ""]
+    out += ["   " + line for line in parser.format_help().splitlines()] + [""]
+    for name, command in sub.choices.items():
+        out += [f".. rubric:: ``fxcb {name}``", "", ".. code-block:: text", ""]
+        out += ["   " + line for line in command.format_help().splitlines()] + [""]
+    return out
+
+
+class _Generated(Directive):
+    """Base: parse the generated reStructuredText into the page."""
+
+    has_content = False
+
+    def lines(self) -> list[str]:
+        raise NotImplementedError
+
+    def run(self) -> list[nodes.Node]:
+        container = nodes.container()
+        source = self.state.document.current_source or "fxcb_schema"
+        text = StringList(self.lines(), source=source)
+        nested_parse_with_titles(self.state, text, container)
+        return container.children
+
+
+class Keys(_Generated):
+    """``.. fxcb-keys:: component|scene``: the key tables."""
+
+    required_arguments = 1
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return keys_rst(self.arguments[0])
+
+
+class Docstring(_Generated):
+    """``.. fxcb-docstring:: MODULE``: the prose after its layout."""
+
+    required_arguments = 1
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return prose_rst(self.arguments[0])
+
+
+class Geometry(_Generated):
+    """``.. fxcb-geometry::``: the geometry kinds."""
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return geometry_rst()
+
+
+class Units(_Generated):
+    """``.. fxcb-units::``: units and unit systems."""
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return units_rst()
+
+
+class Vocabulary(_Generated):
+    """``.. fxcb-vocabulary::``: methods, couplings, solvers."""
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return vocabulary_rst()
+
+
+class Cli(_Generated):
+    """``.. fxcb-cli::``: the help of every command."""
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return cli_rst()
+
+
+def setup(app):  # noqa: D103
+    for name, cls in (("fxcb-keys", Keys), ("fxcb-docstring", Docstring),
+                      ("fxcb-geometry", Geometry), ("fxcb-units", Units),
+                      ("fxcb-vocabulary", Vocabulary), ("fxcb-cli", Cli)):
+        directives.register_directive(name, cls)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
