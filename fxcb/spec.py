@@ -94,7 +94,7 @@ converted into that system. The unit table is small and explicit (case-sensitive
     pressure  Pa = 1, kPa = 1e3, MPa = 1e6, GPa = 1e9, N/mm^2 = 1e6   [Pa]
     density   kg/m^3 = 1, g/cm^3 = 1e3, t/mm^3 = 1e12                 [kg/m^3]
 
-and the unit systems are
+and the unit systems are::
 
     SI        m,  Pa,  kg/m^3   (and N, kg, s)
     mm-t-s    mm, MPa, t/mm^3   (and N, tonne, s: 1 mm = 1e-3 m, 1 MPa = 1e6 Pa,

@@ -207,7 +207,7 @@ def keys_rst(kind: str) -> list[str]:
         out += [f".. rubric:: ``{title}``", ""]
         if table.note:
             out += [" ".join(table.note), ""]
-        out += [".. list-table::", "   :header-rows: 1", "   :widths: 20 30 50", "",
+        out += [".. list-table::", "   :header-rows: 1", "   :widths: 20 30 50", "   :width: 100%", "",
                 "   * - key", "     - example", "     - meaning"]
         for key in keys:
             e = table.entries.get(key)
@@ -250,7 +250,7 @@ def geometry_rst() -> list[str]:
     out = ["Generated from :data:`fxcb.spec_geometry.GEOMETRY_PARAMS` and "
            ":data:`geometry.params.DEFAULTS` (defaults in metres; an mm-t-s spec "
            "scales them by 1000).", "",
-           ".. list-table::", "   :header-rows: 1", "   :widths: 15 10 75", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 15 10 75", "   :width: 100%", "",
            "   * - kind", "     - dim", "     - parameters (default [m]; *required*)"]
     for kind, params in GEOMETRY_PARAMS.items():
         defaults = DEFAULTS.get(kind, {})
@@ -277,7 +277,7 @@ def units_rst() -> list[str]:
            "A value is a plain number in the file's unit system or a string "
            "``\"<number> <unit>\"``; component specs accept the dimensions marked *spec* "
            "(converted into the spec's unit system), scenes the others (converted into SI).",
-           "", ".. list-table::", "   :header-rows: 1", "   :widths: 20 10 70", "",
+           "", ".. list-table::", "   :header-rows: 1", "   :widths: 20 10 70", "   :width: 100%", "",
            "   * - dimension", "     - where", "     - unit = factor to SI"]
     for dim, units in UNITS.items():
         cells = ", ".join(f"``{u}`` = {float(f):.10g}" for u, f in units.items())

@@ -23,15 +23,17 @@ import numpy as np
 from fxcb.durability.fatigue import history_damage, rainflow
 from fxcb.durability.sn import SNCurve
 
-curve = SNCurve(slope=5.0, reference_stress=330.0, reference_cycles=1e6, unit="MPa",
-                measure="amplitude", knee_cycles=1e6, slope_after_knee=15.0)
+curve = SNCurve(slope=5.0, reference_stress=330.0, reference_cycles=1e6,
+                unit="MPa", measure="amplitude", knee_cycles=1e6,
+                slope_after_knee=15.0)
 n1, s1, n2, s2 = 200, 400.0, 5000, 250.0
 y = np.concatenate([np.tile([s1, -s1], n1), np.tile([s2, -s2], n2)])
 
 cycles = rainflow(y, residue="repeat")
 amplitudes = cycles.ranges / 2
 for s in (s1, s2):
-    print(f"amplitude {s:5.0f} MPa: {cycles.counts[np.isclose(amplitudes, s)].sum():g} cycles")
+    count = cycles.counts[np.isclose(amplitudes, s)].sum()
+    print(f"amplitude {s:5.0f} MPa: {count:g} cycles")
 
 # %%
 # Miner's sum against the closed form.
@@ -42,7 +44,8 @@ def cycles_to_failure(s):
 
 closed = n1 / cycles_to_failure(s1) + n2 / cycles_to_failure(s2)
 d = history_damage(y, curve, "MPa")
-print(f"damage per block: {d:.6e} (closed form {closed:.6e}, {d / closed - 1:+.1e})")
+print(f"damage per block: {d:.6e} "
+      f"(closed form {closed:.6e}, {d / closed - 1:+.1e})")
 assert abs(d / closed - 1) < 1e-9
 
 s = np.geomspace(100, 600, 200)

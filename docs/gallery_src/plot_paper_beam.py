@@ -26,15 +26,17 @@ from fxcb.reduce import improved_cb_2, static_response
 
 beam = assemble(paper_beam())
 n = beam.section.dofs
-partition = paper.EXTENDED.partition(n)      # boundary: u, v, θ of nodes 1 (O) and 9 (A)
-reference = paper.EXTENDED.reference(n)      # u1 = v1 = v9 = 0
-model = improved_cb_2(beam.stiffness, beam.mass, partition, n_fixed=12, reference=reference)
+partition = paper.EXTENDED.partition(n)  # boundary: u, v, θ of nodes 1 and 9
+reference = paper.EXTENDED.reference(n)  # u1 = v1 = v9 = 0
+model = improved_cb_2(beam.stiffness, beam.mass, partition, n_fixed=12,
+                      reference=reference)
 f = model.frequencies_hz[:4]
 print("improved CB 2 [Hz]:", np.round(f, 2))
 
 # %%
 # The frequencies against the paper's Table 4 (normal modes, simply supported).
-TABLE4_NORMAL_MODES_HZ = np.array([88.64, 209.40, 606.26, 1014.15])   # paper, Table 4
+# the paper's Table 4, normal modes (simply supported basis)
+TABLE4_NORMAL_MODES_HZ = np.array([88.64, 209.40, 606.26, 1014.15])
 rel = f / TABLE4_NORMAL_MODES_HZ - 1
 print("relative difference to Table 4:", np.array2string(rel, precision=5))
 assert np.all(np.abs(rel) < 6e-4), rel
@@ -49,15 +51,18 @@ closed = {"node 5": -P * span**3 / (48 * E * I),
 q = static_response(model, paper.EXTENDED.load(n))
 got = {"node 5": q[dof(5, "v")], "free end": q[dof(13, "v")]}
 for where in closed:
-    print(f"{where}: v = {got[where]:+.4e} m, closed form {closed[where]:+.4e} m "
+    print(f"{where}: v = {got[where]:+.4e} m, "
+          f"closed form {closed[where]:+.4e} m "
           f"({got[where] / closed[where] - 1:+.3%})")
     assert abs(got[where] / closed[where] - 1) < 2e-3
 
 # %%
 # The first four frequencies converge from above as k grows (Rayleigh–Ritz).
 ks = np.arange(2, 21)
-fk = np.array([improved_cb_2(beam.stiffness, beam.mass, partition, n_fixed=int(k),
-                             reference=reference).frequencies_hz[:4] for k in ks])
+fk = np.array([
+    improved_cb_2(beam.stiffness, beam.mass, partition, n_fixed=int(k),
+                  reference=reference).frequencies_hz[:4]
+    for k in ks])
 fig, ax = plt.subplots(figsize=(6, 3.5))
 for j in range(4):
     ax.semilogy(ks, fk[:, j] / TABLE4_NORMAL_MODES_HZ[j] - 1 + 1e-7, "o-", ms=3,

@@ -33,7 +33,8 @@ spec = parse({
     "material": {"youngs_modulus": E, "poissons_ratio": nu, "density": rho},
     "interfaces": {"O": {"at": [0.0, 0.0]}, "B": {"at": [L, 0.0]}},
     "reference": {"conditions": ["O.ux", "O.uy", "B.uy"]},
-    "reduction": {"method": "improved-cb-2", "fixed_interface_modes": 12, "modes": 6},
+    "reduction": {"method": "improved-cb-2", "fixed_interface_modes": 12,
+                  "modes": 6},
     "output": {"file": "gallery_rod2d.h5", "xdmf": False},
 })
 cm = build_component(spec)
@@ -42,27 +43,29 @@ print("fxcb [Hz]:", np.round(f, 2))
 
 # %%
 # The bending frequencies against Euler–Bernoulli. The rod's modes include axial
-# ones (the first near c / 2L ≈ 5.6 kHz), so each beam frequency is matched with the
-# nearest computed one.
+# ones (the first near c / 2L ≈ 5.6 kHz), so each beam frequency is
+# matched with the nearest computed one.
 A, I = h * t, t * h**3 / 12
-beam = np.array([(k * k * math.pi / (2 * L * L)) * math.sqrt(E * I / (rho * A))
+beam = np.array([k * k * math.pi / (2 * L * L) * math.sqrt(E * I / (rho * A))
                  for k in range(1, 5)])
 near = np.array([f[np.argmin(np.abs(f - b))] for b in beam])
 rel = near / beam - 1
 for k, (fb, fe, r) in enumerate(zip(beam, near, rel, strict=True), 1):
-    print(f"mode {k}: fxcb {fe:9.2f} Hz, Euler–Bernoulli {fb:9.2f} Hz, {r:+.3%}")
+    print(f"mode {k}: fxcb {fe:9.2f} Hz, "
+          f"Euler–Bernoulli {fb:9.2f} Hz, {r:+.3%}")
 assert np.all(np.abs(rel) < 5e-3), rel
 kappa, rg = 5 / 6, h / math.sqrt(12)
-timoshenko = np.array([-0.5 * (k * math.pi * rg / L) ** 2 * (1 + 2 * (1 + nu) / kappa)
+shear = 1 + 2 * (1 + nu) / kappa          # 1 + E / (κ G)
+timoshenko = np.array([-0.5 * (k * math.pi * rg / L) ** 2 * shear
                        for k in range(1, 5)])
-print("Timoshenko estimate of the difference:", np.array2string(100 * timoshenko,
-                                                                precision=3), "%")
+print("Timoshenko estimate of the difference [%]:",
+      np.array2string(100 * timoshenko, precision=3))
 assert np.all(np.abs(rel - timoshenko) < 5e-4), rel - timoshenko
 
 fig, ax = plt.subplots(figsize=(6, 3.5))
 ax.plot(range(1, 5), 100 * rel, "o-", label="fxcb")
 ax.plot(range(1, 5), 100 * timoshenko, "x--", label="Timoshenko, first order")
-ax.legend()
+ax.legend(loc="upper right")
 ax.axhline(0, color="grey", lw=0.8)
 ax.set_xlabel("bending mode")
 ax.set_ylabel("fxcb / Euler–Bernoulli − 1 [%]")
