@@ -32,7 +32,7 @@ test-fast: check
 	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial"
 
 docs: setup
-	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m sphinx -W --keep-going -E -q -b html docs docs/_build/html
 	@echo "docs: docs/_build/html/index.html"
 
 clean:

@@ -31,8 +31,9 @@ templates_path: list[str] = []
 
 html_theme = "alabaster"
 html_theme_options = {
-    "page_width": "1180px",
+    "page_width": "96%",
     "sidebar_width": "250px",
+    "body_max_width": "none",
     "description": "Craig–Bampton flexible bodies with reference conditions",
     "fixed_sidebar": True,
 }

@@ -35,9 +35,8 @@ print("improved CB 2 [Hz]:", np.round(f, 2))
 
 # %%
 # The frequencies against the paper's Table 4 (normal modes, simply supported).
-# the paper's Table 4, normal modes (simply supported basis)
-TABLE4_NORMAL_MODES_HZ = np.array([88.64, 209.40, 606.26, 1014.15])
-rel = f / TABLE4_NORMAL_MODES_HZ - 1
+TABLE4_HZ = np.array([88.64, 209.40, 606.26, 1014.15])  # paper, Table 4
+rel = f / TABLE4_HZ - 1
 print("relative difference to Table 4:", np.array2string(rel, precision=5))
 assert np.all(np.abs(rel) < 6e-4), rel
 
@@ -65,7 +64,7 @@ fk = np.array([
     for k in ks])
 fig, ax = plt.subplots(figsize=(6, 3.5))
 for j in range(4):
-    ax.semilogy(ks, fk[:, j] / TABLE4_NORMAL_MODES_HZ[j] - 1 + 1e-7, "o-", ms=3,
+    ax.semilogy(ks, fk[:, j] / TABLE4_HZ[j] - 1 + 1e-7, "o-", ms=3,
                 label=f"mode {j + 1}")
 ax.set_xlabel("fixed-interface modes k")
 ax.set_ylabel("f / f(Table 4) − 1")
