@@ -38,7 +38,8 @@ html_theme_options = {
     "fixed_sidebar": True,
 }
 html_sidebars = {"**": ["about.html", "navigation.html", "relations.html", "searchbox.html"]}
-html_static_path: list[str] = []
+html_static_path = ["_static"]
+html_css_files = ["fxcb.css"]
 
 sphinx_gallery_conf = {
     "examples_dirs": "gallery_src",
