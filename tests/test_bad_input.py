@@ -106,7 +106,25 @@ class Case:
     marks: tuple = field(default_factory=tuple)
 
     def param(self):
-        return pytest.param(self, id=self.id, marks=self.marks)
+        slow = (pytest.mark.slow,) if self.id in SLOW_CASES else ()
+        return pytest.param(self, id=self.id, marks=(*self.marks, *slow))
+
+
+# The cases that mesh, reduce or write before they fail: each spends 0.5-1.2 s of
+# CPU in its fxcb process (measured with --durations and the rusage of the child), so
+# they run in the full suite only; the fast tier keeps the cases caught while the
+# spec is read (test_slow_cases_are_cases checks that every name here is a case).
+SLOW_CASES = frozenset({
+    "file-corrupt-mesh", "file-geo-syntax-error", "file-unsupported-suffix",
+    "interface-at-before-start", "interface-at-beyond-height", "interface-at-beyond-length",
+    "interface-group-is-cell-group", "interface-missing-group", "interface-node-outside",
+    "interface-overlapping-cut", "out-is-a-directory", "out-not-h5",
+    "out-parent-is-regular-file", "out-under-proc", "output-file-parent-is-regular-file",
+    "reference-group-leaves-rotation", "reference-leaves-rotation",
+    "reference-leaves-translation", "reference-mean-axis-with-improved-cb",
+    "too-many-fixed-interface-modes", "too-many-modes-beyond-cb-basis",
+    "too-many-normal-modes", "too-many-retained-modes",
+})
 
 
 def _file_geometry(path: str, thickness: float | None = 5.759e-3) -> Callable[[dict], None]:
@@ -460,6 +478,12 @@ def test_error_after_meshing_with_cold_jit_cache(tmp_path: Path, good_result) ->
     assert "interfaces.A.group" in line and "no_such_group" in line
     assert out.read_bytes() == good_result["bytes"]
     assert not temporaries(tmp_path), temporaries(tmp_path)
+
+
+def test_slow_cases_are_cases():
+    """Every name in SLOW_CASES is a case (a renamed case must not leave a stale entry
+    that silently moves nothing to the slow tier)."""
+    assert SLOW_CASES <= {c.id for c in CASES}
 
 
 def test_case_count():

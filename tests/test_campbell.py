@@ -132,6 +132,7 @@ def test_damping_spec_keys_and_rayleigh(tmp_path):
         assert str(info.value).startswith(message), str(info.value)
 
 
+@pytest.mark.slow
 def test_campbell_bad_input(tmp_path):
     run = subprocess.run([sys.executable, "-m", "fxcb", "campbell", str(tmp_path / "no.h5"),
                           "--rate", "0:100:3"], capture_output=True, text=True, timeout=60)

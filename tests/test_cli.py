@@ -3,11 +3,13 @@ import json
 import subprocess
 import sys
 
+import pytest
 from pngcheck import assert_png
 
 from fxcb.cli import main
 
 
+@pytest.mark.slow
 def test_paper_writes_tables_and_plots(tmp_path, capsys, paper_ref):
     out = tmp_path / "paper"
     assert main(["paper", "--out", str(out), "--json"]) == 0

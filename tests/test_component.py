@@ -88,6 +88,7 @@ ROD_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("toml, table", ROD_CASES)
 def test_bending_frequencies_match_1d_and_paper(component, toml, table):
     """Improved CB method 2 on the solid rod: first four in-plane bending frequencies
@@ -121,6 +122,7 @@ def test_bending_frequencies_match_1d_and_paper(component, toml, table):
 COARSE_2D = {"mesh__size": 2.75e-3, "output__points": None}
 
 
+@pytest.mark.slow
 def test_improved_cb_converges_to_normal_modes(component):
     """With k = 40 fixed-interface modes both improved methods reproduce the normal
     modes of the same constrained (K, M) to 1e-6 on the first six frequencies.
@@ -143,6 +145,7 @@ def test_improved_cb_converges_to_normal_modes(component):
         assert np.all(f >= exact * (1 - 1e-8)), method
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [5, 40])
 def test_improved_methods_1_and_2_agree(component, k):
     """Methods 1 and 2 span the same space (paper Section 5: the conditions on the
@@ -232,6 +235,7 @@ def test_conrod_first_frequencies_against_independent_estimates(component):
 # ---------------------------------------------------------------- 5. a user .msh
 
 
+@pytest.mark.slow
 def test_user_msh_file_matches_rod2d(tmp_path, component):
     """A rod2d mesh written to .msh and read back as kind = "file" (interfaces by group
     name) gives the same frequencies as the rod2d spec that builds the identical mesh
@@ -388,6 +392,7 @@ def test_rigid_motion_left_free_cli_exit_2(tmp_path, capsys):
 # ---------------------------------------------------------------- 8. free-free
 
 
+@pytest.mark.slow
 def test_mean_axis_free_free(component):
     """conditions = "mean-axis", cb-orthogonal: no rigid modes among the coordinates,
     the modes satisfy the mean-axis conditions ∫ρΦ dV = 0 and ∫ρ x × Φ dV = 0, and the
@@ -422,6 +427,7 @@ def test_mean_axis_free_free(component):
         assert abs(pair[1] - pair[0]) <= 2e-2 * fc
 
 
+@pytest.mark.slow
 def test_one_shot_build_releases_the_full_stiffness():
     """A one-shot build drops the full K after the coupling (only K̂ is used later); a
     build through a cache keeps it for a later coupling.  Reference: the cached build

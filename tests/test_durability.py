@@ -302,6 +302,7 @@ def _modal_problem(n_nodes=300, n_steps=900, r=3, seed=1):
     return shapes, q
 
 
+@pytest.mark.slow
 def test_field_damage_chunks_equal_node_by_node():
     shapes, q = _modal_problem()
     full = stress.combine(shapes, q)                       # (T, N, 6), small here

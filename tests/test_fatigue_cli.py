@@ -49,6 +49,7 @@ def _fxcb(*args):
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_constant_amplitude_damage_is_n_over_n_f(model, tmp_path):
     path, body = model
     r = body.stress_shapes.shape[2]
@@ -82,6 +83,7 @@ def test_constant_amplitude_damage_is_n_over_n_f(model, tmp_path):
     assert table[0] == "rank,node,x,y,damage,peak_stress_Pa,cycles" and len(table) == 11
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case, match", [
     ("no-unit", r"sn\.unit: required"),
     ("bad-unit", r"sn\.unit: 'psi' is not one of"),

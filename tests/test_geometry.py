@@ -127,6 +127,7 @@ def test_rod3d_mesh_volume_curved_p2():
     assert volumes[1] < 0.98 * exact
 
 
+@pytest.mark.slow
 def test_rod3d_second_moment_curved_p2():
     """∫ y² dV = L π r⁴ / 4: curved P2 within 1 % at h = r; straight tets ~20 % low
     (stack notes)."""
@@ -388,6 +389,7 @@ def test_straighten_inverted_repairs_a_tangled_element():
     assert mesh_measure(2) == pytest.approx(L * geometry.DEFAULTS["rod2d"]["height"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_meshing_failure_does_not_poison_the_session():
     """gmsh 4.8 keeps an internal lock after a meshing exception, so every later mesh
     would be empty; a failure must surface as ValueError(mesh.size) and the next build

@@ -105,6 +105,7 @@ def test_repeated_bending_pairs_have_a_reproducible_subspace():
 # ------------------------------------------------------------------ slenderness, aspect
 
 
+@pytest.mark.slow
 def test_slender_rod_l_over_r_500():
     """L/r = 508 (r = 0.9 mm) on elements of size 2r (long, thin tetrahedra): every
     check passes (residuals, orthonormality, Sturm) and the in-plane frequencies match
@@ -159,6 +160,7 @@ Physical Surface("body") = {{1}}; Physical Curve("end_x0") = {{4}}; Physical Cur
 # ------------------------------------------------------------------ units
 
 
+@pytest.mark.slow
 def test_si_and_mm_t_s_give_the_same_frequencies(tmp_path):
     """The same mesh in metres and in millimetres (one .msh scaled by 1000 with gmsh),
     E in Pa / MPa, ρ in kg/m³ / t/mm³: frequencies agree to 1e-8 relative (every

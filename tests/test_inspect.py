@@ -232,6 +232,7 @@ def _cli(*args):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_cli_json_and_table(conrod_step):
     out = _cli(conrod_step, "--json")
     assert out.returncode == 0, out.stderr
@@ -264,6 +265,7 @@ def test_cli_units_of_an_mm_spec(conrod_step, tmp_path):
     assert "lengths in mm" in _cli(conrod_step, "--units", "mm-t-s").stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, content", [
     ("missing.step", None), ("corrupt.step", "ISO-10303-21;\nnot a step file\n"),
     ("part.iges", "x"), ("bad.geo", "SystemCall \"ls\";\n"),

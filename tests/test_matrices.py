@@ -109,6 +109,7 @@ def test_round_trips_bit_for_bit(coarse):
     assert relative_difference(same.stiffness, op4.stiffness) == 0.0
 
 
+@pytest.mark.slow
 def test_dmig_round_trip(coarse, tmp_path):
     """DMIG's large-field double precision (16 characters, "-1.234567890D+10") keeps
     10–11 significant digits: each entry agrees to 5e-10 of itself (measured 1e-10 of
@@ -142,11 +143,13 @@ def _check_frequencies(s, cm, files, interfaces):
     np.testing.assert_allclose(red.frequencies_hz, cm.frequencies_hz, rtol=SCIPY_RTOL)
 
 
+@pytest.mark.slow
 def test_coarse_frequencies_match_meshed_path(coarse):
     s, cm, _, _, _, _, files, interfaces = coarse
     _check_frequencies(s, cm, files, interfaces)
 
 
+@pytest.mark.slow
 def test_default_position_is_grid_mean(coarse):
     """Without positions the interface node sits at the mean of its grids; for the
     rod's circular sections that is on the axis, and the frequencies follow within the

@@ -91,6 +91,7 @@ def test_example_part_parameters_and_groups():
         2 * math.pi * keys["big_bore_radius"] * keys["thickness"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_web_thickness_changes_volume_as_closed_form():
     """dV = L_p (w − 2 f) d(web) with L_p = c − R_b − R_s − 2 margin: the pockets lie
     in the straight shank, so only their depth changes.  OCC volume to 1e-9; the curved

@@ -59,6 +59,7 @@ def test_output_prestress_is_a_validated_boolean():
         _spec({"output.prestress": "yes"})
 
 
+@pytest.mark.slow
 def test_fixed_frame_reduce_does_not_run_the_stage():
     before = STAGE_RUNS["prestress"]
     cm = build_component(_spec())
@@ -67,6 +68,7 @@ def test_fixed_frame_reduce_does_not_run_the_stage():
     assert to_body(cm).geometric_stiffness == {}
 
 
+@pytest.mark.slow
 def test_asked_for_prestress_runs_once_and_is_cached():
     spec = _spec({"output.prestress": True})
     cache: dict = {}
@@ -101,6 +103,7 @@ def test_which_scenes_need_the_prestress():
     assert not needs_prestress(_rotating(beam, False))
 
 
+@pytest.mark.slow
 def test_rotating_scene_on_a_spec_reduces_with_prestress(tmp_path):
     path = tmp_path / "rod.toml"
     path.write_text(_toml(_data()))

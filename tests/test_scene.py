@@ -136,6 +136,7 @@ def test_reactions_and_strain_energy_of_the_converged_step():
 
 # -- the effects contract -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_fixed_frame_scene_never_imports_the_rotational_module(tmp_path):
     """In a fresh interpreter, a fixed-frame run leaves fxcb.scene.rotating unimported;
     the rotating scene imports it (so the probe can fail)."""
@@ -169,6 +170,7 @@ def test_fixed_frame_scene_never_evaluates_rotational_terms(monkeypatch):
         run(rot)
 
 
+@pytest.mark.slow
 def test_rotation_at_zero_rate_changes_nothing():
     """A rotating frame at Ω ≡ 0 switches every rotational term on with no physical
     influence: with the same integrator the history is identical (1e-12); against the
@@ -353,6 +355,7 @@ def _toml(d: dict, prefix: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 def test_cli_simulate_writes_history_plots_and_summary(tmp_path, capsys):
     from fxcb.cli import main
 

@@ -56,6 +56,7 @@ def _scene(model, quantities, points):
     })
 
 
+@pytest.mark.slow
 def test_stress_at_the_top_fibre_settles_to_the_beam_value(body):
     body, path = body
     res = run(_scene(path, ["stress", "modal"], ["point2"]), body=body)

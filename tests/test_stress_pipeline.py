@@ -83,6 +83,7 @@ def _static(cm):
     return f, x, labels, k
 
 
+@pytest.mark.slow
 def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv):
     c0, c1 = without_rv.completeness, with_rv.completeness
     assert c0.labels == c1.labels

@@ -35,6 +35,7 @@ def tiny(tmp_path_factory):
     return json.loads(buf.getvalue()), out
 
 
+@pytest.mark.slow
 def test_csv_has_the_issue_columns_and_one_row_per_point(tiny):
     _, out = tiny
     rows = list(csv.DictReader((out / "study.csv").open()))
@@ -60,6 +61,7 @@ def test_csv_has_the_issue_columns_and_one_row_per_point(tiny):
     assert_png(out / "pareto.png", (744, 576))
 
 
+@pytest.mark.slow
 def test_reference_is_the_normal_mode_solution_at_its_own_mesh(tiny):
     result, _ = tiny
     ref = result["references"]["extended_rod3d"]
@@ -71,6 +73,7 @@ def test_reference_is_the_normal_mode_solution_at_its_own_mesh(tiny):
     assert all(r["f1_hz"] >= ref["frequencies_hz"][0] * (1 - 1e-9) for r in p2)
 
 
+@pytest.mark.slow
 def test_summary_names_the_thresholds_and_the_front(tiny):
     _, out = tiny
     text = (out / "summary.md").read_text()
@@ -92,6 +95,7 @@ def test_pareto_set_logic():
     assert study.relative_error([1.0, 2.0], [1.0, 2.0, 3.0]) == math.inf
 
 
+@pytest.mark.slow
 def test_a_sweep_over_k_reuses_the_mesh_and_factorises_once():
     from fxcb.reduce.petsc import FACTORISATIONS
 

@@ -115,6 +115,7 @@ fixed_interface_modes = 10
 """
 
 
+@pytest.mark.slow
 def test_sweep_plot_with_the_1d_comparison_at_some_points(tmp_path):
     """A joint at x = 0.1 of a rod of length 0.2 falls on the 1D grid (12 elements);
     at L = 0.2137 it falls on none of at most 240 (0.1/0.2137 is no k/n for n ≤ 240,

@@ -195,6 +195,7 @@ def test_step_shapes_and_points_in_mm_before_meshing():
         file_faces(specmod.parse(d, str(BRACKET)))
 
 
+@pytest.mark.slow
 def test_step_wrong_radius_in_mm_is_refused_in_mm(tmp_path):
     """A radius matching no bore of the mm spec: exit 2 before meshing, one line naming
     the key, listing the file's bores in millimetres (r 6), nothing written."""
