@@ -5,8 +5,8 @@ Directives (each renders reStructuredText made from the running code):
 
 ``fxcb-keys`` ``component`` | ``scene``
     The keys of a component spec or a scene, table by table.  The set of keys comes
-    from the schema the parsers validate against (:data:`fxcb.spec_types.TOP_KEYS`,
-    :data:`~fxcb.spec_types.TABLE_KEYS`, :data:`~fxcb.spec_types.INTERFACE_KEYS`;
+    from the schema the parsers validate against (:data:`fxcb.spec.types.TOP_KEYS`,
+    :data:`~fxcb.spec.types.TABLE_KEYS`, :data:`~fxcb.spec.types.INTERFACE_KEYS`;
     :data:`fxcb.scene.spec.KNOWN`); the example value and the description of each key
     come from the annotated layout in the parser module's docstring
     (:mod:`fxcb.spec`, :mod:`fxcb.scene.spec`).  A key the schema has and the layout
@@ -17,7 +17,7 @@ Directives (each renders reStructuredText made from the running code):
     rubrics).
 ``fxcb-geometry``
     The geometry kinds, their dimension, parameters and defaults
-    (:data:`fxcb.spec_geometry.GEOMETRY_PARAMS`, :data:`geometry.params.DEFAULTS`).
+    (:data:`fxcb.spec.geometry.GEOMETRY_PARAMS`, :data:`geometry.params.DEFAULTS`).
 ``fxcb-units``
     The unit table (:data:`fxcb.tomlread.UNITS`) and the unit systems
     (:data:`fxcb.vocabulary.UNITS`).
@@ -26,10 +26,19 @@ Directives (each renders reStructuredText made from the running code):
     (:mod:`fxcb.vocabulary`).
 ``fxcb-cli``
     ``fxcb --help`` and the help of every command, from :func:`fxcb.cli.build_parser`.
+``fxcb-layers``
+    The layers and their modules in import order, from ``LAYERS`` of
+    ``tests/test_layers.py`` (the order the layout test enforces), each with the first
+    line of its docstring.
+
+Every inline literal of a page that names a file of the repository
+(``fxcb/…``, ``geometry/…``, ``tests/…``, ``benchmarks/…``, ``examples/…``,
+``docs/…``, ``.ci/…``) must exist: a moved or renamed file fails the build.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
 import inspect
 import re
@@ -40,7 +49,12 @@ from docutils import nodes
 from docutils.parsers.rst import Directive, directives
 from docutils.statemachine import StringList
 from sphinx.errors import ExtensionError
+from sphinx.util import logging
 from sphinx.util.nodes import nested_parse_with_titles
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+_LOG = logging.getLogger(__name__)
+_REPO_PATH = re.compile(r"^(?:fxcb|geometry|tests|benchmarks|examples|docs|\.ci)/[\w./-]*$")
 
 
 @dataclass
@@ -138,7 +152,7 @@ def parse_layout(block: list[str]) -> dict[str, Table]:
 def schema(kind: str) -> dict[str, tuple[str, ...]]:
     """The keys each table accepts, as the parser validates them (``""``: top level)."""
     if kind == "component":
-        from fxcb.spec_types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS
+        from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS
 
         keys = {"": tuple(k for k in TOP_KEYS if k not in TABLE_KEYS and k != "interfaces"
                           and k != "geometry"),
@@ -155,7 +169,7 @@ def schema(kind: str) -> dict[str, tuple[str, ...]]:
 
 def geometry_params() -> set[str]:
     """Every parameter of every geometry kind."""
-    from fxcb.spec_geometry import GEOMETRY_PARAMS
+    from fxcb.spec.geometry import GEOMETRY_PARAMS
 
     return {p for params in GEOMETRY_PARAMS.values() for p in params}
 
@@ -243,11 +257,11 @@ def prose_rst(module_name: str) -> list[str]:
 
 def geometry_rst() -> list[str]:
     """The geometry kinds: dimension, parameters, defaults in SI."""
-    from fxcb.spec_geometry import GEOMETRY_PARAMS, REQUIRED_PARAMS
+    from fxcb.spec.geometry import GEOMETRY_PARAMS, REQUIRED_PARAMS
     from fxcb.vocabulary import GEOMETRY_DIM
     from geometry.params import DEFAULTS
 
-    out = ["Generated from :data:`fxcb.spec_geometry.GEOMETRY_PARAMS` and "
+    out = ["Generated from :data:`fxcb.spec.geometry.GEOMETRY_PARAMS` and "
            ":data:`geometry.params.DEFAULTS` (defaults in metres; an mm-t-s spec "
            "scales them by 1000).", "",
            ".. list-table::", "   :header-rows: 1", "   :widths: 15 10 75", "   :width: 100%", "",
@@ -331,6 +345,46 @@ def cli_rst() -> list[str]:
     return out
 
 
+def _first_line(module: str) -> str:
+    """First line of a module's docstring, read from its source (nothing imported)."""
+    base = ROOT.joinpath(*module.split("."))
+    path = base / "__init__.py" if base.is_dir() else base.with_suffix(".py")
+    if not path.is_file():
+        raise ExtensionError(f"fxcb-layers: {module} has no source file ({path})")
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    return doc.split("\n\n")[0].replace("\n", " ").strip()
+
+
+def layers_rst() -> list[str]:
+    """The layers of ``tests/test_layers.py`` and their modules, bottom to top."""
+    tree = ast.parse((ROOT / "tests" / "test_layers.py").read_text(encoding="utf-8"))
+    layers = None
+    for node in tree.body:
+        target = node.target if isinstance(node, ast.AnnAssign) else (
+            node.targets[0] if isinstance(node, ast.Assign) else None)
+        if isinstance(target, ast.Name) and target.id == "LAYERS" and node.value is not None:
+            layers = ast.literal_eval(node.value)
+    if not layers:
+        raise ExtensionError("fxcb-layers: tests/test_layers.py defines no LAYERS")
+    out = ["Generated from ``LAYERS`` in ``tests/test_layers.py``, the order the layout "
+           "test enforces: a module imports only the modules above it in this table.", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 12 30 58", "   :width: 100%",
+           "", "   * - layer", "     - module", "     - what it holds (its docstring)"]
+    for layer, modules in layers:
+        for i, module in enumerate(modules):
+            out += [f"   * - {layer if i == 0 else ''}", f"     - ``{module}``",
+                    f"     - {_cell(_first_line(module))}"]
+    return out + [""]
+
+
+def check_paths(app, doctree) -> None:  # noqa: ANN001
+    """Warn (an error under -W) at every inline literal naming a missing repo file."""
+    for node in doctree.findall(nodes.literal):
+        text = node.astext().strip()
+        if _REPO_PATH.match(text) and not (ROOT / text).exists():
+            _LOG.warning(f"{text}: no such file in the repository", location=node)
+
+
 class _Generated(Directive):
     """Base: parse the generated reStructuredText into the page."""
 
@@ -386,6 +440,13 @@ class Vocabulary(_Generated):
         return vocabulary_rst()
 
 
+class Layers(_Generated):
+    """``.. fxcb-layers::``: the layers and modules in import order."""
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return layers_rst()
+
+
 class Cli(_Generated):
     """``.. fxcb-cli::``: the help of every command."""
 
@@ -396,6 +457,8 @@ class Cli(_Generated):
 def setup(app):  # noqa: D103
     for name, cls in (("fxcb-keys", Keys), ("fxcb-docstring", Docstring),
                       ("fxcb-geometry", Geometry), ("fxcb-units", Units),
-                      ("fxcb-vocabulary", Vocabulary), ("fxcb-cli", Cli)):
+                      ("fxcb-vocabulary", Vocabulary), ("fxcb-cli", Cli),
+                      ("fxcb-layers", Layers)):
         directives.register_directive(name, cls)
+    app.connect("doctree-read", check_paths)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -21,7 +21,7 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fxcb.component import build_component
+from fxcb.pipeline.component import build_component
 from fxcb.spec import parse
 
 L, h, t = 0.4572, 5.499e-3, 5.759e-3
