@@ -20,6 +20,7 @@ the malformed-syntax cases); the runs and the check of stderr are the suite's to
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import re
 import shutil
@@ -106,7 +107,7 @@ class Case:
     marks: tuple = field(default_factory=tuple)
 
     def param(self):
-        slow = (pytest.mark.slow,) if self.id in SLOW_CASES else ()
+        slow = (pytest.mark.slow,) if self.id in SLOW_CASES | sampled_out() else ()
         return pytest.param(self, id=self.id, marks=(*self.marks, *slow))
 
 
@@ -125,6 +126,20 @@ SLOW_CASES = frozenset({
     "too-many-fixed-interface-modes", "too-many-modes-beyond-cb-basis",
     "too-many-normal-modes", "too-many-retained-modes",
 })
+
+
+@functools.cache
+def sampled_out() -> frozenset[str]:
+    """The read-time cases the fast tier leaves to the full suite: in a family (the id's
+    first word) of more than four, every second one.  Each still costs ~0.4 s of CPU
+    (an fxcb process that imports the CLI and reads the spec), so the fast tier keeps
+    a sample of every family and make test runs them all.
+    """
+    families: dict[str, list[str]] = {}
+    for c in CASES:
+        if c.id not in SLOW_CASES and not c.marks:
+            families.setdefault(c.id.split("-")[0], []).append(c.id)
+    return frozenset(i for ids in families.values() if len(ids) > 4 for i in ids[1::2])
 
 
 def _file_geometry(path: str, thickness: float | None = 5.759e-3) -> Callable[[dict], None]:
@@ -484,6 +499,8 @@ def test_slow_cases_are_cases():
     """Every name in SLOW_CASES is a case (a renamed case must not leave a stale entry
     that silently moves nothing to the slow tier)."""
     assert SLOW_CASES <= {c.id for c in CASES}
+    fast = {c.id for c in CASES} - SLOW_CASES - sampled_out()
+    assert {i.split("-")[0] for i in fast} >= {i.split("-")[0] for i in sampled_out()}
 
 
 def test_case_count():
