@@ -331,8 +331,11 @@ def vocabulary_rst() -> list[str]:
 
 def cli_rst() -> list[str]:
     """``fxcb --help`` and every command's help."""
+    import os
+
     from fxcb.cli import build_parser
 
+    os.environ["COLUMNS"] = "88"          # argparse wraps to the terminal: a fixed width
     parser = build_parser()
     parser.prog = "fxcb"
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
