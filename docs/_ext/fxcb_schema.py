@@ -13,8 +13,8 @@ Directives (each renders reStructuredText made from the running code):
     does not describe, or one the layout describes and the schema rejects, fails the
     build (a :class:`sphinx.errors.ExtensionError`).
 ``fxcb-docstring`` MODULE
-    The prose of a module's docstring after its layout block (section titles become
-    rubrics).
+    The prose of a module's docstring after its layout block, or all of it when it has
+    none (section titles become rubrics).
 ``fxcb-geometry``
     The geometry kinds, their dimension, parameters and defaults
     (:data:`fxcb.spec.geometry.GEOMETRY_PARAMS`, :data:`geometry.params.DEFAULTS`).
@@ -26,6 +26,9 @@ Directives (each renders reStructuredText made from the running code):
     (:mod:`fxcb.vocabulary`).
 ``fxcb-cli``
     ``fxcb --help`` and the help of every command, from :func:`fxcb.cli.build_parser`.
+``fxcb-layout`` OBJECT
+    The annotated TOML layout (the first ``::`` block) of a function's or module's
+    docstring, e.g. ``fxcb.durability.sn.from_table``, as a TOML code block.
 ``fxcb-layers``
     The layers and their modules in import order, from ``LAYERS`` of
     ``tests/test_layers.py`` (the order the layout test enforces), each with the first
@@ -241,7 +244,8 @@ def keys_rst(kind: str) -> list[str]:
 def prose_rst(module_name: str) -> list[str]:
     """The docstring prose after the layout block, section titles as rubrics."""
     module = importlib.import_module(module_name)
-    _, _, after = layout_block(inspect.getdoc(module) or "")
+    doc = inspect.getdoc(module) or ""
+    after = layout_block(doc)[2] if "::\n" in doc else doc.splitlines()
     out: list[str] = []
     i = 0
     while i < len(after):
@@ -443,6 +447,27 @@ class Vocabulary(_Generated):
         return vocabulary_rst()
 
 
+def layout_rst(dotted: str) -> list[str]:
+    """The ``::`` layout block of the docstring of ``dotted`` as a TOML code block."""
+    module_name, _, attr = dotted.rpartition(".")
+    try:
+        obj = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError, ValueError):
+        obj = importlib.import_module(dotted)
+    _, block, _ = layout_block(inspect.getdoc(obj) or "")
+    return [f"From the docstring of ``{dotted}``.", "", ".. code-block:: toml", ""] + [
+        "   " + line if line else "" for line in block] + [""]
+
+
+class Layout(_Generated):
+    """``.. fxcb-layout:: OBJECT``: the annotated layout of a docstring."""
+
+    required_arguments = 1
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return layout_rst(self.arguments[0])
+
+
 class Layers(_Generated):
     """``.. fxcb-layers::``: the layers and modules in import order."""
 
@@ -461,7 +486,7 @@ def setup(app):  # noqa: D103
     for name, cls in (("fxcb-keys", Keys), ("fxcb-docstring", Docstring),
                       ("fxcb-geometry", Geometry), ("fxcb-units", Units),
                       ("fxcb-vocabulary", Vocabulary), ("fxcb-cli", Cli),
-                      ("fxcb-layers", Layers)):
+                      ("fxcb-layers", Layers), ("fxcb-layout", Layout)):
         directives.register_directive(name, cls)
     app.connect("doctree-read", check_paths)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

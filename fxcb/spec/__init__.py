@@ -21,9 +21,9 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     order = 2                          # 1 or 2 (default 2)
 
     [material]
-    youngs_modulus = "206.8 GPa"
+    youngs_modulus = "206.8 GPa"       # E (pressure), within 1 kPa … 1e13 Pa
     poissons_ratio = 0.3               # strictly inside (-1, 0.5)
-    density = "7840 kg/m^3"
+    density = "7840 kg/m^3"            # ρ, within 0.1 … 1e5 kg/m^3
 
     [interfaces.O]                     # one sub-table per interface
     at = [0.0, 0.0, 0.0]               # a point ... or group = "physical_group", or
