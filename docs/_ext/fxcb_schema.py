@@ -16,8 +16,8 @@ Directives (each renders reStructuredText made from the running code):
     The prose of a module's docstring after its layout block, or all of it when it has
     none (section titles become rubrics).
 ``fxcb-geometry``
-    The geometry kinds, their dimension, parameters and defaults
-    (:data:`fxcb.spec.geometry.GEOMETRY_PARAMS`, :data:`geometry.params.DEFAULTS`).
+    The geometry kinds, their dimension, parameters, defaults and docs entries (the
+    registry :data:`geometry.kinds.KINDS`).
 ``fxcb-units``
     The unit table (:data:`fxcb.tomlread.UNITS`) and the unit systems
     (:data:`fxcb.vocabulary.UNITS`).
@@ -29,6 +29,10 @@ Directives (each renders reStructuredText made from the running code):
 ``fxcb-layout`` OBJECT
     The annotated TOML layout (the first ``::`` block) of a function's or module's
     docstring, e.g. ``fxcb.durability.sn.from_table``, as a TOML code block.
+``fxcb-registry`` NAME
+    The members of one registry (``method``, ``geometry``, ``quantity``, ``effect``,
+    ``exporter``) with their docs entries, read from the registry itself, and the first
+    paragraph of its module's docstring.
 ``fxcb-layers``
     The layers and their modules in import order, from ``LAYERS`` of
     ``tests/test_layers.py`` (the order the layout test enforces), each with the first
@@ -260,29 +264,25 @@ def prose_rst(module_name: str) -> list[str]:
 
 
 def geometry_rst() -> list[str]:
-    """The geometry kinds: dimension, parameters, defaults in SI."""
-    from fxcb.spec.geometry import GEOMETRY_PARAMS, REQUIRED_PARAMS
-    from fxcb.vocabulary import GEOMETRY_DIM
-    from geometry.params import DEFAULTS
+    """The geometry kinds: dimension, parameters, defaults in SI, docs entry."""
+    from geometry.kinds import KINDS
 
-    out = ["Generated from :data:`fxcb.spec.geometry.GEOMETRY_PARAMS` and "
-           ":data:`geometry.params.DEFAULTS` (defaults in metres; an mm-t-s spec "
-           "scales them by 1000).", "",
-           ".. list-table::", "   :header-rows: 1", "   :widths: 15 10 75", "   :width: 100%", "",
-           "   * - kind", "     - dim", "     - parameters (default [m]; *required*)"]
-    for kind, params in GEOMETRY_PARAMS.items():
-        defaults = DEFAULTS.get(kind, {})
+    out = ["Generated from the registry :data:`geometry.kinds.KINDS` (defaults in metres; "
+           "an mm-t-s spec scales them by 1000).", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 12 8 45 35", "   :width: 100%",
+           "", "   * - kind", "     - dim", "     - parameters (default [m]; *required*)",
+           "     - what it is"]
+    for kind in KINDS.values():
         cells = []
-        for p in params:
-            if p in REQUIRED_PARAMS.get(kind, ()):
+        for p in kind.params:
+            if p in kind.required:
                 cells.append(f"``{p}`` (*required*)")
-            elif p in defaults:
-                cells.append(f"``{p}`` ({defaults[p]:g})")
+            elif p in kind.defaults:
+                cells.append(f"``{p}`` ({kind.defaults[p]:g})")
             else:
                 cells.append(f"``{p}``")
-        dim = GEOMETRY_DIM[kind]
-        out += [f"   * - ``{kind}``", f"     - {dim if dim else 'from the file'}",
-                f"     - {', '.join(cells)}"]
+        out += [f"   * - ``{kind.name}``", f"     - {kind.gdim or 'from the file'}",
+                f"     - {', '.join(cells)}", f"     - {_cell(kind.doc)}"]
     return out + [""]
 
 
@@ -459,6 +459,46 @@ def layout_rst(dotted: str) -> list[str]:
         "   " + line if line else "" for line in block] + [""]
 
 
+#: registry name → (module, table, the member's word, what its word is)
+REGISTRIES = {
+    "method": ("fxcb.reduce.methods", "METHODS", lambda e: e.method.value, "reduction.method"),
+    "geometry": ("geometry.kinds", "KINDS", lambda e: e.name, "geometry.kind"),
+    "quantity": ("fxcb.scene.quantities", "QUANTITIES", lambda e: e.name,
+                 "output.quantities of a scene"),
+    "effect": ("fxcb.scene.terms", "TERMS", lambda e: e.key, "effects.<key> of a scene"),
+    "exporter": ("fxcb.modelio.exporters", "EXPORTERS", lambda e: e.name,
+                 "fxcb export --to"),
+}
+
+
+def registry_rst(name: str) -> list[str]:
+    """The members of registry ``name`` and their docs entries."""
+    if name not in REGISTRIES:
+        raise ExtensionError(f"fxcb-registry: unknown registry {name!r} "
+                             f"({', '.join(REGISTRIES)})")
+    module_name, table, word, where = REGISTRIES[name]
+    module = importlib.import_module(module_name)
+    entries = list(getattr(module, table).values())
+    intro = (inspect.getdoc(module) or "").split("\n\n")[0].replace("\n", " ")
+    out = [f"{intro} (``{module_name}.{table}``)", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 22 78", "   :width: 100%",
+           "", f"   * - {where}", "     - docs entry"]
+    for e in entries:
+        if not e.doc.strip():
+            raise ExtensionError(f"fxcb-registry {name}: {word(e)} has no docs entry")
+        out += [f"   * - ``{word(e)}``", f"     - {_cell(e.doc.strip())}"]
+    return out + [""]
+
+
+class Registry(_Generated):
+    """``.. fxcb-registry:: NAME``: the members of a registry and their docs entries."""
+
+    required_arguments = 1
+
+    def lines(self) -> list[str]:  # noqa: D102
+        return registry_rst(self.arguments[0])
+
+
 class Layout(_Generated):
     """``.. fxcb-layout:: OBJECT``: the annotated layout of a docstring."""
 
@@ -486,7 +526,8 @@ def setup(app):  # noqa: D103
     for name, cls in (("fxcb-keys", Keys), ("fxcb-docstring", Docstring),
                       ("fxcb-geometry", Geometry), ("fxcb-units", Units),
                       ("fxcb-vocabulary", Vocabulary), ("fxcb-cli", Cli),
-                      ("fxcb-layers", Layers), ("fxcb-layout", Layout)):
+                      ("fxcb-layers", Layers), ("fxcb-layout", Layout),
+                      ("fxcb-registry", Registry)):
         directives.register_directive(name, cls)
     app.connect("doctree-read", check_paths)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -65,6 +65,11 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # stiffness K̄_G, needed by rotating scenes
                                        # (default false; `fxcb simulate` sets it for a
                                        # rotating scene on a component spec)
+    loads = ["point0.uy", "A.ux"]      # the loads the model is meant to carry:
+                                       # <interface>.<dof> or point<j>.<u>; static
+                                       # completeness below 99 % is a warning at
+                                       # these, a report line at the other unit loads
+                                       # (default: every unit load is such a load)
 
 Geometry parameters per kind (all lengths; omitted ones take the geometry builder's
 defaults, except ``path``, which ``file`` requires)::
