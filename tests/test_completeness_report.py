@@ -38,6 +38,7 @@ def _warnings(err: str) -> list[str]:
     return [ln for ln in err.splitlines() if ln.startswith("fxcb: warning: static completeness")]
 
 
+@pytest.mark.slow
 def test_a_deficit_at_a_declared_load_warns(tmp_path, capsys):
     assert main(["reduce", str(_tip_spec(tmp_path, loads=["point0.ux"])), "--no-xdmf"]) == 0
     out = capsys.readouterr()
@@ -45,6 +46,7 @@ def test_a_deficit_at_a_declared_load_warns(tmp_path, capsys):
     assert "at point0.ux" in w
 
 
+@pytest.mark.slow
 def test_without_output_loads_every_load_is_declared(tmp_path, capsys):
     assert main(["reduce", str(_tip_spec(tmp_path)), "--no-xdmf"]) == 0
     assert len(_warnings(capsys.readouterr().err)) == 1
@@ -58,6 +60,7 @@ def test_a_deficit_at_an_undeclared_load_is_a_report_line(tmp_path, capsys):
     assert "point0.ux" in line and "no load of the model acts there" in line
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loads, key", [
     (["tip.uy"], "output.loads[0]"),           # no interface tip in this spec
     (["point1.uy"], "output.loads[0]"),        # one output point only

@@ -163,6 +163,7 @@ def test_improved_methods_1_and_2_agree(component, k):
 # ---------------------------------------------------------------- 4. connecting rods
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("toml, size", [("conrod2d.toml", 6e-3), ("conrod3d.toml", 12e-3)])
 def test_conrod_builds_with_verified_checks_and_analytic_mass(component, toml, size):
     """Mass = ρ A t (2D: plane-stress area × thickness; 3D: the profile extruded by t).

@@ -261,6 +261,7 @@ def test_file_msh_round_trip(tmp_path):
     assert {gmsh.model.mesh.getElementProperties(t)[2] for t in gmsh.model.mesh.getElementTypes(2)} == {2}
 
 
+@pytest.mark.slow
 def test_file_step(tmp_path):
     """A 0.1 × 0.02 × 0.03 m box exported to STEP: "body" plus six "surface_<tag>"."""
     gmsh.clear()

@@ -126,6 +126,7 @@ def test_slender_rod_l_over_r_500():
         assert not c.failures and c.sturm_count == c.sturm_expected
 
 
+@pytest.mark.slow
 def test_high_aspect_ratio_elements(tmp_path):
     """A structured 2D rod of 16 × 1 P2 cells split into triangles (aspect ≈ 5:1) in a
     user .geo file: every check passes and the first two simply supported bending
@@ -194,6 +195,7 @@ def test_si_and_mm_t_s_give_the_same_frequencies(tmp_path):
 # ------------------------------------------------------------------ interfaces
 
 
+@pytest.mark.slow
 def test_overlapping_interfaces_are_rejected():
     """The end face by group and the cross-section at x = 0 are the same facets."""
     sp = spec("extended_rod2d.toml", mesh__size=5e-3, output__points=None,
@@ -214,6 +216,7 @@ def test_too_few_nodes_for_a_coupling(coupling):
         InterfaceSurface("P", coupling, np.arange(3), line, line.mean(axis=0))
 
 
+@pytest.mark.slow
 def test_averaging_coupling_is_softer_than_rigid():
     """RBE3-like averaging leaves the joint cross-sections free to warp: the trial
     space contains the rigid coupling's, so no frequency rises (Rayleigh–Ritz; the
@@ -230,6 +233,7 @@ def test_averaging_coupling_is_softer_than_rigid():
 # ------------------------------------------------------------------ materials
 
 
+@pytest.mark.slow
 def test_stiffness_contrast_1e6():
     """A plane-stress cantilever whose outer half is 1e6 times stiffer than the inner
     half (DOLFINx regions): every check passes, and the frequencies match a 1D beam

@@ -88,6 +88,7 @@ def _cylinders(report):
     return [s for s in report.shapes if s.type == "Cylinder"]
 
 
+@pytest.mark.slow
 def test_bore_radius_axis_area(bore_step):
     """Axis-parallel bore: r, axis, 2πrH, box volume − πr²H."""
     report = inspect_file(bore_step)
@@ -104,6 +105,7 @@ def test_bore_radius_axis_area(bore_step):
     assert np.allclose(vol.centre, np.array(BOX) / 2, rtol=RTOL)
 
 
+@pytest.mark.slow
 def test_tilted_bore(tilted_step):
     """A bore tilted 20° from z: axis (sin, 0, cos), radius, lateral area 2πr·H/cos."""
     report = inspect_file(tilted_step)
@@ -118,6 +120,7 @@ def test_tilted_bore(tilted_step):
     assert np.allclose(radial, R_BORE, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_select_single_bore(bore_step):
     report = inspect_file(bore_step)
     (bore,) = _cylinders(report)
@@ -130,6 +133,7 @@ def test_select_single_bore(bore_step):
         select_faces(report.shapes, CylinderQuery(0.011, (1, 0, 0)), "interfaces.pin")
 
 
+@pytest.mark.slow
 def test_select_conrod_bores(conrod_step):
     """Two bores of different radii: each found by radius; the big one also by the
     point nearest its surface; a radius between them is an error listing both."""
@@ -154,6 +158,7 @@ def test_select_conrod_bores(conrod_step):
         select_faces(report.shapes, NearestQuery((5.0, 0.0, 0.0)), key)
 
 
+@pytest.mark.slow
 def test_select_two_equal_bores(tmp_path):
     """Two small bores of one radius: ambiguous without centre/near, resolved with them."""
     path = _write_step(tmp_path / "two.step", lambda occ: _conrod(occ, (0.0, 0.07), 0.006))
@@ -300,6 +305,7 @@ def test_2d_geo_circle(tmp_path):
     assert select_faces(report.shapes, NearestQuery((0.21, 0.05, 0.0)), "interfaces.h") == (edge[0].tag,)
 
 
+@pytest.mark.slow
 def test_cone_and_sphere_are_not_cylinders(tmp_path):
     """A cylinder r = 0.01 capped by a cone and a sphere: only the cylinder face gets a
     radius; the cone (normals not radial) and the sphere are left alone."""

@@ -34,6 +34,7 @@ def body():
     return to_body(cm)
 
 
+@pytest.mark.slow
 def test_round_trip_is_exact(body, tmp_path):
     """write → load gives a body equal in every field (arrays elementwise, exactly)."""
     path = modelio.write(body, tmp_path / "m.h5")
@@ -90,6 +91,7 @@ def test_xdmf_modes_readable_by_meshio(body, tmp_path):
             assert np.all(field[:, 2] == 0.0)
 
 
+@pytest.mark.slow
 def test_cli_reduce_json(tmp_path, capsys):
     """``fxcb reduce SPEC --out FILE --json``: exit 0, the file exists and loads, and
     stdout is one JSON object with the documented keys.  The 1D reference it prints

@@ -33,6 +33,7 @@ def _tag_at(shapes, centre):
     return [s.tag for s in shapes if np.allclose(s.centre, centre, atol=1e-9)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("centre", [(0.1, 0.0, 0.001), (0.0, 0.05, 0.001),
                                     (0.2, 0.05, 0.001), (0.1, 0.05, 0.002)])
 def test_nearest_at_the_centre_of_a_thin_face(tmp_path, centre):
@@ -42,6 +43,7 @@ def test_nearest_at_the_centre_of_a_thin_face(tmp_path, centre):
     assert select_faces(shapes, NearestQuery(centre), "interfaces.x") == tuple(want)
 
 
+@pytest.mark.slow
 def test_a_point_on_an_edge_is_still_a_tie(tmp_path):
     shapes = _faces(tmp_path, PLATE, "plate.geo")
     with pytest.raises(ValueError, match="interfaces.x.nearest: .* equally near faces"):

@@ -46,6 +46,7 @@ def test_list_parameters(tmp_path):
     assert params["height"].name == "Parameters/height"
 
 
+@pytest.mark.slow
 def test_set_parameter_changes_mesh_volume(tmp_path):
     """V = 0.1 · w · h exactly for any tetrahedral mesh of the box; the value set for one
     build does not leak into the next."""
@@ -60,6 +61,7 @@ def test_set_parameter_changes_mesh_volume(tmp_path):
     assert _mesh_volume() == pytest.approx(0.1 * 0.02 * 0.01, rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("values, match", [
     ({"width": 1.0},
      r"geometry\.parameters\.width: is not a parameter of .*box\.geo \(its parameters: height, w\)"),
@@ -74,6 +76,7 @@ def test_parameter_errors(tmp_path, values, match):
         resolve(path, values)
 
 
+@pytest.mark.slow
 def test_example_part_parameters_and_groups():
     report = inspect_file(PART)
     keys = {q.key: q.default for q in report.parameters}

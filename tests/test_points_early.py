@@ -6,6 +6,7 @@ material by construction)."""
 from __future__ import annotations
 
 import gmsh
+import pytest
 from adversarial.helpers import dump_toml, error_line, run_fxcb
 
 from geometry.common import ensure_session
@@ -37,6 +38,7 @@ def _plate_with_bore(path):
         gmsh.clear()
 
 
+@pytest.mark.slow
 def test_a_point_in_a_bore_of_a_msh_part_is_refused_before_any_solve(tmp_path):
     _plate_with_bore(tmp_path / "bored.msh")
     spec = {

@@ -189,6 +189,7 @@ output = {{ quantities = ["stress"], groups = ["shank"] }}
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_simulate_writes_a_stress_scene_with_its_figure(body, tmp_path):
     """A scene whose ``[output] quantities = ["stress"]`` runs through the CLI to the
     end: its history, its stress figure and its summary are written (the plot entry of

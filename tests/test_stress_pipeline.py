@@ -98,12 +98,14 @@ def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv
     assert [ch.stage for ch in with_rv.reduced.checks][-1] == "residual-augmented"
 
 
+@pytest.mark.slow
 def test_full_compliance_matches_an_independent_static_solve(with_rv):
     f, x, _, _ = _static(with_rv)
     np.testing.assert_allclose(with_rv.completeness.full, np.einsum("ij,ij->j", f, x),
                                rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypatch):
     # improved-cb-2 reduces K̂ with the constrained DOFs in neither set; the static
     # responses then come from its K_ii factorisation by condensation (no second
@@ -119,6 +121,7 @@ def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypa
     np.testing.assert_allclose(cm.completeness.full, np.einsum("ij,ij->j", f, x), rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
     # the condensation solves run while the reduction's K_ii factor lives, before the
     # Sturm count's LDLᵀ: the two factors never coexist (memory: the peak of

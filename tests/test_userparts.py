@@ -179,6 +179,7 @@ def _bracket_mm() -> dict:
     return d
 
 
+@pytest.mark.slow
 def test_step_shapes_and_points_in_mm_before_meshing():
     """An mm-t-s spec's shape queries and output points are compared with the STEP in
     millimetres (the plate is 100 × 40 × 8 mm with bores of 6 mm at x = 15, 85 mm;
@@ -236,6 +237,7 @@ def test_step_in_mm_reduces_like_si():
                                [1e3 * i.position[0] for i in si.interfaces], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_face_shared_with_other_faces_is_refused(tmp_path):
     """A chosen face that sits in a physical group with other faces cannot be told
     apart on the mesh: an error naming the group, before meshing."""

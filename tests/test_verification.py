@@ -41,6 +41,7 @@ def _small_spec(tmp_path: Path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_cli_exit_3_then_allowed_and_recorded(tmp_path, monkeypatch, capsys):
     pytest.importorskip("dolfinx")
     from fxcb import modelio

@@ -57,6 +57,7 @@ def _reduce(spec: Path, capsys) -> dict:
     return json.loads(out.out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 def test_a_cantilever_with_one_interface_reduces_with_every_method(tmp_path, capsys, method):
     """One interface, all six of its DOFs held: improved-cb-1/-2 and normal-modes have no
@@ -78,6 +79,7 @@ def test_a_cantilever_with_one_interface_reduces_with_every_method(tmp_path, cap
     assert c is not None and c["labels"] == [] and c["full"] == []   # the empty load set
 
 
+@pytest.mark.slow
 def test_the_clamped_methods_agree_on_a_cantilever(tmp_path, capsys):
     """With every interface DOF held, improved-cb-1/-2's basis is the fixed-interface
     modes of the clamped part, i.e. its normal modes: the same ω² to solver precision
@@ -123,6 +125,7 @@ def test_a_blocked_solve_of_no_right_hand_side_is_empty():
     a.destroy()
 
 
+@pytest.mark.slow
 def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, capsys):
     """Output point j is ``point<j>`` (0-based, its row of ``output.points``) in the
     completeness labels (and so in the completeness warning), in the Exudyn manifest
