@@ -58,6 +58,10 @@ class Method(str, Enum):
         return self is Method.CB
 
 
+#: The method of a spec (and of a scene's beam) that names none.
+DEFAULT_METHOD = Method.IMPROVED_CB_2
+
+
 class CouplingKind(str, Enum):
     """How an interface node is tied to its surface."""
 

@@ -39,12 +39,13 @@ import numpy as np
 
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer, strict_json
+from fxcb.vocabulary import NODE_DOFS
 
 EPS = np.zeros((3, 3, 3))
 EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
 EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
 RIGID_FOLLOW_RTOL = 1e-8
-AXES6 = ("ux", "uy", "uz", "rx", "ry", "rz")
+AXES6 = NODE_DOFS[3]          # x y z rx ry rz: the joint-axes order of the manifest
 
 
 def _skew(v: np.ndarray) -> np.ndarray:

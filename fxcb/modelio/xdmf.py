@@ -27,12 +27,13 @@ import numpy as np
 
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer
+from fxcb.vocabulary import Method
 
 XDMF_CELL = {("triangle", 3): "Triangle", ("triangle", 6): "Triangle_6",
              ("tetrahedron", 4): "Tetrahedron", ("tetrahedron", 10): "Tetrahedron_10"}
 
 
-ORTHOGONAL = ("normal-modes", "cb-orthogonal", "improved-cb-2")
+ORTHOGONAL = tuple(m.value for m in Method if m.orthogonal)
 """Methods whose coordinates are the M-orthonormal modes themselves (K̄ = diag ω², M̄ = I)."""
 
 

@@ -252,7 +252,9 @@ def early_reference_check(spec: ComponentSpec) -> None:
 
 def residual_vectors_allowed(method: Any, free_free: bool) -> None:
     """Raise (naming reduction.residual_vectors) where residual vectors cannot apply."""
-    if free_free or method.value in ("cb", "cb-orthogonal"):
+    from fxcb.reduce.methods import METHODS
+
+    if free_free or METHODS[method].reference == "kept":     # a free-free basis
         raise ValueError(f"reduction.residual_vectors: a {method.value} model with these "
                          "reference conditions has a free-free basis, without supports for "
                          "the static corrections; use improved-cb-2 or normal-modes with "

@@ -36,7 +36,7 @@ from fxcb.reduce.backend import Backend
 from fxcb.reduce.methods import reduce
 from fxcb.reduce.model import Method, ReducedModel
 from fxcb.reduce.scipy import SCIPY
-from fxcb.vocabulary import MEAN_AXIS
+from fxcb.vocabulary import DEFAULT_METHOD, MEAN_AXIS
 
 
 @dataclass(frozen=True)
@@ -145,7 +145,7 @@ def couple_matrices(model: MatrixModel, interfaces: Sequence[GridInterface]) -> 
 
 
 def reduce_matrices(model: MatrixModel, interfaces: Sequence[GridInterface],
-                    conditions: Sequence[str] | str, method: str | Method = "improved-cb-2",
+                    conditions: Sequence[str] | str, method: str | Method = DEFAULT_METHOD,
                     fixed_interface_modes: int = 20, modes: int | None = None,
                     backend: Backend = SCIPY) -> MatrixReduction:
     """Couple, impose the reference conditions and reduce (paper Sections 3 and 5).

@@ -32,6 +32,7 @@ from fxcb.scene.forcing import forcing
 from fxcb.scene.outputs import outputs, reaction_conditions
 from fxcb.scene.rotating_run import final_frequencies, percent_progress, run_rotating
 from fxcb.scene.spec import Scene
+from fxcb.vocabulary import DEFAULT_METHOD
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,7 @@ def resolve_body(scene: Scene, load_spec_model: Callable | None = None) -> Flexi
     if src.beam is not None:
         from fxcb.scene.beam import beam_body
 
-        return beam_body(src.beam, src.method or "improved-cb-2",
+        return beam_body(src.beam, src.method or DEFAULT_METHOD.value,
                          6 if src.modes is None else src.modes, src.fixed_interface_modes)
     assert src.spec is not None       # the scene's parser requires one of the three
     if load_spec_model is None:

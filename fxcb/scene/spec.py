@@ -86,6 +86,7 @@ from fxcb.scene.profiles import LOAD_KINDS, RATE_KINDS, Profile, RateProfile
 from fxcb.scene.quantities import QUANTITY_NAMES
 from fxcb.scene.terms import TERM_KEYS
 from fxcb.tomlread import SpecError, Table, read_toml  # noqa: F401  (SpecError: raised)
+from fxcb.vocabulary import DEFAULT_METHOD
 
 QUANTITIES = QUANTITY_NAMES      # the registry's names (fxcb.scene.quantities)
 EFFECT_SWITCHES = TERM_KEYS       # the registry's keys (fxcb.scene.terms)
@@ -252,7 +253,7 @@ def _model(r: Table, base: Path) -> ModelSource:
         from fxcb.scene.beam import CONFIGURATIONS
 
         beam = r.string("beam", choices=CONFIGURATIONS)
-        return ModelSource(beam=beam, method=method or "improved-cb-2",
+        return ModelSource(beam=beam, method=method or DEFAULT_METHOD.value,
                            modes=6 if modes is None else modes,
                            fixed_interface_modes=nfix, joints=joints)
     if "fixed_interface_modes" in r.data:

@@ -171,6 +171,7 @@ from fxcb.spec.values import SYSTEM_EXP, is_array, path_problem
 from fxcb.tomlread import SpecError, read_toml, show, suggest
 from fxcb.vocabulary import (
     COUPLINGS,
+    DEFAULT_METHOD,
     DOFS_2D,
     DOFS_3D,
     EIGENSOLVERS,
@@ -490,7 +491,7 @@ class _Parser(GeometryReader):
     def reduction(self, value: Any) -> ReductionSpec:
         tbl = self.table(value, "reduction")
         self.check_keys(tbl, TABLE_KEYS["reduction"], "reduction")
-        method = Method(self.choice(tbl.get("method", Method.IMPROVED_CB_2.value),
+        method = Method(self.choice(tbl.get("method", DEFAULT_METHOD.value),
                                     "reduction.method", METHODS, "method"))
         n_fixed = self.integer(tbl.get("fixed_interface_modes", 20),
                                "reduction.fixed_interface_modes", minimum=0)

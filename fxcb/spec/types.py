@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from fxcb.tomlread import suggest
-from fxcb.vocabulary import GEOMETRY_DIM, MEAN_AXIS, Method
+from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
 from geometry.select import Query
 
 __all__ = [
@@ -133,7 +133,7 @@ class ReferenceSpec:
 @dataclass(frozen=True)
 class ReductionSpec:
     """The reduction method and its sizes and factorisation."""
-    method: Method = Method.IMPROVED_CB_2
+    method: Method = DEFAULT_METHOD
     fixed_interface_modes: int = 20
     modes: int | None = None
     solver: str = "mumps-cholesky"
