@@ -142,3 +142,17 @@ class GroupRegistry:
             if not tags:
                 raise ValueError(f"geometry.cuts: the plane x = {c:g} does not intersect the body")
             self.add(cut_group_name(c), gdim - 1, tags)
+
+
+def finish_body(kind: str, gdim: int, registry: GroupRegistry, axis_cuts: tuple[float, ...],
+                params: dict[str, float | str], mesh_size: float, order: int,
+                extent: tuple[float, float], tol: float) -> GeometryResult:
+    """The tail every generated body shares: the cut groups, the mesh of dimension
+    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`) and the result.
+    """
+    registry.add_cuts(gdim, axis_cuts, tol)
+    straightened = generate(gdim, order)
+    return GeometryResult(gdim=gdim, groups=dict(registry.groups), cell_group="body",
+                          axis_cuts=axis_cuts, kind=kind, parameters=params,
+                          mesh_size=mesh_size, order=order, x_extent=extent,
+                          straightened=straightened)

@@ -26,8 +26,8 @@ from .common import (
     check_cuts,
     check_positive,
     entities_on_cylinder,
+    finish_body,
     fragment_at_cuts,
-    generate,
     geometric_tolerance,
     resolve_params,
     start_model,
@@ -140,17 +140,4 @@ def _build(
         ("big_end", c, p["big_hole_radius"]),
     ):
         registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (x, 0.0), r, (-half, half), tol))
-    registry.add_cuts(gdim, axis_cuts, tol)
-    straightened = generate(gdim, order)
-    return GeometryResult(
-        gdim=gdim,
-        groups=dict(registry.groups),
-        cell_group="body",
-        axis_cuts=axis_cuts,
-        kind=kind,
-        parameters=dict(p),
-        mesh_size=mesh_size,
-        order=order,
-        x_extent=extent,
-        straightened=straightened,
-    )
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)

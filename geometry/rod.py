@@ -16,8 +16,8 @@ from .common import (
     check_cuts,
     check_positive,
     entities_on_plane,
+    finish_body,
     fragment_at_cuts,
-    generate,
     geometric_tolerance,
     resolve_params,
     start_model,
@@ -91,19 +91,5 @@ def _build(
     registry.add_body(gdim)
     registry.add("end_x0", gdim - 1, entities_on_plane(gdim, 0.0, tol))
     registry.add("end_xL", gdim - 1, entities_on_plane(gdim, length, tol))
-    registry.add_cuts(gdim, axis_cuts, tol)
-    straightened = generate(gdim, order)
-    parameters: dict[str, float | str] = dict(p)
-    return GeometryResult(
-        gdim=gdim,
-        groups=dict(registry.groups),
-        cell_group="body",
-        axis_cuts=axis_cuts,
-        kind=kind,
-        parameters=parameters,
-        mesh_size=mesh_size,
-        order=order,
-        x_extent=extent,
-        straightened=straightened,
-    )
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)
 

@@ -450,16 +450,15 @@ def _cb_orthogonal(c: MethodCall) -> ReducedModel:
     return cb_orthogonal(c.k, c.m, c.cb_partition, c.n_fixed, c.n_modes, c.backend, c.rigid)
 
 
-def _improved_1(c: MethodCall) -> ReducedModel:
-    part = c.cb_partition
-    return improved_cb_1(c.k, c.m, part, c.n_fixed, c.nodal_reference, c.n_modes, c.backend,
-                         c.rigid)
-
-
-def _improved_2(c: MethodCall) -> ReducedModel:
-    part = c.cb_partition
-    return improved_cb_2(c.k, c.m, part, c.n_fixed, c.nodal_reference, c.n_modes, c.backend,
-                         c.rigid)
+def _improved(method: Callable[..., ReducedModel]) -> Callable[[MethodCall], ReducedModel]:
+    """The builder of an improved CB method (:func:`improved_cb_1`, :func:`improved_cb_2`):
+    both need the partition and the nodal reference conditions.
+    """
+    def build(c: MethodCall) -> ReducedModel:
+        part = c.cb_partition
+        return method(c.k, c.m, part, c.n_fixed, c.nodal_reference, c.n_modes, c.backend,
+                      c.rigid)
+    return build
 
 
 def check_methods(entries: tuple[MethodEntry, ...]) -> MappingProxyType[Method, MethodEntry]:
@@ -493,10 +492,10 @@ METHODS: MappingProxyType[Method, MethodEntry] = check_methods((
                 "non-orthogonal, physical boundary coordinates"),
     MethodEntry(Method.CB_ORTHOGONAL, _cb_orthogonal, "kept",
                 "orthogonalised Craig-Bampton (Eqs. 26-31): the CB basis diagonalised"),
-    MethodEntry(Method.IMPROVED_CB_1, _improved_1, "imposed",
+    MethodEntry(Method.IMPROVED_CB_1, _improved(improved_cb_1), "imposed",
                 "improved CB 1 (Eqs. 32-37): the reference conditions imposed on the "
                 "boundary block"),
-    MethodEntry(Method.IMPROVED_CB_2, _improved_2, "imposed",
+    MethodEntry(Method.IMPROVED_CB_2, _improved(improved_cb_2), "imposed",
                 "improved CB 2 (Eqs. 38-43): the reference conditions imposed, then "
                 "orthogonalised"),
 ))
