@@ -211,8 +211,10 @@ class FileReport:
             "unit": self.unit, "bbox": list(self.bbox),
             "groups": [g.__dict__ for g in self.groups],
             "shapes": [{**{k: (list(v) if isinstance(v, tuple) else v)
-                           for k, v in s.__dict__.items() if k != "samples"},
-                        "samples": np.asarray(s.samples, float).tolist()}
+                           for k, v in s.__dict__.items() if k not in ("samples", "facets")},
+                        "samples": np.asarray(s.samples, float).tolist(),
+                        "facets": np.asarray(s.facets, np.int64).tolist(),
+                        "facet_nodes": int(np.asarray(s.facets).shape[1])}
                        for s in self.shapes],
             "cells": [c.as_dict() for c in self.cells],
             "parameters": [q.as_dict() for q in self.parameters],
@@ -249,7 +251,9 @@ class FileReport:
                 bbox=floats(s["bbox"], 6),  # type: ignore[arg-type]
                 axis=opt(s["axis"], 3), radius=num(s["radius"]),
                 axis_point=opt(s["axis_point"], 3), fit_residual=num(s["fit_residual"]),
-                groups=tuple(str(g) for g in s["groups"]), samples=samples))
+                groups=tuple(str(g) for g in s["groups"]), samples=samples,
+                facets=np.asarray(s.get("facets", []), np.int64).reshape(
+                    -1, int(s.get("facet_nodes", 3)))))
         cells = [Cell(dim=int(c["dim"]), tag=int(c["tag"]), measure=num(c["measure"]),
                       centre=opt(c["centre"], 3),
                       inertia=None if c["inertia"] is None else
