@@ -47,6 +47,7 @@ def _meshed(short: bool):
 
     data = tomllib.loads(specmod.default_spec_path().read_text())
     data["output"].pop("points", None)
+    data["output"].pop("loads", None)         # they name the points dropped here
     if short:
         length = data["geometry"]["length"] / 3
         data["geometry"]["length"] = length

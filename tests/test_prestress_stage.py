@@ -29,7 +29,7 @@ from fxcb.scene.run import needs_prestress, resolve_body  # noqa: E402
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # A coarse P2 rod (h = 2 r): the stage logic is under test, not the accuracy.
 COARSE = {"mesh.size": 6.35e-3, "reduction.fixed_interface_modes": 6, "reduction.modes": 6,
-          "output.points": []}
+          "output.points": [], "output.loads": []}
 
 
 def _data(extra: dict | None = None) -> dict:
