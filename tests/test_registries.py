@@ -298,3 +298,30 @@ def test_no_module_branches_on_the_matrices_kind_outside_its_own():
                 if names:
                     bad.append(f"{rel}:{node.lineno}")
     assert not bad, bad
+
+
+def test_figure_axes_name_the_model_units():
+    """The plot entry's axis label is in the model's units (fxcb.vocabulary.UNITS): a
+    mm-t-s model's displacements are in mm, not m.  Before, every figure said m, N, J.
+    """
+    from fxcb.scene import parse
+    from fxcb.scene.beam import beam_body
+    from fxcb.scene.plots import history_figures
+    from fxcb.scene.run import run
+    from fxcb.vocabulary import UNITS
+
+    scene = parse({"model": {"beam": "cantilever", "method": "improved-cb-2"},
+                   "time": {"end": 0.01, "step": 1e-3},
+                   "output": {"points": ["node13"],
+                              "quantities": ["displacement", "velocity", "interface_forces"]}})
+    si = beam_body("cantilever", "improved-cb-2", 6, 12)
+    assert si.units["length"] == "m"
+    labels = {q: f.axes[0].get_ylabel() for q, f in history_figures(run(scene, body=si)).items()}
+    assert labels == {"displacement": "displacement [m, rad]",
+                      "velocity": "velocity [m/s, rad/s]",
+                      "interface_forces": "reaction [N, N m]"}
+    mm = dataclasses.replace(si, units=dict(UNITS["mm-t-s"]))
+    labels = {q: f.axes[0].get_ylabel() for q, f in history_figures(run(scene, body=mm)).items()}
+    assert labels["displacement"] == "displacement [mm, rad]"
+    assert labels["velocity"] == "velocity [mm/s, rad/s]"
+    assert labels["interface_forces"] == "reaction [N, N mm]"

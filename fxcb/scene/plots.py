@@ -20,6 +20,7 @@ def history_figures(result: Any) -> dict[str, Any]:
     (:data:`fxcb.scene.quantities.QUANTITIES`) against time.
     """
     from fxcb.scene.quantities import QUANTITIES
+    from fxcb.vocabulary import UNITS
 
     figs = {}
     for q in result.scene.output.quantities:
@@ -32,7 +33,7 @@ def history_figures(result: Any) -> dict[str, Any]:
         for c in cols:
             ax.plot(result.time, result.column(c), label=c, lw=1.0)
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(entry.axis)
+        ax.set_ylabel(entry.axis.format(**{**UNITS["SI"], **result.units}))
         ax.set_title(f"{result.scene.name}: {q} ({result.model['name']}, "
                      f"{result.model['method']})", fontsize=9)
         ax.grid(True, alpha=0.3)

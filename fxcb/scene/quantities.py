@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fxcb.scene import system as sysmod
+from fxcb.vocabulary import UNITS
 
 FloatArray = NDArray[np.float64]
 
@@ -69,7 +70,8 @@ class Quantity:
     Attributes:
         name: the word of ``output.quantities``.
         doc: its docs entry (one sentence: what the columns hold, their names, units).
-        axis: plot entry: the y-axis label of its figure.
+        axis: plot entry: the y-axis label of its figure, with the model's unit names as
+            ``str.format`` fields ({length}, {time}, {force}, {stress}).
         column: plot entry: whether a history column belongs to it.
         at_point: builder of a per-point quantity: (record, point name, its rows of
             the modal basis, its DOF names) → columns; None for the others.
@@ -159,13 +161,13 @@ _ENTRIES: tuple[Quantity, ...] = (
     Quantity("displacement",
              "displacements and rotations of each output point (<point>.ux, …, <point>.rz) "
              "[length, rad]",
-             "displacement [m, rad]",
+             "displacement [{length}, rad]",
              lambda c: "." in c and not c.endswith("_t") and _dof_of(c)[:1] in ("u", "r")
              and _dof_of(c)[1:] in ("x", "y", "z"),
              at_point=_displacement),
     Quantity("velocity",
              "their rates (<point>.ux_t, …) [length/s, rad/s]",
-             "velocity [m/s, rad/s]",
+             "velocity [{length}/{time}, rad/{time}]",
              lambda c: c.endswith("_t"),
              at_point=_velocity),
     Quantity("modal",
@@ -178,19 +180,19 @@ _ENTRIES: tuple[Quantity, ...] = (
              "components and von Mises (<point>.sxx, …, <point>.von_mises), the maximum von "
              "Mises over all nodes (max_von_mises) and, with output.groups, the maxima over "
              "each group [stress unit of the model]",
-             "stress [stress unit of the model]",
+             "stress [{stress}]",
              _is_stress,
              record=_stress),
     Quantity("strain_energy",
              "½ Σ ω² η² (strain_energy) [energy]",
-             "strain energy [J]",
+             "strain energy [{force} {length}]",
              lambda c: c == "strain_energy",
              record=_strain_energy),
     Quantity("interface_forces",
              "the joint reactions of a fixed or translating frame through statically "
              "determinate nodal reference conditions (<node>.Fx, …, <node>.Mz) [force, "
              "force·length]",
-             "reaction [N, N m]",
+             "reaction [{force}, {force} {length}]",
              lambda c: "." in c and _dof_of(c)[:1] in ("F", "M") and len(_dof_of(c)) == 2,
              record=_interface_forces),
 )
@@ -209,6 +211,11 @@ def check_registry(entries: tuple[Quantity, ...]) -> MappingProxyType[str, Quant
         for part in ("doc", "axis"):
             if not getattr(q, part).strip():
                 raise RuntimeError(f"scene quantity {q.name!r} has no {part}")
+        try:
+            q.axis.format(**UNITS["SI"])
+        except (KeyError, IndexError, ValueError):
+            raise RuntimeError(f"scene quantity {q.name!r}: its axis label names a unit "
+                               "the model does not have") from None
         if not callable(q.column):
             raise RuntimeError(f"scene quantity {q.name!r} has no plot entry (column)")
         if (q.at_point is None) == (q.record is None):

@@ -19,7 +19,7 @@ Effects, each recorded with the reason it was included or left out:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,6 +50,7 @@ class SceneResult:
         timings_s: per-stage seconds.
         frequencies_hz: of the decoupled (non-rotating) basis.
         final_rate: a rotating scene's rate Ω at its end [rad/s] (None: not rotating).
+        units: the model's unit names ({'length': 'm', …}; the figures' axes).
         rotating_frequencies_hz: the frequencies at ``final_rate`` with the rotating
             terms the scene includes (stiffening, softening, Coriolis;
             :func:`fxcb.scene.campbell.campbell`), tracked from the rest frequencies.
@@ -66,6 +67,7 @@ class SceneResult:
     frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
     final_rate: float | None = None
     rotating_frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    units: Mapping[str, str] = field(default_factory=dict)
 
     def column(self, name: str) -> np.ndarray:
         """The history of output ``name`` (n_out,)."""
@@ -270,4 +272,4 @@ def run(scene: Scene, body: FlexibleBody | None = None,
         time=t[sel], columns=columns, values=values[sel], effects=tuple(effects),
         integrator=integrator, timings_s=timings,
         frequencies_hz=np.sqrt(system.omega2) / (2 * np.pi), final_rate=final_rate,
-        rotating_frequencies_hz=rotating_hz)
+        rotating_frequencies_hz=rotating_hz, units=dict(body.units))
