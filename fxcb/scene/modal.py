@@ -74,7 +74,7 @@ def integrate(omega2: np.ndarray, damping: np.ndarray, h: float, forcing: np.nda
     Returns:
         η and η̇, each (n + 1, r), at the grid times.
     """
-    from scipy.signal import lfilter, lfiltic
+    from scipy.signal import lfilter
 
     g = np.asarray(forcing, float)
     n1, r = g.shape
@@ -96,12 +96,15 @@ def integrate(omega2: np.ndarray, damping: np.ndarray, h: float, forcing: np.nda
         v = lfilter(num_v, den, gj) + g1[1] * gj
         w0 = np.array([eta0[j], eta_dot0[j]]) - g1 * gj[0]
         if np.any(w0 != 0.0):
-            ainv = np.linalg.inv(a)
-            p1, p2 = ainv @ w0, ainv @ (ainv @ w0)
-            zi_q = lfiltic([1.0], den, [p1[0], p2[0]])
-            zi_v = lfiltic([1.0], den, [p1[1], p2[1]])
-            q += lfilter([1.0], den, zeros, zi=zi_q)[0]
-            v += lfilter([1.0], den, zeros, zi=zi_v)[0]
+            # the free response A^k w0 by its recurrence x_k = tr x_{k-1} - det x_{k-2}
+            # (Cayley-Hamilton), started from x_0 = w0 and x_1 = A w0: an impulse
+            # response, with no inverse of A (which underflows to 0 for a mode damped
+            # out within one step: e^(-ζωh) below the smallest double)
+            w1 = a @ w0
+            impulse = zeros.copy()
+            impulse[0] = 1.0
+            q += lfilter([w0[0], w1[0] - tr * w0[0]], den, impulse)
+            v += lfilter([w0[1], w1[1] - tr * w0[1]], den, impulse)
         eta[:, j] = q
         vel[:, j] = v
     return eta, vel
