@@ -200,3 +200,100 @@ def test_exudyn_static_deflection_at_node5_matches_fxcb(exported):
     g = sy.force_vector(sy.location("point0"), (0.0, -600.0, 0.0), None, "f")
     v5 = (sy.location("point0").rows @ np.linalg.solve(body.stiffness, g))[1]
     assert abs(u_exu[1] - v5) < 1e-2 * abs(v5)
+
+
+def test_post_processing_modes_layout_and_component_order():
+    """X[k, 6 j + c] = σ_j at node k, component c in Exudyn's order xx yy zz yz xz xy,
+    whatever order the model stores (Exudyn's CMSObjectComputeNorm evaluates
+    Σ_j X[:, 6 j + c] q_j); exact (a permutation and a reshape, no arithmetic)."""
+    from dataclasses import replace
+
+    from fxcb.modelio.exudyn import post_processing_modes
+
+    body, _ = _random_body(n=5, r=3)
+    rng = np.random.default_rng(1)
+    stored = ("xy", "xx", "yz", "zz", "xz", "yy")             # a scrambled stored order
+    s = rng.standard_normal((5, 6, 3))
+    assert post_processing_modes(body, "stress") == {}
+    pp = post_processing_modes(replace(body, stress_shapes=s, stress_components=stored),
+                               "stress")
+    assert pp["outputVariableType"] == "OutputVariableType.StressLocal"
+    x = pp["matrix"]
+    assert x.shape == (5, 18)
+    for k in range(5):
+        for j in range(3):
+            for c, name in enumerate(("xx", "yy", "zz", "yz", "xz", "xy")):
+                assert x[k, 6 * j + c] == s[k, stored.index(name), j]
+
+
+@pytest.fixture(scope="module")
+def exported_stress(tmp_path_factory):
+    """The extended rod at two radii per element, 6 modes, with output.stress."""
+    pytest.importorskip("dolfinx")
+    import tomllib
+
+    from fxcb import modelio
+    from fxcb import spec as S
+    from fxcb.cli import main
+    from fxcb.pipeline.component import build_component, to_body
+
+    data = tomllib.loads((EXAMPLES / "extended_rod3d.toml").read_text())
+    data["mesh"]["size"] = 2 * data["geometry"]["radius"]
+    data["reduction"].update(fixed_interface_modes=10, modes=6)
+    data["output"].update(xdmf=False, stress=True)
+    body = to_body(build_component(S.parse(data)))
+    d = tmp_path_factory.mktemp("exudyn_stress")
+    path = modelio.write(body, d / "rod.h5")
+    assert main(["export", "--to", "exudyn", str(path), "--out", str(d)]) == 0
+    return path, d / "rod.exudyn.hdf5", json.loads((d / "rod.exudyn.json").read_text())
+
+
+@pytest.mark.exudyn
+@pytest.mark.slow
+def test_exudyn_stress_sensor_equals_fxcb_recovery(exported_stress):
+    """Exudyn's own StressLocal (SensorSuperElement at mesh node k, and
+    GetObjectOutputSuperElement) at given modal coordinates q equals fxcb's recovery
+    ``modelio.load(path).stress(q)`` at the same node, component by component in
+    Exudyn's order xx yy zz yz xz xy; likewise StrainLocal from ``strainModes`` against
+    ``strain(q)``.  Reference: Exudyn's C++ evaluation of its outputVariableModeBasis.
+    Both sides form Σ_j σ_j q_j in double precision from the same numbers (written at
+    float64), so they agree to round-off: 1e-12 of the largest stress component
+    (6 terms; 1e-15 expected), and the node order is the identity (mesh node k of
+    Exudyn = node k of the model file)."""
+    exu = _exudyn()
+    from exudyn.advancedUtilities import LoadDictFromHDF5
+    from exudyn.FEM import ObjectFFRFreducedOrderInterface
+    from exudyn.itemInterface import SensorSuperElement
+
+    from fxcb import modelio
+
+    path, h5, meta = exported_stress
+    assert meta["post_processing"]["stress"] and meta["post_processing"]["strain"]
+    body = modelio.load(path)
+    r = body.stiffness.shape[0]
+    q = np.random.default_rng(2).standard_normal(r) * 1e-4
+    nodes = [0, meta["points"][0]["nearest_node"], meta["points"][1]["nearest_node"],
+             body.node_coordinates.shape[0] - 1]
+    for kind, ovt, ref in (("stress", exu.OutputVariableType.StressLocal, body.stress(q)),
+                           ("strain", exu.OutputVariableType.StrainLocal, body.strain(q))):
+        sc = exu.SystemContainer()
+        mbs = sc.AddSystem()
+        cms = ObjectFFRFreducedOrderInterface()
+        cms.LoadFromFile(str(h5))
+        if kind == "strain":
+            cms.postProcessingModes = LoadDictFromHDF5(str(h5))["strainModes"]
+        added = cms.AddObjectFFRFreducedOrder(mbs)
+        ffrf, generic = added["oFFRFreducedOrder"], added["nGenericODE2"]
+        mbs.SetNodeParameter(generic, "initialCoordinates", list(q))
+        sensors = [mbs.AddSensor(SensorSuperElement(bodyNumber=ffrf, meshNodeNumber=k,
+                                                    outputVariableType=ovt,
+                                                    storeInternal=True)) for k in nodes]
+        mbs.Assemble()
+        scale = float(np.abs(ref).max())
+        assert scale > 0
+        for k, s in zip(nodes, sensors, strict=True):
+            via_sensor = np.asarray(mbs.GetSensorValues(s))
+            direct = np.asarray(mbs.GetObjectOutputSuperElement(ffrf, ovt, k))
+            assert via_sensor.shape == (6,)
+            assert np.max(np.abs(via_sensor - ref[k])) <= 1e-12 * scale, (kind, k)
+            assert np.max(np.abs(direct - ref[k])) <= 1e-12 * scale, (kind, k)

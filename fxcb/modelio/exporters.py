@@ -53,6 +53,10 @@ def _exudyn_report(body: FlexibleBody, files: tuple[Path, ...]) -> list[str]:
     for name, i in meta["interfaces"].items():
         lines.append(f"  interface {name}: {len(i['mesh_nodes'])} surface nodes, constrained "
                      f"axes {i['constrained_axes']} (x y z rx ry rz)")
+    pp = meta.get("post_processing", {})
+    if pp.get("stress"):
+        lines.append("  stress modes (StressLocal, xx yy zz yz xz xy) at every mesh node"
+                     + (", strain modes under strainModes" if pp.get("strain") else ""))
     lines.append(f"wrote {h5} and {js}")
     return lines
 
@@ -81,6 +85,7 @@ EXPORTERS: MappingProxyType[str, Exporter] = check_exporters((
              "with cms.AddObjectFFRFreducedOrder), computed from the model's inertia "
              "invariants, and DIR/<stem>.exudyn.json with the interface surface nodes, the "
              "axes the reference conditions constrain and the output points' nearest mesh "
-             "nodes",
+             "nodes; with output.stress the stress modes as its postProcessingModes "
+             "(Exudyn's StressLocal at every mesh node) and the strain modes as strainModes",
              _exudyn_write, _exudyn_report, lambda files: files[1].read_text()),
 ))

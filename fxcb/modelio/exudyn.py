@@ -29,6 +29,12 @@ and loads: for each interface the mesh nodes of its surface with the coupling's 
 ``MarkerSuperElementRigid`` sits exactly there), the
 axes its reference conditions constrain (Exudyn ``GenericJoint`` order x, y, z,
 rx, ry, rz), and for each output point its nearest mesh node.
+
+A model reduced with ``output.stress`` also carries its stress modes as the
+interface's ``postProcessingModes`` (:func:`post_processing_modes`), so that Exudyn's
+``SensorSuperElement(outputVariableType=StressLocal, meshNodeNumber=k)`` and its
+contour plot show the stress Σ_j σ_j q_j at mesh node k, and the strain modes under
+``strainModes`` in the same layout (``StrainLocal``).
 """
 from __future__ import annotations
 
@@ -45,6 +51,7 @@ EPS = np.zeros((3, 3, 3))
 EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
 EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
 RIGID_FOLLOW_RTOL = 1e-8
+EXUDYN_VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")   # Exudyn's stress/strain order
 AXES6 = NODE_DOFS[3]          # x y z rx ry rz: the joint-axes order of the manifest
 
 
@@ -85,7 +92,7 @@ def cms_terms(body: FlexibleBody) -> dict[str, Any]:
     return {
         "modeBasis": body.node_basis.reshape(3 * n_nodes, r),
         "trigList": trigs,
-        "postProcessingModes": {},
+        "postProcessingModes": post_processing_modes(body, "stress"),
         "massMatrixReduced": np.asarray(body.mass, float),
         "stiffnessMatrixReduced": np.asarray(body.stiffness, float),
         "infoList": np.array([r, n_nodes, 3, 4, 7, 7 + r], dtype=np.int64),
@@ -104,7 +111,42 @@ def cms_terms(body: FlexibleBody) -> dict[str, Any]:
         "mXRefTildePsiTilde": x_psi_t,
         "fileVersion": 1,
         "type": "ObjectFFRFreducedOrderInterface",
+        "strainModes": post_processing_modes(body, "strain"),
     }
+
+
+def post_processing_modes(body: FlexibleBody, kind: str) -> dict[str, Any]:
+    """The stress (or strain) modes in the layout of ``ObjectFFRFreducedOrder``'s
+    ``outputVariableModeBasis``; {} when the model holds none.
+
+    Exudyn (``FEM.ObjectFFRFreducedOrderInterface.AddObjectFFRFreducedOrder``, and its
+    sensor ``SensorSuperElement(outputVariableType=StressLocal, meshNodeNumber=k)``)
+    evaluates the stress at mesh node k as σ_k[c] = Σ_j X[k, 6 j + c] q_j, with the
+    components c in its order xx, yy, zz, yz, xz, xy.  From fxcb's shapes S (N, n_v, r)
+    in the order ``stress_components``: X[k, 6 j + c] = S[k, perm(c), j], the rows in
+    the node order of ``node_coordinates`` (that of ``modeBasis`` and ``xRef``).
+    Strains are tensor components (ε_yz, not γ_yz), as both in fxcb and in Exudyn's own
+    ``ComputePostProcessingModes``.
+
+    Args:
+        body: a 3D model.
+        kind: "stress" (``OutputVariableType.StressLocal``, stress unit of the model)
+            or "strain" (``OutputVariableType.StrainLocal``, [-]).
+
+    Returns:
+        {'matrix': X (N, 6 r) float64, 'outputVariableType': 'OutputVariableType.…'}
+        or {}.
+    """
+    if kind == "stress":
+        shapes, comps, ovt = body.stress_shapes, body.stress_components, "StressLocal"
+    else:
+        shapes, comps, ovt = body.strain_shapes, body.strain_components, "StrainLocal"
+    if shapes is None:
+        return {}
+    perm = [list(comps).index(c) for c in EXUDYN_VOIGT]
+    s = np.asarray(shapes, dtype=float)[:, perm, :]            # (N, 6, r)
+    matrix = np.ascontiguousarray(s.transpose(0, 2, 1)).reshape(s.shape[0], 6 * s.shape[2])
+    return {"matrix": matrix, "outputVariableType": f"OutputVariableType.{ovt}"}
 
 
 def surface_triangles(body: FlexibleBody) -> np.ndarray:
@@ -194,6 +236,16 @@ def manifest(body: FlexibleBody, cms_name: str) -> dict[str, Any]:
         "joint_axes_order": list(AXES6),
         "interfaces": ifs, "points": pts,
         "damping": damping_manifest(body),
+        "post_processing": {
+            "stress": body.stress_shapes is not None,
+            "strain": body.strain_shapes is not None,
+            "components": list(EXUDYN_VOIGT),
+            "stress_unit": body.stress_unit,
+            "note": "postProcessingModes holds the stress modes (OutputVariableType.StressLocal, "
+                    "SensorSuperElement(meshNodeNumber=k)); strainModes the strain modes "
+                    "(tensor components): set cms.postProcessingModes to them before "
+                    "AddObjectFFRFreducedOrder for StrainLocal",
+        },
     }
 
 
