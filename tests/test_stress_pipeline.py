@@ -361,6 +361,8 @@ def test_version_1_files_still_load():
 @pytest.mark.parametrize("key, value, match", [
     ("output.stress", "yes", r"output\.stress: expected a boolean"),
     ("reduction.residual_vectors", 1, r"reduction\.residual_vectors: expected a boolean"),
+    ("output.stress_precision", "float16", r"output\.stress_precision: unknown"),
+    ("output.stress_precision", 32, r"output\.stress_precision: expected a string"),
 ])
 def test_bad_keys_are_named(key, value, match):
     data = tomllib.loads((EXAMPLES / "extended_rod2d.toml").read_text())
@@ -439,3 +441,38 @@ def test_stress_shapes_and_completeness_under_mpirun_match_serial(tmp_path):
     assert a.surface_groups.keys() == b.surface_groups.keys() and a.surface_groups
     for name, nodes in a.surface_groups.items():          # partition-independent order
         np.testing.assert_array_equal(b.surface_groups[name], nodes)
+
+
+def test_stress_precision_defaults_to_float64():
+    assert _spec().output.stress_precision == "float64"
+
+
+@pytest.mark.slow
+def test_float32_stress_shapes_are_the_float64_ones_rounded(with_rv, tmp_path):
+    """output.stress_precision = "float32" stores the stress and strain shapes as
+    float32: each entry is the float64 shape of the same reduction rounded to nearest,
+    so |s32 − s64| ≤ 2⁻²⁴ |s64| entry by entry (the IEEE bound for normal numbers;
+    subnormals are met by an absolute 1e-38 of the largest entry); the file is smaller
+    and the recovered stress σ(q) agrees to 2⁻²⁴ · Σ|q_j σ_j| (ℓ1 bound of the rounding)."""
+    from dataclasses import replace
+
+    from fxcb.pipeline.component import to_body as gather
+
+    out32 = replace(with_rv.spec.output, stress_precision="float32")
+    b64 = gather(with_rv)
+    b32 = gather(replace(with_rv, spec=replace(with_rv.spec, output=out32)))
+    p64 = modelio.write(b64, tmp_path / "m64.h5")
+    p32 = modelio.write(b32, tmp_path / "m32.h5")
+    with h5py.File(p32, "r") as f:
+        assert f["stress/shapes"].dtype == np.float32
+        assert f["strain/shapes"].dtype == np.float32
+    with h5py.File(p64, "r") as f:
+        assert f["stress/shapes"].dtype == np.float64
+    l32, l64 = modelio.load(p32), modelio.load(p64)
+    for a, b in ((l32.stress_shapes, l64.stress_shapes), (l32.strain_shapes, l64.strain_shapes)):
+        err = np.abs(a.astype(float) - b)
+        assert np.all(err <= 2.0**-24 * np.abs(b) + 1e-38 * np.abs(b).max())
+    assert p32.stat().st_size < p64.stat().st_size
+    q = np.random.default_rng(0).standard_normal(b64.stiffness.shape[0])
+    bound = 2.0**-24 * np.abs(l64.stress_shapes * q).sum(axis=2)
+    assert np.all(np.abs(l32.stress(q) - l64.stress(q)) <= 1.01 * bound + 1e-300)

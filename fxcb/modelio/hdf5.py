@@ -45,6 +45,7 @@ other document.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,10 +65,40 @@ def _read_strings(ds: Any) -> tuple[str, ...]:
     return tuple(v.decode() if isinstance(v, bytes) else str(v) for v in ds[()])
 
 
-def write(body: FlexibleBody, path: str | Path) -> Path:
-    """Write ``body`` atomically to ``path`` (HDF5)."""
+@dataclass(frozen=True)
+class Filters:
+    """The HDF5 filters of the model file's large datasets (mode, stress and strain
+    shapes, cells, node sets), chunked as h5py chooses.
+
+    Attributes:
+        compression: "gzip" (any HDF5 reads it), "lzf" (faster, h5py only) or None.
+        level: the gzip level 1–9 (None: h5py's default 4); unused otherwise.
+        shuffle: the byte-shuffle filter before compression (groups the bytes of equal
+            significance of the floats: smaller files at the same speed).
+    """
+
+    compression: str | None = "gzip"
+    level: int | None = None
+    shuffle: bool = True
+
+    def kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of ``h5py.Group.create_dataset``."""
+        if self.compression is None:
+            return {}
+        out: dict[str, Any] = {"compression": self.compression, "shuffle": self.shuffle}
+        if self.compression == "gzip" and self.level is not None:
+            out["compression_opts"] = self.level
+        return out
+
+
+#: The filters fxcb writes with.
+DEFAULT_FILTERS = Filters()
+
+
+def write(body: FlexibleBody, path: str | Path, filters: Filters = DEFAULT_FILTERS) -> Path:
+    """Write ``body`` atomically to ``path`` (HDF5), its large datasets with ``filters``."""
     target = Path(path)
-    return atomic_write(target, bytes_writer(to_bytes(body)))
+    return atomic_write(target, bytes_writer(to_bytes(body, filters)))
 
 
 def check_consistent(body: FlexibleBody) -> None:
@@ -116,7 +147,7 @@ def check_consistent(body: FlexibleBody) -> None:
         require_finite(arr, f"write: {body.name}: {key}")
 
 
-def to_bytes(body: FlexibleBody) -> bytes:
+def to_bytes(body: FlexibleBody, filters: Filters = DEFAULT_FILTERS) -> bytes:
     """The model file's bytes, built in memory (so that a full disk is met by one plain
     write that fxcb checks, not inside the HDF5 library).
     """
@@ -149,9 +180,9 @@ def to_bytes(body: FlexibleBody) -> bytes:
         g["coordinates"] = body.output_points
         g["basis"] = body.point_basis
         g = f.create_group("modes")
-        g.create_dataset("node_coordinates", data=body.node_coordinates, compression="gzip")
-        g.create_dataset("node_basis", data=body.node_basis, compression="gzip")
-        g.create_dataset("cells", data=body.cells, compression="gzip")
+        g.create_dataset("node_coordinates", data=body.node_coordinates, **filters.kwargs())
+        g.create_dataset("node_basis", data=body.node_basis, **filters.kwargs())
+        g.create_dataset("cells", data=body.cells, **filters.kwargs())
         g["cells"].attrs["cell_type"] = body.cell_type
         g = f.create_group("inertia")
         for key, value in body.inertia.items():
@@ -175,7 +206,7 @@ def to_bytes(body: FlexibleBody) -> bytes:
             g = f.create_group("damping")
             for key, value in body.damping.items():
                 g.attrs[key] = value
-        _write_durability(f, body)
+        _write_durability(f, body, filters)
         _annotate(f, body)
     return buf.getvalue()
 
@@ -363,13 +394,13 @@ def _annotate(f: Any, body: FlexibleBody) -> None:
         "nodes sorted by (x, y, z)")
 
 
-def _write_durability(f: Any, body: FlexibleBody) -> None:
+def _write_durability(f: Any, body: FlexibleBody, filters: Filters) -> None:
     """The groups of versions 2 and 3: stress and strain shapes, static completeness,
     surface groups (each when present).
     """
     if body.stress_shapes is not None:
         g = f.create_group("stress")
-        ds = g.create_dataset("shapes", data=body.stress_shapes, compression="gzip")
+        ds = g.create_dataset("shapes", data=body.stress_shapes, **filters.kwargs())
         ds.attrs["unit"] = f"{body.stress_unit} per unit generalized coordinate"
         ds.attrs["components"] = ",".join(body.stress_components)
         ds.attrs["layout"] = ("(node, component, coordinate): nodes as /modes/node_coordinates, "
@@ -379,7 +410,7 @@ def _write_durability(f: Any, body: FlexibleBody) -> None:
         ds.attrs["recovery"] = "L2 projection onto the displacement space's Lagrange nodes"
     if body.strain_shapes is not None:
         g = f.create_group("strain")
-        ds = g.create_dataset("shapes", data=body.strain_shapes, compression="gzip")
+        ds = g.create_dataset("shapes", data=body.strain_shapes, **filters.kwargs())
         ds.attrs["unit"] = "1 per unit generalized coordinate"
         ds.attrs["components"] = ",".join(body.strain_components)
         ds.attrs["layout"] = ("(node, component, coordinate): nodes as /modes/node_coordinates, "
@@ -401,7 +432,7 @@ def _write_durability(f: Any, body: FlexibleBody) -> None:
         sizes = [np.asarray(body.surface_groups[k]).size for k in names]
         g["names"] = _strings(tuple(names))
         g["offsets"] = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        g.create_dataset("nodes", compression="gzip", data=np.concatenate(
+        g.create_dataset("nodes", **filters.kwargs(), data=np.concatenate(
             [np.asarray(body.surface_groups[k], dtype=np.int64) for k in names]))
         g.attrs["definition"] = ("the mesh nodes on the facets of each facet physical group "
                                  "(surfaces in 3D, curves in 2D, cut sections included), "

@@ -124,6 +124,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     ckey = np.sort(cells, axis=1)        # a partition-independent cell order
     cells = cells[np.lexsort(tuple(ckey[:, d] for d in reversed(range(ckey.shape[1]))))]
     sign = _mode_signs(cm.reduced, basis_all)
+    precision = np.dtype(cm.spec.output.stress_precision)   # output.stress_precision
     where = {"mesh": cm.mesh_statistics,
              "element": {"family": "Lagrange", "order": cm.order,
                          "geometry_order": cm.mesh_statistics.get("geometry_order")}}
@@ -136,10 +137,10 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
         interface_surfaces={
             surf.name: {"nodes": position[surf.nodes], "weights": surf.node_weights()}
             for surf in cm.coupling.interfaces},
-        stress_shapes=stress_all * sign if stress_all is not None else None,
+        stress_shapes=(stress_all * sign).astype(precision) if stress_all is not None else None,
         stress_components=components(gdim) if stress_all is not None else (),
         static_completeness=cm.completeness,
-        strain_shapes=strain_all * sign if strain_all is not None else None,
+        strain_shapes=(strain_all * sign).astype(precision) if strain_all is not None else None,
         strain_components=strain_components(gdim) if strain_all is not None else (),
         material={"youngs_modulus": float(material.youngs_modulus),
                   "poissons_ratio": float(material.poissons_ratio)}

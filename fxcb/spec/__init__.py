@@ -61,6 +61,9 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     xdmf = true                        # also write XDMF for ParaView (default true)
     stress = false                     # stage "stress": modal stress shapes in the
                                        # model file and the XDMF (default false)
+    stress_precision = "float64"       # float64 | float32: the stored stress and
+                                       # strain shapes (float32: half their size,
+                                       # 6e-8 relative rounding; default float64)
     prestress = false                  # also the centrifugal/body-force prestress
                                        # stiffness K̄_G, needed by rotating scenes
                                        # (default false; `fxcb simulate` sets it for a
@@ -157,6 +160,7 @@ from fxcb.spec.types import (
     INTERFACE_NAME,
     METHODS,
     NORMAL_MODES_DEFAULT_MODES,
+    STRESS_PRECISIONS,
     SURFACE_KEYS,
     SURFACE_WHAT,
     TABLE_KEYS,
@@ -531,6 +535,9 @@ class _Parser(GeometryReader):
                                               f"got {show(raw)}")
         xdmf = self.boolean(tbl.get("xdmf", True), "output.xdmf")
         stress = self.boolean(tbl.get("stress", False), "output.stress")
+        precision = self.choice(tbl.get("stress_precision", "float64"),
+                                "output.stress_precision", STRESS_PRECISIONS,
+                                "a floating-point type")
         prestress = self.boolean(tbl.get("prestress", False), "output.prestress")
         if self.kind == MATRICES_KIND:
             return OutputSpec(file=file, xdmf=xdmf, grids=self.output_grids(raw),
@@ -543,7 +550,7 @@ class _Parser(GeometryReader):
         loads = self.load_labels(tbl["loads"], interfaces, len(points)) if "loads" in tbl \
             else None
         return OutputSpec(file=file, points=points, xdmf=xdmf, stress=stress,
-                          prestress=prestress, loads=loads)
+                          stress_precision=precision, prestress=prestress, loads=loads)
 
     def load_labels(self, raw: Any, interfaces: tuple[InterfaceSpec, ...],
                     n_points: int) -> tuple[str, ...]:

@@ -183,6 +183,8 @@ def to_dict(spec: ComponentSpec) -> dict:
             else [list(p) for p in spec.output.points],
             "xdmf": spec.output.xdmf,
             "stress": spec.output.stress,
+            **({"stress_precision": spec.output.stress_precision}
+               if spec.output.stress_precision != "float64" else {}),
             "prestress": spec.output.prestress,
             **({"loads": list(spec.output.loads)} if spec.output.loads is not None else {}),
         },

@@ -32,7 +32,7 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "reference": ("conditions",),
     "reduction": ("method", "fixed_interface_modes", "modes", "solver", "residual_vectors",
                   "eigensolver"),
-    "output": ("file", "points", "xdmf", "stress", "prestress", "loads"),
+    "output": ("file", "points", "xdmf", "stress", "stress_precision", "prestress", "loads"),
     "damping": ("modal_ratio", "modal_ratios", "rayleigh"),
 }
 INTERFACE_KEYS = ("group", "at", "cylinder", "nearest", "grids", "coupling", "node")
@@ -177,6 +177,10 @@ class DampingSpec:
         return self.modal_ratios
 
 
+#: ``output.stress_precision`` values: numpy dtype names.
+STRESS_PRECISIONS: tuple[str, ...] = ("float64", "float32")
+
+
 @dataclass(frozen=True)
 class OutputSpec:
     """The model file, output points, whether XDMF is written and whether the
@@ -186,6 +190,9 @@ class OutputSpec:
     points: tuple[tuple[float, ...], ...] = ()
     xdmf: bool = True
     stress: bool = False
+    #: the floating-point type the stress and strain shapes are stored in
+    #: (:data:`STRESS_PRECISIONS`); float32 halves their share of the model file
+    stress_precision: str = "float64"
     prestress: bool = False
     grids: tuple[int, ...] = ()       # a matrix model's output points, by grid id
     #: the unit loads the model is meant to carry, '<interface>.<dof>' or
