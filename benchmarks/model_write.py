@@ -10,10 +10,14 @@ writes each:
   writer before the filters were selectable);
 - ``gzip+shuffle``: the default writer (``Filters()``), float64;
 - ``lzf+shuffle``: h5py's LZF filter, float64;
-- ``gzip+shuffle f32`` / ``lzf+shuffle f32``: with ``output.stress_precision = "float32"``.
+- ``gzip+shuffle f32`` / ``lzf+shuffle f32``: with ``output.stress_precision = "float32"``;
+- ``xdmf before`` / ``xdmf gzip+shuffle``: the ParaView pair (``<model>_modes.xdmf`` +
+  ``.h5``: per mode the shape, stress and strain tensors and von Mises), its fields
+  uncompressed (the writer before) and with the default filters; time = building it in
+  memory, fields computed included.
 
 Printed and written to ``--out``/model_write.json: DOFs, per variant the bytes, the
-write time and the ratios to ``before`` (one run, the same process).
+write time and the ratios to ``before`` (resp. ``xdmf before``; one run, the same process).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/model_write.py [--size 0.004]
 """
@@ -22,6 +26,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import tempfile
 import time
 import tomllib
 from pathlib import Path
@@ -37,7 +42,9 @@ def main() -> None:
     args = ap.parse_args()
 
     from fxcb import spec as S
+    from fxcb.modelio.files import atomic_write_set
     from fxcb.modelio.hdf5 import Filters, to_bytes
+    from fxcb.modelio.xdmf import modes_members
     from fxcb.pipeline.component import build_component, to_body
 
     data = tomllib.loads((ROOT / "examples" / "conrod3d_stress.toml").read_text())
@@ -62,10 +69,21 @@ def main() -> None:
             size = len(to_bytes(body, filters))
             best = min(best, time.perf_counter() - t0)
         rows.append({"variant": name, "bytes": size, "write_s": best})
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, filters in (("xdmf before", Filters(compression=None)),
+                              ("xdmf gzip+shuffle", Filters())):
+            best, size = float("inf"), 0
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                members = modes_members(b64, Path(tmp) / "m_modes.xdmf", filters)
+                best = min(best, time.perf_counter() - t0)
+                size = sum(p.stat().st_size for p in atomic_write_set(members))
+            rows.append({"variant": name, "bytes": size, "write_s": best})
     base = rows[0]
     for r in rows:
-        r["size_ratio"] = r["bytes"] / base["bytes"]
-        r["time_ratio"] = r["write_s"] / base["write_s"]
+        ref = rows[5] if r["variant"].startswith("xdmf") else base
+        r["size_ratio"] = r["bytes"] / ref["bytes"]
+        r["time_ratio"] = r["write_s"] / ref["write_s"]
     result = {"spec": "examples/conrod3d_stress.toml", "mesh_size": args.size or
               data["mesh"]["size"], "dofs": dofs, "modes": int(b64.stiffness.shape[0]),
               "repeat": args.repeat, "variants": rows}

@@ -27,7 +27,12 @@ import numpy as np
 
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer
+from fxcb.modelio.hdf5 import Filters
 from fxcb.vocabulary import Method
+
+#: The XDMF .h5's fields are written uncompressed: gzip + shuffle saves 5 % of the bytes
+#: of these float64 fields at 6 × the write time (benchmarks/model_write.py, 22k DOFs).
+XDMF_FILTERS = Filters(compression=None)
 
 XDMF_CELL = {("triangle", 3): "Triangle", ("triangle", 6): "Triangle_6",
              ("tetrahedron", 4): "Tetrahedron", ("tetrahedron", 10): "Tetrahedron_10"}
@@ -99,10 +104,12 @@ def _attr(text: str) -> str:
     return escape(text, {'"': "&quot;", "'": "&apos;"})
 
 
-def modes_members(body: FlexibleBody, path: str | Path
+def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_FILTERS
                   ) -> list[tuple[Path, Callable[[Path], None]]]:
     """The ``.xdmf`` and its ``.h5`` for ``path`` as members of
-    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
+    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written); the
+    .h5's fields written with ``filters`` (default uncompressed, :data:`XDMF_FILTERS`;
+    gzip is read by any HDF5 reader, ParaView's included).
     """
     target, h5_target, xyz = _targets(body, path, " (e.g. <model>_modes.xdmf)")
     n_nodes, gdim = body.node_coordinates.shape
@@ -126,7 +133,7 @@ def modes_members(body: FlexibleBody, path: str | Path
             step.append(_Field("strain", "Tensor", f"strain_{j:03d}",
                                functools.partial(_strain_tensor, body, coeff[:, j])))
         steps.append(step)
-    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step])
+    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step], filters)
     h5 = escape(h5_target.name)
     grids = "\n".join(f"""      <Grid Name="mode_{j + 1:02d}_{freqs[j]:.2f}Hz" GridType="Uniform">
         <xi:include xpointer="{_POINTER}" />
@@ -177,8 +184,11 @@ def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Pat
     return target, h5_target, xyz
 
 
-def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field]) -> bytes:
-    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset."""
+def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field],
+              filters: Filters = XDMF_FILTERS) -> bytes:
+    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset
+    (with ``filters``).
+    """
     import io
 
     import h5py
@@ -188,7 +198,7 @@ def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field]) -> bytes
         f["geometry"] = xyz
         f["topology"] = cells.astype(np.int64)
         for fld in fields:
-            f[fld.dataset] = fld.values()
+            f.create_dataset(fld.dataset, data=fld.values(), **filters.kwargs())
     return buf.getvalue()
 
 
