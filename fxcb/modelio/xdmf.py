@@ -31,7 +31,7 @@ from fxcb.modelio.hdf5 import Filters
 from fxcb.vocabulary import Method
 
 #: The XDMF .h5's fields are written uncompressed: gzip + shuffle saves 5 % of the bytes
-#: of these float64 fields at 6 × the write time (benchmarks/model_write.py, 22k DOFs).
+#: of these float64 fields at 4–6 × the write time (benchmarks/model_write.py, 22k–54k DOFs).
 XDMF_FILTERS = Filters(compression=None)
 
 XDMF_CELL = {("triangle", 3): "Triangle", ("triangle", 6): "Triangle_6",
