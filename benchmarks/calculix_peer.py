@@ -156,6 +156,7 @@ def _ccx(model_file: Path, case: str, modes: int, spec_path: Path, clamp: str,
     step = cx.Frequency(modes, (clamp,)) if case == "clamped" else cx.Frequency(modes + 6)
     mat = specmod.load(spec_path).meshed[1]          # in the spec's unit system
     material = cx.Elastic(mat.youngs_modulus, mat.poissons_ratio, mat.density)
+    cx.deck(mesh, material, step)                    # timed apart: run() writes it again
     deck_s = time.perf_counter() - t0
     res = cx.run(mesh, material, step, timeout=timeout, threads=1)
     hz = res.frequencies_hz if case == "clamped" else res.frequencies_hz[6:]

@@ -10,8 +10,10 @@ C3D10 cells fxcb's cells.  What separates the two results, then, is only:
 * ccx integrates the C3D10 stiffness *and mass* with the 4-point rule (``mint3d = 4``
   in its ``e_c3d.f``), exact to degree 2, where DOLFINx integrates exactly (mass:
   degree 4).  On straight cells the stiffness is exact in both, the mass is not in
-  ccx; on curved cells neither integrand is polynomial.  This moves ccx's ω² by up to
-  ~1e-5 relative on these meshes (measured; it shrinks as h → 0).
+  ccx; on curved cells neither integrand is polynomial.  This moves ccx's frequencies
+  by 3e-6 (straight bar) to 9.2e-5 (curved conrod, 31.7k DOFs) on the meshes below,
+  2.8e-5 on the conrod at 165k DOFs (benchmarks/calculix_peer.py); it shrinks as h → 0,
+  and grows on coarse curved cells: the rod at h = r gave 3.2e-4, hence h = r/2 here.
   ``test_deck_matches_ccx_to_its_printed_digits`` proves that this is all: K and M
   assembled by DOLFINx *with the same 4-point rule* give ccx's frequencies to its
   7 printed digits, on a straight and on a curved mesh;
@@ -19,7 +21,7 @@ C3D10 cells fxcb's cells.  What separates the two results, then, is only:
   were asked for: converged beyond its 7 digits).
 
 Hence the test of fxcb's normal modes against ccx requires ≤ 1e-4 relative (the
-issue's bound; measured ≤ 1.5e-5), and the same-quadrature test ≤ 1e-6.  Tests that
+issue's bound), and the same-quadrature test ≤ 1e-6 (measured 2.1e-7 to 3.8e-7).  Tests that
 run ccx skip, saying so, only where ccx is not installed.
 """
 from __future__ import annotations
