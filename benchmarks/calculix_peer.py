@@ -227,6 +227,12 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             f"{r['ccx_over_fxcb_reduce_time']:.2f}, {r['ccx_over_fxcb_reduce_cpu']:.2f}, "
             f"{r['ccx_over_fxcb_reduce_memory']:.2f} | {r['max_rel_freq_diff']:.1e} | "
             f"{r['load_average_before'][0]:.2f} → {r['load_average_after'][0]:.2f} |")
+    spread = [r[k]["seconds"] / r[k]["cpu_s"] for r in rows
+              for k in ("fxcb_modes", "fxcb_reduce", "ccx") if r[k]["cpu_s"] > 0]
+    if spread:
+        out += ["", f"Wall / CPU time of the processes: {min(spread):.2f} to {max(spread):.2f} "
+                "(1 on an idle machine; above it, other jobs took the cores and the CPU-time "
+                "ratios are the steadier figures)."]
     out += ["", "fxcb stages of `fxcb modes` [s]:", ""]
     for r in rows:
         st = ", ".join(f"{k} {v:.1f}" for k, v in r["fxcb_modes"]["timings_s"].items()
