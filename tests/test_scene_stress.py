@@ -56,6 +56,7 @@ def _scene(model, quantities, points):
     })
 
 
+@pytest.mark.slow
 def test_stress_at_the_top_fibre_settles_to_the_beam_value(body):
     body, path = body
     res = run(_scene(path, ["stress", "modal"], ["point2"]), body=body)
@@ -188,6 +189,7 @@ output = {{ quantities = ["stress"], groups = ["shank"] }}
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_simulate_writes_a_stress_scene_with_its_figure(body, tmp_path):
     """A scene whose ``[output] quantities = ["stress"]`` runs through the CLI to the
     end: its history, its stress figure and its summary are written (the plot entry of
