@@ -60,8 +60,8 @@ TIMEOUT_ENV = "FXCB_GEO_TIMEOUT_S"
 CPU-time limit."""
 
 MEMORY_ENV = "FXCB_GEO_MEMORY_MB"
-"""Address-space limit of one gmsh child [MiB] (default: the machine's physical memory,
-at least :data:`MIN_MEMORY_MB`)."""
+"""Address-space limit of one gmsh child [MiB] (default: half the machine's physical
+memory, at least :data:`MIN_MEMORY_MB`)."""
 
 DEFAULT_TIMEOUT_S = 3600.0
 MIN_MEMORY_MB = 4096
@@ -113,7 +113,7 @@ def limits() -> Limits:
         phys_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
     except (ValueError, OSError, AttributeError):
         phys_mb = 8192.0
-    memory_mb = number(MEMORY_ENV, max(phys_mb, MIN_MEMORY_MB))
+    memory_mb = number(MEMORY_ENV, max(phys_mb / 2, MIN_MEMORY_MB))
     return Limits(timeout_s=number(TIMEOUT_ENV, DEFAULT_TIMEOUT_S),
                   memory_bytes=int(memory_mb * 2**20),
                   file_bytes=max(int(max_input_bytes()), 2**26))

@@ -22,12 +22,21 @@ so a bore refined by the file keeps its refinement and ``mesh.size`` still coars
 ``.geo`` whose own sizes are far finer.  A ``.msh`` is used as it is: ``mesh.size`` is ignored (a one-line
 note says so).
 
-A ``.geo`` is a gmsh program.  Before gmsh sees it, :func:`geo_directives` tokenizes it
-(comments, strings, any letter case) and the file is refused if it uses a directive that
-runs a command, reads or writes other files or ends the process (:data:`GEO_UNSAFE`),
-unless the spec sets ``geometry.trust_geo_code = true``.  ``Exit``/``Abort`` are refused
-even then (gmsh would end the process with status 0 and nothing written), also in the
-files a trusted ``.geo`` includes or merges (whose names must then be literal strings).
+A ``.geo`` is a gmsh program.  Two guards stand between it and fxcb.  First, before gmsh
+sees it, :func:`geometry.filecheck.check_geo` lexes it by gmsh 4.8's own rules (strings
+without escapes, in double or single quotes) and refuses the directives that run a
+command, read or write other files or end the process (:data:`GEO_UNSAFE`), and every
+construct outside the geometry subset of the language (named commands such as
+``Mesh 2;``, options other than ``Mesh.``/``Geometry.``, indexed options), unless the
+spec sets ``geometry.trust_geo_code = true``.  ``Exit``/``Abort`` are refused even then,
+also in every file a trusted ``.geo`` includes (whatever its name) or merges as code
+(whose names must then be literal strings).  Second, gmsh reads every ``.geo`` and STEP
+file in a separate, confined child process (:mod:`geometry.confine`: its own scratch
+directory, memory, CPU, file-size and time limits, captured output, and as root no
+network and no write outside the scratch directory) that hands back only the mesh as a
+``.msh`` (read here after its header check); whatever ends that process (a crash, a
+limit, ``Exit``) is one ``ValueError`` naming the file.  A trusted ``.geo`` runs in the
+child too, with the limits, but without the network and file-system confinement.
 """
 from __future__ import annotations
 
@@ -90,7 +99,8 @@ def unsupported(path: Path) -> str | None:
 FILE_KEYS = ("path", "thickness", "trust_geo_code", "length_unit")
 """Parameters of kind "file": ``path`` (str), the file to read, for a 2D body its
 plane-stress ``thickness`` (required in 2D), ``trust_geo_code`` (bool, default false:
-allow a ``.geo`` to run the directives of :data:`GEO_UNSAFE`) and ``length_unit``
+allow a ``.geo`` the whole language, :data:`GEO_UNSAFE` included, run without the
+network and file-system confinement of :mod:`geometry.confine`) and ``length_unit``
 ("m" or "mm", the spec's unit system, set by the caller; default "m")."""
 
 

@@ -86,9 +86,11 @@ def test_string_escape_hides_no_directive(hidden, what, tmp_path):
 
 
 def test_single_quoted_string_is_a_string(tmp_path):
-    """gmsh 4.8 also reads '…' as a string (no escape either): a directive after one is
-    found."""
-    _refused(tmp_path, GOOD_GEO + "Printf('a\\'); System \"touch {m}\"; //');\n",
+    """gmsh 4.8 also reads '…' as a string (no escape either): in
+    ``Printf('a"'); System "…"; Printf('"');`` the double quotes are characters of the
+    single-quoted strings and System runs.  The old tokenizer knew only "…" strings and
+    saw System inside one: it ran (the marker appeared)."""
+    _refused(tmp_path, GOOD_GEO + "Printf('a\"'); System \"touch {m}\"; Printf('\"');\n",
              (":5:", "'system'"))
 
 
