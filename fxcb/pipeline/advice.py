@@ -41,21 +41,16 @@ CUTOFF_FRACTION = 0.5
 
 def _depth_and_length(spec: ComponentSpec) -> tuple[float, float] | None:
     """(thinnest section depth, length) of a generated part [spec length unit]."""
-    from geometry.params import resolved, x_extent
+    from geometry.kinds import KINDS, x_extent
+    from geometry.params import resolved
 
     kind = spec.geometry.kind
-    if kind in ("file", "matrices"):
+    depth = KINDS[kind].depth
+    if depth is None:                      # not known before meshing (files, matrices)
         return None
     par = resolved(kind, spec.geometry.as_dict(), spec.units.system)
     lo, hi = x_extent(kind, spec.geometry.as_dict(), spec.units.system) or (0.0, 0.0)
-    if kind == "rod2d":
-        depth = par["height"]
-    elif kind == "rod3d":
-        depth = 2.0 * par["radius"]
-    else:
-        depth = par["shank_width"] if kind == "conrod2d" else min(par["shank_width"],
-                                                                  par["thickness"])
-    return depth, hi - lo
+    return depth(par), hi - lo
 
 
 def spec_warnings(spec: ComponentSpec) -> list[str]:
@@ -90,12 +85,12 @@ def model_warnings(cm: Any) -> list[str]:
     """The warnings a reduced model calls for (the cut-off rule of the module docstring).
 
     Args:
-        cm: a :class:`fxcb.component.ComponentModel`.
+        cm: a :class:`fxcb.pipeline.component.ComponentModel`.
     """
     red = cm.reduced
     if red.method is Method.CB and cm.spec.reduction.modes is None:
         return []         # every mode of the CB basis is reported: the top ones always are
-    from fxcb.gather import stored_frequencies
+    from fxcb.pipeline.gather import stored_frequencies
 
     fixed = getattr(red, "fixed_interface_omega2", None)
     freqs = stored_frequencies(cm)
