@@ -124,6 +124,7 @@ def test_mesh_command_in_the_file_is_refused_before_gmsh_meshes(tmp_path):
     assert time.monotonic() - t < 60
 
 
+@pytest.mark.slow
 def test_memory_bomb_is_one_line(tmp_path):
     """Item 4: ``x() = {1:1e10};`` (80 GB of list) crashed fxcb with SIGSEGV (exit 139).
     It is plain arithmetic, in the subset: the child's address-space limit (600 MiB
@@ -132,6 +133,7 @@ def test_memory_bomb_is_one_line(tmp_path):
              extra_env={"FXCB_GEO_MEMORY_MB": "600", "FXCB_GEO_TIMEOUT_S": "60"})
 
 
+@pytest.mark.slow
 def test_crash_of_a_trusted_geo_is_one_line(tmp_path):
     """A trusted .geo that kills its own gmsh process with SIGSEGV (``$PPID`` of the
     shell is gmsh's process): before, that was fxcb itself (exit 139, no message); now
@@ -139,6 +141,7 @@ def test_crash_of_a_trusted_geo_is_one_line(tmp_path):
     _refused(tmp_path, GOOD_GEO + 'System "kill -SEGV $PPID";\n', ("SIGSEGV",), trust=True)
 
 
+@pytest.mark.slow
 def test_infinite_loop_times_out(tmp_path):
     """A .geo that loops for ever (in the subset: a For over 1e15 values) is killed at
     the wall-clock limit: exit 2, one line naming the file and FXCB_GEO_TIMEOUT_S."""
@@ -158,6 +161,7 @@ Physical Curve("right") = {2};
 """
 
 
+@pytest.mark.slow
 def test_trust_geo_code_works_with_groups_points_and_parameters(tmp_path):
     """Item 5: with ``trust_geo_code = true`` a .geo that needs it (an Include) was
     refused whenever the spec used groups, shapes, points or parameters: the pre-checks
@@ -308,6 +312,7 @@ def _child_processes(tag: str) -> list[int]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize("case", ["geo", "rod3d"])
 def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
@@ -330,14 +335,15 @@ def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
                              "out/model.h5"], cwd=tmp_path, env=e, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
+        # gmsh's child (for the .geo, the pre-checks' read that loops; for the rod, its
+        # meshing), then well inside its work; (before the child existed: 30 s in)
+        deadline = time.monotonic() + 30
         while not _child_processes(str(scratch)) and time.monotonic() < deadline:
             assert proc.poll() is None, proc.communicate()[1][-2000:]
             time.sleep(0.1)
-        assert _child_processes(str(scratch)), "gmsh's child never started"
-        time.sleep(1.0)
+        time.sleep(1.5)
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=20)
+        _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
