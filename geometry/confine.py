@@ -3,10 +3,11 @@
 A ``.geo`` is a gmsh program and a STEP file is parsed by OpenCASCADE: either can loop,
 exhaust memory, crash the process or (a ``.geo``) run commands.  fxcb therefore never
 lets gmsh read them in its own process.  :func:`run` starts ``python -m
-geometry.confine`` with one request (read the file, mesh it, describe it or list its
-parameters); the child hands back only data: a JSON result and, for a mesh, a ``.msh``
-file in a scratch directory, which the parent then reads (a ``.msh`` is data, checked
-by :func:`geometry.filecheck.check_msh_header` first).
+geometry.confine_child`` (:mod:`geometry.confine_child`) with one request (read the
+file, mesh it, describe it or list its parameters); the child hands back only data: a
+JSON result and, for a mesh, a ``.msh`` file in a scratch directory, which the parent
+then reads (a ``.msh`` is data, checked by :func:`geometry.filecheck.check_msh_header`
+first).
 
 What the child is given and denied:
 
@@ -164,7 +165,8 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
     "build", the bytes of the ``.msh`` it wrote.
 
     Args:
-        op: "mesh", "inspect", "parameters" or "build" (see :func:`_serve`).
+        op: "mesh", "inspect", "parameters" or "build" (see
+            :func:`geometry.confine_child.serve`).
         path: The user's file (named in every message); for "build" (fxcb's own
             builders, no user file) the name used in messages.
         trust: A trusted ``.geo``: read in place, without namespaces or user change
@@ -200,7 +202,7 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
                "limits": [lim.timeout_s, lim.memory_bytes, lim.file_bytes], **request}
         log = tempfile.TemporaryFile()
         proc = subprocess.Popen(
-            [sys.executable, "-P", "-s", "-m", "geometry.confine", json.dumps(req)],
+            [sys.executable, "-P", "-s", "-m", "geometry.confine_child", json.dumps(req)],
             cwd=scratch, env=_child_env(), stdin=subprocess.DEVNULL, stdout=log,
             stderr=subprocess.STDOUT, start_new_session=True, close_fds=True)
         deadline = time.monotonic() + lim.timeout_s
@@ -396,158 +398,3 @@ def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
         raise ValueError(f"{label}: the gmsh process handed back an unreadable result") from None
     read_mesh(label, data)
     return geo
-
-
-# ------------------------------------------------------------------ the child
-
-_CLONE_NEWNS = 0x00020000
-_CLONE_NEWNET = 0x40000000
-_MS_RDONLY, _MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 1, 2, 4, 8
-_MS_REMOUNT, _MS_NOATIME, _MS_NODIRATIME, _MS_BIND = 32, 1024, 2048, 4096
-_MS_REC, _MS_PRIVATE, _MS_RELATIME = 16384, 1 << 18, 1 << 21
-_FLAGS = {"nosuid": _MS_NOSUID, "nodev": _MS_NODEV, "noexec": _MS_NOEXEC,
-          "noatime": _MS_NOATIME, "nodiratime": _MS_NODIRATIME, "relatime": _MS_RELATIME}
-
-
-def _libc() -> Any:
-    import ctypes
-
-    return ctypes.CDLL(None, use_errno=True)
-
-
-def _mountpoints() -> list[tuple[str, int]]:
-    """(mount point, its per-mount flags) from /proc/self/mountinfo."""
-    out = []
-    with open("/proc/self/mountinfo") as fh:
-        for line in fh:
-            fields = line.split()
-            point = fields[4].encode().decode("unicode_escape")
-            flags = 0
-            for opt in fields[5].split(","):
-                flags |= _FLAGS.get(opt, 0)
-            out.append((point, flags))
-    return out
-
-
-def _isolate(scratch: str) -> tuple[bool, bool]:
-    """New network and mount namespaces with every mount read-only but ``scratch``;
-    (network, filesystem) as obtained.
-    """
-    libc = _libc()
-    if libc.unshare(_CLONE_NEWNS | _CLONE_NEWNET) != 0:
-        return False, False
-    if libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None) != 0:
-        return True, False
-    if libc.mount(scratch.encode(), scratch.encode(), None, _MS_BIND, None) != 0:
-        return True, False
-    ok = True
-    for point, flags in _mountpoints():
-        if point == scratch:
-            continue
-        rc = libc.mount(None, point.encode(), None,
-                        _MS_REMOUNT | _MS_BIND | _MS_RDONLY | flags, None)
-        if rc != 0 and point == "/":
-            ok = False
-    return True, ok
-
-
-def _drop_user() -> bool:
-    """Become nobody with no capabilities and no new privileges."""
-    libc = _libc()
-    try:
-        os.setgroups([])
-        os.setgid(NOBODY)
-        os.setuid(NOBODY)
-    except OSError:
-        return False
-    libc.prctl(38, 1, 0, 0, 0)                  # PR_SET_NO_NEW_PRIVS
-    return os.getuid() == NOBODY
-
-
-def _set_limits(timeout_s: float, memory: int, file_bytes: int, confined: bool) -> None:
-    import resource
-
-    cpu = int(timeout_s) + 2
-
-    def cap(which: int, value: int) -> None:
-        soft, hard = resource.getrlimit(which)
-        value = value if hard == resource.RLIM_INFINITY else min(value, hard)
-        resource.setrlimit(which, (value, value))
-
-    cap(resource.RLIMIT_CPU, cpu)
-    cap(resource.RLIMIT_AS, memory)
-    cap(resource.RLIMIT_FSIZE, file_bytes)
-    cap(resource.RLIMIT_NOFILE, MAX_OPEN_FILES)
-    cap(resource.RLIMIT_CORE, 0)
-    if confined:
-        cap(resource.RLIMIT_NPROC, MAX_PROCESSES)
-
-
-def _serve(req: dict[str, Any]) -> dict[str, Any]:
-    """Carry out one request in this (child) process; the result as JSON types."""
-    op = req["op"]
-    path = Path(req["path"])
-    if op == "mesh":
-        from .fromfile import mesh_here
-
-        return mesh_here(path, Path(MESH), req["values"],
-                         float(req["mesh_size"]), int(req["order"]), float(req["scale"]))
-    if op == "inspect":
-        from .inspect import inspect_here
-
-        report = inspect_here(path, req["values"], req["length_unit"])
-        return {"report": report.as_record()}
-    if op == "build":
-        from . import build
-        from .parameters import onelab_values
-
-        with onelab_values(path, req["values"]):
-            result = build(req["kind"], req["params"], float(req["mesh_size"]),
-                           int(req["order"]), tuple(float(c) for c in req["cuts"]))
-        write_mesh(Path(MESH))
-        return {"result": {k: getattr(result, k) for k in result.__dataclass_fields__}}
-    if op == "parameters":
-        from .parameters import parameters_here
-
-        return {"parameters": [q.as_dict() for q in parameters_here(path, req["values"])]}
-    raise ValueError(f"unknown request {op!r}")
-
-
-def _child(argv: list[str]) -> None:
-    req = json.loads(argv[0])
-    scratch = req["scratch"]
-    confined = bool(req["confine"]) and sys.platform.startswith("linux") and os.geteuid() == 0
-    network = filesystem = user = False
-    if confined:
-        network, filesystem = _isolate(scratch)
-    os.chdir(scratch)
-    timeout_s, memory, file_bytes = req["limits"]
-    # everything the request needs is loaded before the user change (the modules may be
-    # where nobody cannot read)
-    import numpy  # noqa: F401
-
-    import fxcb.budget  # noqa: F401
-
-    from . import fromfile, inspect, parameters, select  # noqa: F401
-
-    parameters._IN_CHILD = True
-    from .common import ensure_session
-
-    ensure_session()
-    if confined:
-        user = _drop_user()
-    _set_limits(float(timeout_s), int(memory), int(file_bytes), confined)
-    try:
-        result = _serve(req)
-    except (ValueError, FileNotFoundError) as exc:
-        result = {"error": str(exc)}
-    result["confinement"] = {"network": network, "filesystem": filesystem, "user": user}
-    tmp = Path(RESULT + ".tmp")
-    tmp.write_text(json.dumps(result))
-    os.replace(tmp, RESULT)
-    sys.stdout.flush()
-    os._exit(0)
-
-
-if __name__ == "__main__":
-    _child(sys.argv[1:])

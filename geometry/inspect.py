@@ -213,7 +213,8 @@ class FileReport:
             "shapes": [{**{k: (list(v) if isinstance(v, tuple) else v)
                            for k, v in s.__dict__.items() if k not in ("samples", "facets")},
                         "samples": np.asarray(s.samples, float).tolist(),
-                        "facets": np.asarray(s.facets, np.int64).tolist()}
+                        "facets": np.asarray(s.facets, np.int64).tolist(),
+                        "facet_nodes": int(np.asarray(s.facets).shape[1])}
                        for s in self.shapes],
             "cells": [c.as_dict() for c in self.cells],
             "parameters": [q.as_dict() for q in self.parameters],
@@ -244,17 +245,15 @@ class FileReport:
         shapes = []
         for s in rec["shapes"]:
             samples = np.asarray(s["samples"], float).reshape(-1, 3)
-            dim = int(s["dim"])
-            facets = np.asarray(s["facets"], np.int64).reshape(-1, dim + 1)
-            if facets.size and (facets.min() < -1 or facets.max() >= len(samples)):
-                raise ValueError("facet index out of range")
             shapes.append(Shape(
                 dim=int(s["dim"]), tag=int(s["tag"]), type=str(s["type"]),
                 measure=num(s["measure"]), centre=opt(s["centre"], 3),
                 bbox=floats(s["bbox"], 6),  # type: ignore[arg-type]
                 axis=opt(s["axis"], 3), radius=num(s["radius"]),
                 axis_point=opt(s["axis_point"], 3), fit_residual=num(s["fit_residual"]),
-                groups=tuple(str(g) for g in s["groups"]), samples=samples, facets=facets))
+                groups=tuple(str(g) for g in s["groups"]), samples=samples,
+                facets=np.asarray(s.get("facets", []), np.int64).reshape(
+                    -1, int(s.get("facet_nodes", 3)))))
         cells = [Cell(dim=int(c["dim"]), tag=int(c["tag"]), measure=num(c["measure"]),
                       centre=opt(c["centre"], 3),
                       inertia=None if c["inertia"] is None else

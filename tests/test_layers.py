@@ -25,9 +25,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",
                     "fxcb.durability.fatigue", "fxcb.durability")),
     ("geometry", ("geometry.params", "geometry.filecheck", "geometry.session",
-                  "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.rod",
-                  "geometry.conrod", "geometry.fromfile", "geometry.parameters",
-                  "geometry.inspect", "geometry.select", "geometry.kinds", "geometry")),
+                  "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.confine",
+                  "geometry.rod", "geometry.conrod", "geometry.parameters", "geometry.fromfile",
+                  "geometry.inspect", "geometry.select", "geometry.kinds", "geometry",
+                  "geometry.confine_child")),   # the child process runs the whole package
     ("assemble", ("fxcb.assemble.elasticity", "fxcb.assemble.mesh", "fxcb.assemble.surfaces",
                   "fxcb.assemble.matrices", "fxcb.assemble.inertia", "fxcb.assemble.prestress",
                   "fxcb.assemble.stress", "fxcb.assemble")),
