@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -132,6 +133,7 @@ def serve(req: dict[str, Any]) -> dict[str, Any]:
 
 
 def _child(argv: list[str]) -> None:
+    parent = os.getppid()
     req = json.loads(argv[0])
     scratch = req["scratch"]
     confined = bool(req["confine"]) and sys.platform.startswith("linux") and os.geteuid() == 0
@@ -155,6 +157,12 @@ def _child(argv: list[str]) -> None:
     if confined:
         user = _drop_user()
     _set_limits(float(timeout_s), int(memory), int(file_bytes), confined)
+    if sys.platform.startswith("linux"):
+        # killed when fxcb dies without killing it (SIGKILL): PR_SET_PDEATHSIG, set after
+        # the user change, which clears it
+        _libc().prctl(1, int(signal.SIGKILL), 0, 0, 0)
+        if os.getppid() != parent:
+            os._exit(1)
     try:
         result = serve(req)
     except (ValueError, FileNotFoundError) as exc:

@@ -307,7 +307,7 @@ def _child_processes(tag: str) -> list[int]:
                 cmd = (d / "cmdline").read_bytes().decode(errors="replace")
             except OSError:
                 continue
-            if "geometry.confine" in cmd and tag in cmd:
+            if "geometry.confine_child" in cmd and tag in cmd:
                 found.append(int(d.name))
     return found
 
@@ -354,3 +354,4 @@ def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
     assert snapshot(tmp_path) == {k: v for k, v in before.items()}
     assert not _child_processes(str(scratch))
     assert list(scratch.iterdir()) == []
+
