@@ -23,7 +23,8 @@ if TYPE_CHECKING:
     from fxcb.reduce.petsc import StaticSolver
 
 __all__ = ["COMPLIANCE_WARNING", "StaticLoads", "complete_component", "condensed_responses",
-           "interface_compliance", "static_loads"]
+           "inertia_fields", "inertia_loads", "interface_compliance", "reference_point",
+           "static_loads"]
 
 #: A reduced model whose static compliance at a load falls more than this below the
 #: full one gets a warning (issue 12: "warn above 1 %").
@@ -59,8 +60,9 @@ def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.nd
                                                                           tuple[str, ...],
                                                                           np.ndarray]:
     """The unit loads of the completeness check, local rows of the coupled space:
-    one per free interface-node DOF and one per direction at the node nearest each
-    output point (mapped through Tᵀ); with their labels and the loaded nodes.
+    one per free interface-node DOF, one per direction at the node nearest each
+    output point (mapped through Tᵀ) and the inertia loads (:func:`inertia_loads`);
+    with their labels and the loaded nodes.
     """
     from fxcb.la_petsc import matmul_transpose
 
@@ -89,7 +91,94 @@ def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.nd
                 f_pt[row - f_lo, j * gdim + d] = 1.0
             labels.append(f"point {j + 1}.{names[d]}")
     f = np.hstack([f_if, matmul_transpose(t_mat, f_pt)]) if pts.size else f_if
-    return f, tuple(labels), where
+    f_in, in_labels = inertia_loads(coupled, spec)
+    return np.hstack([f, f_in]), (*labels, *in_labels), where
+
+
+def reference_point(coupled: Coupled) -> np.ndarray:
+    """The point the angular-acceleration loads turn about: the node of the first
+    interface the reference conditions name (the body's reference frame origin), else
+    that of the first interface, else the origin (gdim,) [length].
+    """
+    gdim = coupled.assembled.mesh_data.gdim
+    ref = coupled.reference
+    names = [lab.split(".", 1)[0] for lab in (ref.labels if ref is not None else ())]
+    for name in [*names, *(i.name for i in coupled.interfaces)]:
+        for info in coupled.interfaces:
+            if info.name == name:
+                return np.asarray(info.position, float).reshape(gdim)
+    return np.zeros(gdim)
+
+
+def inertia_fields(xyz: np.ndarray, origin: np.ndarray,
+                   centrifugal: bool) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The body-force fields per unit mass of the inertia loads at nodes ``xyz``.
+
+    A rigid body accelerating with a (translation) and α (angular acceleration about
+    ``origin`` = c) has the acceleration field r(x) = a + α × (x − c); the d'Alembert
+    load of a unit component is the body force ρ r_k(x), so the load vector is
+    f_k = M r_k (the consistent mass times the rigid motion).  A rotating body
+    (``centrifugal``) also carries b(x) = B x with B = |ω|² I − ω ωᵀ symmetric: its
+    unit fields b = E_ab x (:func:`fxcb.modelio.prestress.unit_load`) span every
+    centrifugal field together with the translations.
+
+    Args:
+        xyz: (n, gdim) node coordinates [length].
+        origin: (gdim,) the point c of the angular accelerations [length].
+        centrifugal: add the gdim(gdim+1)/2 unit centrifugal fields.
+
+    Returns:
+        (n, gdim, p) the fields [per m/s², rad/s² or (rad/s)²], and their labels
+        ('inertia.ux' … 'inertia.rz', 'centrifugal.xx', 'centrifugal.xy', …): p = 6
+        (3D) or 3 (2D), plus 6 or 3 with ``centrifugal``.
+    """
+    from fxcb.modelio.prestress import unit_loads as body_states
+
+    xyz = np.asarray(xyz, float)
+    n, gdim = xyz.shape
+    rel = xyz - np.asarray(origin, float).reshape(gdim)
+    names = NODE_DOFS[gdim]
+    fields: list[np.ndarray] = []
+    labels: list[str] = []
+    for d in range(gdim):
+        e = np.zeros((n, gdim))
+        e[:, d] = 1.0
+        fields.append(e)
+        labels.append(f"inertia.{names[d]}")
+    axes = range(3) if gdim == 3 else (2,)
+    for a in axes:
+        if gdim == 3:
+            w = np.zeros(3)
+            w[a] = 1.0
+            fields.append(np.cross(w, rel))
+        else:
+            fields.append(np.column_stack([-rel[:, 1], rel[:, 0]]))
+        labels.append(f"inertia.{names[gdim + (a if gdim == 3 else 0)]}")
+    if centrifugal:
+        for key, e_mat, _c in body_states(gdim):
+            if key.startswith("rotation_"):
+                fields.append(xyz @ e_mat.T)
+                labels.append("centrifugal." + key.split("_", 1)[1])
+    return np.stack(fields, axis=-1), tuple(labels)
+
+
+def inertia_loads(coupled: Coupled, spec: ComponentSpec) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The inertia loads of the completeness check in K̂'s layout: F̂ = Tᵀ M R with R
+    the fields of :func:`inertia_fields` at the owned nodes (rigid-body accelerations
+    about :func:`reference_point`; the centrifugal fields when the spec asks for the
+    prestress states, i.e. the part rotates).  Local rows (n_local, p) [N per unit
+    field]; collective.
+    """
+    from fxcb.la_petsc import matmul, matmul_transpose
+
+    ops = coupled.assembled.operators
+    space = ops.space
+    gdim = coupled.assembled.mesh_data.gdim
+    n_own = space.dofmap.index_map.size_local
+    xyz = space.tabulate_dof_coordinates()[:n_own, :gdim]
+    fields, labels = inertia_fields(xyz, reference_point(coupled), spec.output.prestress)
+    local = fields.reshape(n_own * gdim, -1)
+    return matmul_transpose(coupled.t_mat, matmul(ops.mass, local)), labels
 
 
 @dataclass(frozen=True)

@@ -136,3 +136,17 @@ def test_craig_bampton_basis_made_complete(beam):
     np.testing.assert_allclose(psi.T @ (m @ psi), np.eye(psi.shape[1]), atol=1e-9)
     kp = psi.T @ (k @ psi)
     np.testing.assert_allclose(kp, np.diag(w2), atol=1e-9 * w2.max())
+
+
+def test_loads_of_very_different_size_are_all_kept(setup):
+    """Dependence is judged per load, relative to its own response: a load 1e-7 times
+    the others (an inertia load of a light part beside unit forces) is no less
+    independent.  Reference: the full compliance, as in the first test (1e-9)."""
+    k, m, n, fixed, load_dofs, phi = setup
+    f = unit_loads(n, load_dofs)
+    f[:, 1] *= 1e-7                                       # the axial load, scaled down
+    res = residual_vectors(k, m, phi, f, fixed)
+    assert res.vectors.shape[1] == 4 and res.dropped == 0
+    psi = np.hstack([phi, res.vectors])
+    ratio = np.diag(static_compliance(k, f, psi)) / np.diag(static_compliance(k, f, fixed=fixed))
+    np.testing.assert_allclose(ratio, 1.0, rtol=1e-9)

@@ -87,7 +87,8 @@ def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv
     c0, c1 = without_rv.completeness, with_rv.completeness
     assert c0.labels == c1.labels
     assert c0.labels[:3] == ("O.rz", "A.ux", "A.rz")             # free interface DOFs
-    assert c0.labels[3:] == ("point 1.ux", "point 1.uy", "point 2.ux", "point 2.uy")
+    assert c0.labels[3:7] == ("point 1.ux", "point 1.uy", "point 2.ux", "point 2.uy")
+    assert c0.labels[7:] == ("inertia.ux", "inertia.uy", "inertia.rz")   # 2D rigid fields
     assert np.all(c0.ratio <= 1 + 1e-9)                          # Galerkin: never softer
     assert c0.ratio.min() < 0.99                                 # 4 modes are incomplete
     assert c1.residual_vectors > 0 and c0.residual_vectors == 0

@@ -8,8 +8,10 @@ span Φ.  Residual vectors restore it:
    (K_ff must be positive definite: the supports remove every rigid motion);
 2. the retained part is removed M-orthogonally, X ← X − Φ (ΦᵀMΦ)⁻¹ ΦᵀM X (twice, for
    round-off);
-3. linearly dependent directions are dropped: X is M-orthonormalised through the
-   eigen-decomposition of XᵀMX, keeping eigenvalues above ``rtol`` times the largest;
+3. linearly dependent directions are dropped: each column of X is scaled to unit
+   M-norm (responses to loads of different kinds are decades apart), then X is
+   M-orthonormalised through the eigen-decomposition of XᵀMX, keeping eigenvalues
+   above ``rtol`` (the M-norm² a direction keeps of its own response);
 4. a Rayleigh–Ritz step on (XᵀKX, XᵀMX) makes the vectors mutually K- and
    M-orthogonal (RᵀMR = I, RᵀKR = diag ω²).
 
@@ -118,7 +120,8 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
         kmul: X ↦ local rows of K X.
         mmul: X ↦ local rows of M X.
         gram: (A, B) ↦ Aᵀ B summed over the processes (replicated).
-        rtol: relative M-norm² below which a direction counts as dependent.
+        rtol: M-norm² (relative to that of its own response) below which a direction
+            counts as dependent.
 
     Returns:
         The :class:`ResidualVectors` (rows as ``x``).
@@ -134,12 +137,17 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
             v = v - phi @ np.linalg.solve(g_phi, gram(mphi, v))
         return v
 
-    x = project_out(np.asarray(x, float))
+    x = np.asarray(x, float)
+    # each response to unit M-norm first: loads of different kinds and units (a unit
+    # force, a unit moment, the inertia load of a unit acceleration) give responses
+    # decades apart, and a direction is dependent relative to its own size only
+    norm2 = np.einsum("ii->i", gram(x, mmul(x))) if x.shape[1] else np.zeros(0)
+    norm = np.sqrt(np.clip(norm2, 0.0, None))
+    x = x / np.where(norm > 0.0, norm, 1.0)
+    x = project_out(x)
     g = gram(x, mmul(x))
     w, v = np.linalg.eigh(0.5 * (g + g.T))
-    scale = w.max() if w.size else 0.0
-    ref = float(np.max(np.diag(g))) if g.size else 0.0
-    keep = w > rtol * max(scale, ref, np.finfo(float).tiny)
+    keep = w > rtol
     basis = project_out(x @ (v[:, keep] / np.sqrt(w[keep])))
     kr = gram(basis, kmul(basis))
     mr = gram(basis, mmul(basis))
