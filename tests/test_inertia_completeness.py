@@ -33,9 +33,9 @@ import scipy.sparse as sp  # noqa: E402
 import scipy.sparse.linalg as spla  # noqa: E402
 
 from fxcb import spec as S  # noqa: E402
-from fxcb.completeness import inertia_fields, reference_point  # noqa: E402
-from fxcb.component import build_component, material_of  # noqa: E402
 from fxcb.durability.stress import combine  # noqa: E402
+from fxcb.pipeline.completeness import inertia_fields, reference_point  # noqa: E402
+from fxcb.pipeline.component import build_component, material_of  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -179,8 +179,8 @@ def test_inertia_loads_carry_the_mass_and_rotary_inertia():
     (a rectangle: none)."""
     from mpi4py import MPI
 
-    from fxcb.completeness import inertia_loads
-    from fxcb.component import assemble_component, couple_component
+    from fxcb.pipeline.completeness import inertia_loads
+    from fxcb.pipeline.component import assemble_component, couple_component
 
     data = tomllib.loads((EXAMPLES / "extended_rod2d.toml").read_text())
     spec = S.parse(S.with_overrides(data, {"mesh.size": 5e-3, "reduction.modes": 2}))

@@ -9,5 +9,7 @@ fxcb but the shared TOML reader (:mod:`fxcb.tomlread`), so any layer may use it.
 * :mod:`fxcb.durability.sn`: :class:`~fxcb.durability.sn.SNCurve` (Basquin, knee,
   second slope, endurance limit, units) and the mean-stress corrections;
 * :mod:`fxcb.durability.fatigue`: exact reversals, rainflow cycles (fatpack),
-  Palmgren–Miner damage of one history or, chunk by chunk, of a whole field.
+  Palmgren–Miner damage of one history or, chunk by chunk, of a whole field;
+* :mod:`fxcb.durability.superpose`: σ(t) = Σ_i L_i(t) σ_i, unit load cases combined
+  into a load history (quasi-static superposition).
 """

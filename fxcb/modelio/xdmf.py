@@ -316,3 +316,65 @@ def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
     atomic_write_set([(h5_target, bytes_writer(_h5_bytes(xyz, body.cells, flds))),
                       (target, bytes_writer(xml.encode("utf-8")))])
     return target
+
+
+def _vector_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+    v = np.asarray(values, float).reshape(n_nodes, -1)
+    out = np.zeros((n_nodes, 3))
+    out[:, :v.shape[1]] = v
+    return out
+
+
+def _voigt_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+    return _tensor(np.asarray(values, float).reshape(n_nodes, -1))
+
+
+_KINDS = {"Scalar": _scalar_field, "Vector": _vector_field, "Tensor": _voigt_field}
+
+
+def fields_members(body: FlexibleBody, steps: list[tuple[str, dict[str, tuple[str, np.ndarray]]]],
+                   path: str | Path, title: str = "fields"
+                   ) -> list[tuple[Path, Callable[[Path], None]]]:
+    """Nodal fields on ``body``'s mesh as a time series, one step per named state (e.g.
+    the load cases of ``fxcb static``): the ``.xdmf`` and its ``.h5`` as members of
+    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
+
+    Args:
+        body: the model (mesh and node order).
+        steps: (step name, {field name: (kind, values)}) with kind "Scalar" (N,),
+            "Vector" (N, gdim) (written with 3 components) or "Tensor" given as Voigt
+            components (N, n_v) (:data:`_PAIRS`; written as the full 3 × 3 tensor,
+            row-major).
+        path: the .xdmf path (the .h5 beside it).
+        title: the collection's name.
+    """
+    target, h5_target, xyz = _targets(body, path, "")
+    n_nodes = body.node_coordinates.shape[0]
+    fields: list[list[_Field]] = []
+    for j, (_name, step) in enumerate(steps):
+        row = []
+        for k, (fname, (kind, values)) in enumerate(step.items()):
+            if kind not in _KINDS:
+                raise ValueError(f"internal: field kind {kind!r}")
+            row.append(_Field(fname, kind, f"step_{j:03d}_{k:02d}",
+                              functools.partial(_KINDS[kind], values, n_nodes)))
+        fields.append(row)
+    h5_bytes = _h5_bytes(xyz, body.cells, [f for row in fields for f in row])
+    h5 = escape(h5_target.name)
+    grids = "\n".join(f"""      <Grid Name="{_attr(name)}" GridType="Uniform">
+        <xi:include xpointer="{_POINTER}" />
+        <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in row)}
+      </Grid>""" for j, ((name, _s), row) in enumerate(zip(steps, fields, strict=True)))
+    xml = f"""<?xml version="1.0"?>
+<Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
+  <Domain>
+    <Grid Name="mesh" GridType="Uniform">{_mesh_xml(body, h5)}
+    </Grid>
+    <Grid Name="{_attr(f"{title} of {body.name}")}" GridType="Collection" \
+CollectionType="Temporal">
+{grids}
+    </Grid>
+  </Domain>
+</Xdmf>
+"""
+    return [(h5_target, bytes_writer(h5_bytes)), (target, bytes_writer(xml.encode("utf-8")))]

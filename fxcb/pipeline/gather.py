@@ -107,10 +107,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     xyz_all = np.vstack([p[1] for p in parts])
     r = cm.reduced.size
     basis_all = np.vstack([p[2].reshape(-1, gdim, r) for p in parts])
-    # Coordinates differ by round-off between partitions: sort on a 1e-9 grid.
-    extent = float(np.ptp(xyz_all, axis=0).max()) or 1.0
-    keys = np.round(xyz_all / (1e-9 * extent)).astype(np.int64)
-    order = np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim))))
+    order = _node_order(xyz_all)
     xyz_all, basis_all = xyz_all[order], basis_all[order]
     stress_all = np.vstack([p[4] for p in parts])[order] if stress is not None else None
     material = cm.spec.meshed[1]
@@ -146,6 +143,35 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
         if strain_all is not None else {},
         surface_groups={name: np.unique(position[nodes]) for name, nodes in groups.items()},
     )
+
+
+def _node_order(xyz_all: np.ndarray) -> np.ndarray:
+    """The stored node order of the gathered nodes (N, gdim): sorted by x, then y,
+    then z.  Coordinates differ by round-off between partitions: sorted on a 1e-9 grid.
+    """
+    gdim = xyz_all.shape[1]
+    extent = float(np.ptp(xyz_all, axis=0).max()) if xyz_all.size else 1.0
+    keys = np.round(xyz_all / (1e-9 * (extent or 1.0))).astype(np.int64)
+    return np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim))))
+
+
+def node_fields(cm: ComponentModel, fields: dict[str, np.ndarray]
+                ) -> dict[str, np.ndarray] | None:
+    """Nodal fields given on this process's owned nodes (each (n_own, …), V's local
+    node order, e.g. the rows of ``full_modes`` reshaped per node) gathered in the
+    stored node order of :func:`to_body`: rank 0 returns them, (N, …) each, the
+    others None.  Collective.
+    """
+    space = cm.space
+    comm = space.mesh.comm
+    n_own = space.dofmap.index_map.size_local
+    xyz = space.tabulate_dof_coordinates()[:n_own, :cm.gdim]
+    names = sorted(fields)
+    parts = comm.gather((xyz, [np.asarray(fields[k]) for k in names]), root=0)
+    if comm.rank != 0:
+        return None
+    order = _node_order(np.vstack([p[0] for p in parts]))
+    return {k: np.concatenate([p[1][i] for p in parts])[order] for i, k in enumerate(names)}
 
 
 def facet_group_nodes(cm: ComponentModel) -> dict[str, np.ndarray]:

@@ -9,9 +9,10 @@ span Φ.  Residual vectors restore it:
 2. the retained part is removed M-orthogonally, X ← X − Φ (ΦᵀMΦ)⁻¹ ΦᵀM X (twice, for
    round-off);
 3. linearly dependent directions are dropped: each column of X is scaled to unit
-   M-norm (responses to loads of different kinds are decades apart), then X is
-   M-orthonormalised through the eigen-decomposition of XᵀMX, keeping eigenvalues
-   above ``rtol`` (the M-norm² a direction keeps of its own response);
+   energy xᵀKx (responses to loads of different kinds are decades apart), then X is
+   K-orthonormalised through the eigen-decomposition of XᵀKX, keeping eigenvalues
+   above ``rtol`` (the share of its own response's energy, i.e. of the static
+   compliance, a direction carries);
 4. a Rayleigh–Ritz step on (XᵀKX, XᵀMX) makes the vectors mutually K- and
    M-orthogonal (RᵀMR = I, RᵀKR = diag ω²).
 
@@ -120,8 +121,8 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
         kmul: X ↦ local rows of K X.
         mmul: X ↦ local rows of M X.
         gram: (A, B) ↦ Aᵀ B summed over the processes (replicated).
-        rtol: M-norm² (relative to that of its own response) below which a direction
-            counts as dependent.
+        rtol: energy xᵀKx (relative to that of its own response) below which a
+            direction counts as dependent.
 
     Returns:
         The :class:`ResidualVectors` (rows as ``x``).
@@ -138,14 +139,17 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
         return v
 
     x = np.asarray(x, float)
-    # each response to unit M-norm first: loads of different kinds and units (a unit
-    # force, a unit moment, the inertia load of a unit acceleration) give responses
-    # decades apart, and a direction is dependent relative to its own size only
-    norm2 = np.einsum("ii->i", gram(x, mmul(x))) if x.shape[1] else np.zeros(0)
+    # each response to unit energy first (xᵀKx = fᵀK⁻¹f, its compliance): loads of
+    # different kinds and units (a unit force, a unit moment, the inertia load of a unit
+    # acceleration) give responses decades apart, and a direction is dependent relative
+    # to its own response only.  The energy, not the M-norm, decides: what is left after
+    # the modes are removed is stiff and light, and the static compliance a dropped
+    # direction would take with it is its share of the energy.
+    norm2 = np.einsum("ii->i", gram(x, kmul(x))) if x.shape[1] else np.zeros(0)
     norm = np.sqrt(np.clip(norm2, 0.0, None))
     x = x / np.where(norm > 0.0, norm, 1.0)
     x = project_out(x)
-    g = gram(x, mmul(x))
+    g = gram(x, kmul(x))
     w, v = np.linalg.eigh(0.5 * (g + g.T))
     keep = w > rtol
     basis = project_out(x @ (v[:, keep] / np.sqrt(w[keep])))

@@ -147,6 +147,7 @@ from typing import Any
 
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
+from fxcb.spec.loads import LoadCase, parse_cases
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
@@ -255,10 +256,14 @@ class _Parser(GeometryReader):
         output = self.output(data.get("output", {}), name)
         self.points_inside(geometry, output.points)
         damping = self.damping(data.get("damping", {}))
+        load_cases: tuple[LoadCase, ...] = ()
+        if "load_cases" in data:
+            load_cases = parse_cases(data["load_cases"], [i.name for i in interfaces],
+                                     geometry.dim, self.source)
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
                              interfaces=interfaces, reference=reference,
                              reduction=reduction, output=output, units=units,
-                             source=self.source, damping=damping)
+                             source=self.source, damping=damping, load_cases=load_cases)
 
     def damping(self, value: Any) -> DampingSpec:
         tbl = self.table(value, "damping")

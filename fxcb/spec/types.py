@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
 from fxcb.vocabulary import GEOMETRY_DIM, MEAN_AXIS, Method
 from geometry.select import Query
@@ -24,7 +25,7 @@ NORMAL_MODES_DEFAULT_MODES = 10
 INTERFACE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
-             "reference", "reduction", "damping", "output")
+             "reference", "reduction", "damping", "output", "load_cases")
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "units": ("system",),
     "mesh": ("size", "order"),
@@ -212,6 +213,9 @@ class ComponentSpec:
     units: UnitsSpec
     source: str = "<spec>"
     damping: DampingSpec = DampingSpec()
+    #: ``[[load_cases]]`` for ``fxcb static`` (:mod:`fxcb.spec.loads`); not part of the
+    #: reduced model (nothing of the reduction depends on them, nor do the cache keys)
+    load_cases: tuple[LoadCase, ...] = ()
 
     @property
     def meshed(self) -> tuple[MeshSpec, MaterialSpec]:
