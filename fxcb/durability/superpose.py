@@ -53,5 +53,6 @@ def superpose(unit_cases: np.ndarray, history: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(cases)):
         raise ValueError("unit_cases: a value is not finite")
     n = cases.shape[0]
-    out = (hist @ cases.reshape(n, -1)).reshape((hist.shape[0], *cases.shape[1:]))
+    width = int(np.prod(cases.shape[1:], dtype=np.int64))
+    out = (hist @ cases.reshape(n, width)).reshape((hist.shape[0], *cases.shape[1:]))
     return out[0] if single else out
