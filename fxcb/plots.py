@@ -101,10 +101,14 @@ def mode_shapes(body: Any, count: int = 6) -> Figure:
     fig = _figure(figsize=(11.0, 1.7 * nrow + 0.6), layout="constrained")
     x = body.node_coordinates
     extent = float(np.ptp(x[:, 0])) or 1.0
+    kinds = body.coordinate_kinds()
+    n_modes = kinds.count("mode")
     for j in range(count):
         ax = fig.add_subplot(nrow, ncol, j + 1)
         u = body.node_basis[:, :, j]
-        ax.set_title(f"mode {j + 1}: {body.frequencies_hz[j]:.2f} Hz", fontsize=9)
+        what = f"mode {j + 1}" if j >= len(kinds) or kinds[j] == "mode" else \
+            f"residual vector {j + 1 - n_modes} (static correction)"
+        ax.set_title(f"{what}: {body.frequencies_hz[j]:.2f} Hz", fontsize=9)
         ax.tick_params(labelsize=7)
         if body.gdim == 2:
             mag = np.linalg.norm(u, axis=1)

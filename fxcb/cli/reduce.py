@@ -207,9 +207,14 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         return 0
     result = summary(cm, str(out), xdmf_path)
     result["frequencies_hz"] = body.frequencies_hz.tolist()     # as stored (cb: modes)
+    result["coordinate_kinds"] = list(body.coordinate_kinds())  # mode | residual vector
     # the modes at the nodes (for cb / improved-cb-1 the columns of node_basis are CB
     # coordinates, not modes)
-    beam = reference1d.compare_to_beam(spec, cm.frequencies_hz, nodal_modes(body)[0])
+    # the residual vectors are static corrections: no beam mode to pair them with
+    n_res = result["coordinate_kinds"].count("residual vector")
+    shapes = nodal_modes(body)[0]
+    beam = reference1d.compare_to_beam(spec, cm.frequencies_hz[:cm.frequencies_hz.size - n_res],
+                                       shapes[:, :, :shapes.shape[2] - n_res])
     if beam.applies:
         result["reference_1d_hz"] = beam.reference_hz.tolist()
         result["in_plane_modes"] = (beam.in_plane + 1).tolist()   # numbered from 1
@@ -277,7 +282,13 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
         lines += ["| mode | f [Hz] |", "|---:|---:|"]
     ref_of = {int(i): float(r) for i, r in zip(beam.in_plane, beam.reference_hz, strict=False)}
     in_plane = set(beam.in_plane.tolist())
+    kinds = result.get("coordinate_kinds") or ["mode"] * len(result["frequencies_hz"])
+    n_modes = kinds.count("mode")
     for j, f in enumerate(result["frequencies_hz"]):
+        if kinds[j] != "mode":                 # a static correction, not a mode
+            row = f"| {j + 1} (residual vector {j + 1 - n_modes}) | {f:.2f} |"
+            lines.append(row + (" | | |" if beam.applies else ""))
+            continue
         if not beam.applies:
             lines.append(f"| {j + 1} | {f:.2f} |")
             continue

@@ -126,6 +126,24 @@ class FlexibleBody:
     material: dict[str, float] = field(default_factory=dict)
 
     @property
+    def residual_vectors(self) -> int:
+        """How many coordinates are residual vectors (static corrections, not modes):
+        the top ones of an orthogonal, residual-augmented basis
+        (``static_completeness.residual_vectors``; 0 without).
+        """
+        c = self.static_completeness
+        return int(c.residual_vectors) if c is not None else 0
+
+    def coordinate_kinds(self) -> tuple[str, ...]:
+        """'mode' or 'residual vector' for each stored frequency (ascending): the
+        frequency of a residual vector is the Rayleigh quotient of a static correction,
+        not a natural frequency of the part.
+        """
+        n = len(self.frequencies_hz)
+        n_res = min(self.residual_vectors, n)
+        return ("mode",) * (n - n_res) + ("residual vector",) * n_res
+
+    @property
     def stress_unit(self) -> str:
         """Unit of the stresses (that of the Young's modulus, e.g. Pa)."""
         return self.units.get("stress", "Pa")

@@ -3,7 +3,9 @@ solver objects needed, so the file is the same for any number of processes).
 
 ``<stem>.xdmf`` + ``<stem>.h5`` hold the mesh (P1 or curved P2 cells, nodes as in the
 model file) and one vector field per mode, named ``mode_01_88.85Hz``, as a time
-series (one "time" per mode, so ParaView's time slider steps through the modes).
+series (one "time" per mode, so ParaView's time slider steps through the modes); the
+residual vectors of a residual-augmented basis (static corrections, not modes) are
+named ``residual_01_395012.33Hz``.
 For cb and improved-cb-1, whose coordinates are not modes, the modes are those of the
 reduced pair (K̄, M̄).  With stress shapes (``output.stress``) each step also holds
 ``stress``, the full symmetric 3 × 3 tensor of the mode (row-major xx, xy, xz, yx, …;
@@ -127,7 +129,16 @@ def modes_members(body: FlexibleBody, path: str | Path
         steps.append(step)
     h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step])
     h5 = escape(h5_target.name)
-    grids = "\n".join(f"""      <Grid Name="mode_{j + 1:02d}_{freqs[j]:.2f}Hz" GridType="Uniform">
+    kinds = body.coordinate_kinds() if body.method in ORTHOGONAL else ("mode",) * freqs.size
+    n_modes = kinds.count("mode")
+
+    def step_name(j: int) -> str:
+        # residual vectors are static corrections: named as such, not as modes
+        if kinds[j] == "residual vector":
+            return f"residual_{j + 1 - n_modes:02d}_{freqs[j]:.2f}Hz"
+        return f"mode_{j + 1:02d}_{freqs[j]:.2f}Hz"
+
+    grids = "\n".join(f"""      <Grid Name="{step_name(j)}" GridType="Uniform">
         <xi:include xpointer="{_POINTER}" />
         <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in step)}
       </Grid>""" for j, step in enumerate(steps))

@@ -331,12 +331,22 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
             r = lam.size
             model = replace(model, transform=psi, modes=psi, omega2=lam,
                             stiffness=np.diag(lam), mass=np.eye(r),
-                            coordinate_labels=tuple(f"mode {j + 1}" for j in range(r)),
+                            coordinate_labels=_augmented_labels(r, n_res),
                             checks=(*model.checks, check))
         reduced = reduced_compliance(model.transform, kmul, f, gram) if n_res else before
     comp = Completeness(labels=labels, full=full, reduced=reduced, before=before,
                         residual_vectors=n_res, point_nodes=where)
     return model, comp, dict(clock.t)
+
+
+def _augmented_labels(r: int, n_res: int) -> tuple[str, ...]:
+    """Coordinate names of a residual-augmented basis of r coordinates, ascending ω²:
+    'mode 1' … for the modes, 'residual 1' … for the top ``n_res`` (static corrections,
+    whose ω² are Rayleigh quotients, not natural frequencies).
+    """
+    n_modes = r - n_res
+    return (tuple(f"mode {j + 1}" for j in range(n_modes))
+            + tuple(f"residual {k + 1}" for k in range(n_res)))
 
 
 def _refined_condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
