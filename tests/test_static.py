@@ -19,6 +19,7 @@ couplings, whose Saint-Venant disturbance has decayed at the sections compared,
 * gravity g = 9.81 m/s² along +x: σ_xx = ρ g (L − x), linear in x (the end A free):
   measured 4e-10 at the fibres, tolerance 1e-6.
 * a pressure p = 1 MPa on the end face x = L (group end_xL): σ_xx = −p.
+* a spin ω about z through the clamp: σ_xx = ρ ω² (L² − x²) / 2 (the rotating bar).
 
 The full FE solution (``--check``) is the direct solve K̂_ff x = f̂ on the same mesh;
 for loads whose static response the residual vectors span (interface forces and the
@@ -31,7 +32,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -39,11 +39,14 @@ import pytest
 pytest.importorskip("dolfinx")
 h5py = pytest.importorskip("h5py")
 
+from pathlib import Path  # noqa: E402
+
 from fxcb import spec as S  # noqa: E402
 from fxcb.durability.superpose import superpose  # noqa: E402
 from fxcb.spec.loads import parse_cases  # noqa: E402
 from fxcb.tomlread import SpecError  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 L, H, T = 0.2, 0.01, 0.01
 RHO, E = 7800.0, 2.0e11
 
@@ -93,6 +96,12 @@ name = "end-pressure"
 [[load_cases.surfaces]]
 group = "end_xL"
 pressure = 1e6
+
+[[load_cases]]
+name = "spin"
+[load_cases.rotation]
+omega = [0.0, 0.0, 100.0]
+centre = [0.0, 0.0]
 """
 
 
@@ -105,11 +114,12 @@ def _write(tmp_path, text=SPEC):
 @pytest.fixture(scope="module")
 def solved(tmp_path_factory):
     from fxcb.pipeline.component import build_component
-    from fxcb.pipeline.static import load_vector, solve_full, solve_reduced
+    from fxcb.pipeline.static import load_vector, solve_full, solve_reduced, static_spec
 
     spec = S.load(_write(tmp_path_factory.mktemp("strip")))
-    spec = replace(spec, output=replace(spec.output, stress=True))
-    cm = build_component(spec)
+    spec = static_spec(spec, spec.load_cases)           # as fxcb static reduces it
+    assert spec.output.stress and spec.output.prestress  # a case spins the strip
+    cm = build_component(spec, prestress=False)
     loads = [(c.name, load_vector(cm, c)) for c in spec.load_cases]
     n_own = cm.space.dofmap.index_map.size_local
     xyz = cm.space.tabulate_dof_coordinates()[:n_own, :2]
@@ -146,6 +156,19 @@ def test_axial_force_gravity_and_end_pressure_give_their_closed_forms(solved):
     # the other components vanish (uniaxial states), relative to the axial stress
     for j in (1, 2, 3):
         assert np.abs(red[j].stress[span, 1:]).max() <= 1e-6 * np.abs(red[j].stress[span, 0]).max()
+
+
+@pytest.mark.slow
+def test_spinning_strip_gives_the_rotating_bar_stress(solved):
+    """Spin ω = 100 rad/s about z through the clamped end: the centrifugal body force
+    ω² x along the strip gives σ_xx = ρ ω² (L² − x²) / 2 (a bar rotating about one end,
+    free at the other).  The 1D closed form neglects the transverse body force ω² y
+    and its Poisson coupling, of relative order (h/L)² = 2.5e-3: the tolerance
+    (measured 2.8e-4)."""
+    _cm, _loads, red, _full, xyz = solved
+    span = _span(xyz)
+    ref = RHO * 100.0**2 * (L**2 - xyz[span, 0] ** 2) / 2
+    assert np.abs(red[4].stress[span, 0] - ref).max() <= (H / L) ** 2 * ref.max()
 
 
 @pytest.mark.slow
@@ -225,7 +248,8 @@ def test_cli_writes_one_set_and_reports_the_check(tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout)
-    assert [c["case"] for c in out["cases"]] == ["tip", "pull", "gravity", "end-pressure"]
+    assert [c["case"] for c in out["cases"]] == ["tip", "pull", "gravity", "end-pressure",
+                                                 "spin"]
     for case in out["cases"]:
         assert case["check"]["stress"] <= 1e-8 and case["check"]["displacement"] <= 1e-8
         groups = {r["group"]: r for r in case["groups"]}
@@ -240,13 +264,13 @@ def test_cli_writes_one_set_and_reports_the_check(tmp_path):
     with h5py.File(tmp_path / "strip_static.h5") as f:
         n = f["geometry"].shape[0]
         assert f["topology"].shape[1] == 6
-        assert sum(1 for k in f if k.startswith("step_")) == 4 * 7    # 7 fields per case
+        assert sum(1 for k in f if k.startswith("step_")) == 5 * 7    # 7 fields per case
     text = xdmf.read_text()
     for name in ("displacement", "stress", "von_mises", "strain", "full_stress"):
         assert f'Name="{name}"' in text
     rows = (tmp_path / "strip_static_maxima.csv").read_text().splitlines()
     assert rows[0].startswith("case,group,nodes,von_mises")
-    assert len(rows) == 1 + 4 * len(out["cases"][0]["groups"])
+    assert len(rows) == 1 + 5 * len(out["cases"][0]["groups"])
     assert n > 0
     human = subprocess.run([sys.executable, "-m", "fxcb", "static", str(spec)],
                            capture_output=True, text=True, timeout=600)
@@ -272,3 +296,49 @@ def test_cli_bad_input_exits_2_naming_the_key_and_writes_nothing(tmp_path):
                           str(loads)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 2
     assert "load_cases[0].forces[0].interface: no interface 'Q'" in run.stderr
+
+
+CONROD_LOADS = """
+[[load_cases]]
+name = "pin"
+[[load_cases.forces]]
+interface = "small"
+force = [-10000.0, 0.0, 0.0]
+moment = [20.0, 0.0, 50.0]
+
+[[load_cases]]
+name = "spin"
+[load_cases.rotation]
+omega = [0.0, 0.0, 300.0]
+
+[[load_cases]]
+name = "whip"
+acceleration = [0.0, 5000.0, 0.0]
+"""
+
+
+@pytest.mark.slow
+def test_conrod_cases_match_the_full_fe_model(tmp_path):
+    """The default conrod (examples/conrod3d.toml at mesh.size 6 mm): a pin force with
+    moments, a spin about the big end and a transverse acceleration, each spanned by
+    the residual vectors (interface, centrifugal and inertia loads), so the reduced
+    solution equals the full FE one to round-off (1e-8, as above; measured ≤ 2e-12)."""
+    text = (ROOT / "examples" / "conrod3d.toml").read_text()
+    for old, new in (("size = 0.004 ", "size = 0.006 "),
+                     ('file = "results/conrod3d.h5"', f'file = "{tmp_path / "c.h5"}"')):
+        assert old in text
+        text = text.replace(old, new)
+    spec = tmp_path / "conrod.toml"
+    spec.write_text(text)
+    loads = tmp_path / "loads.toml"
+    loads.write_text(CONROD_LOADS)
+    run = subprocess.run([sys.executable, "-m", "fxcb", "static", str(spec), "--loads",
+                          str(loads), "--check", "--json"],
+                         capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout)
+    assert out["residual_vectors"] == 6 + 6 + 6     # interface DOFs, inertia, centrifugal
+    for case in out["cases"]:
+        assert case["check"]["stress"] <= 1e-8, case
+        assert case["groups"][0]["von_mises"] > 0
+    assert (tmp_path / "c_static.xdmf").exists() and (tmp_path / "c_static.h5").exists()

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.modelio.xdmf import fields_members
     from fxcb.pipeline.component import build_component
     from fxcb.pipeline.gather import node_fields, to_body
-    from fxcb.pipeline.static import load_vector, solve_full, solve_reduced
+    from fxcb.pipeline.static import load_vector, solve_full, solve_reduced, static_spec
 
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
@@ -99,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("reference.conditions: a static load case needs supports; a "
                          "mean-axis (free-free) model has none")
     cases = _cases(args, spec)
-    spec = replace(spec, output=replace(spec.output, stress=True))
+    spec = static_spec(spec, cases)
     stem = _stem(args, spec)
     if rank0:
         try:

@@ -25,11 +25,13 @@ Units: those of the spec (SI: N, N·m, Pa, m/s², rad/s).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fxcb.spec import ComponentSpec
 from fxcb.spec.loads import LoadCase, check_dimension
 from fxcb.tomlread import error
 from fxcb.vocabulary import NODE_DOFS
@@ -38,7 +40,7 @@ if TYPE_CHECKING:
     from fxcb.pipeline.types import ComponentModel
 
 __all__ = ["StaticSolution", "body_force", "group_maxima", "load_vector", "solve_full",
-           "solve_reduced"]
+           "solve_reduced", "static_spec"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,18 @@ class StaticSolution:
     displacement: np.ndarray
     stress: np.ndarray
     strain: np.ndarray
+
+
+def static_spec(spec: ComponentSpec, cases: Sequence[LoadCase]) -> ComponentSpec:
+    """The spec as ``fxcb static`` reduces it for ``cases``: with its stress shapes
+    (``output.stress``, which turns the residual vectors on unless the spec turns them
+    off) and, when a case spins the body, with the centrifugal residual vectors of a
+    rotating part (``output.prestress``, :func:`fxcb.pipeline.completeness.inertia_loads`;
+    the prestress stage itself is not run by ``fxcb static``).
+    """
+    spins = any(c.rotation is not None for c in cases)
+    return replace(spec, output=replace(spec.output, stress=True,
+                                        prestress=spec.output.prestress or spins))
 
 
 def body_force(case: LoadCase, xyz: np.ndarray) -> np.ndarray | None:
