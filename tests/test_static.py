@@ -32,14 +32,13 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("dolfinx")
 h5py = pytest.importorskip("h5py")
-
-from pathlib import Path  # noqa: E402
 
 from fxcb import spec as S  # noqa: E402
 from fxcb.durability.superpose import superpose  # noqa: E402
@@ -342,3 +341,32 @@ def test_conrod_cases_match_the_full_fe_model(tmp_path):
         assert case["check"]["stress"] <= 1e-8, case
         assert case["groups"][0]["von_mises"] > 0
     assert (tmp_path / "c_static.xdmf").exists() and (tmp_path / "c_static.h5").exists()
+
+
+@pytest.mark.mpi
+@pytest.mark.slow
+def test_two_ranks_give_the_serial_cases(tmp_path):
+    """`mpirun -n 2 fxcb static --check` gives the serial maxima and files: the same
+    stored node order (partition-independent), the same fields to 1e-7 relative (two
+    MUMPS orderings: the static solves agree to ~ε κ(K̂_ff), as in
+    tests/test_stress_pipeline.py), and still matches its own full FE solve to 1e-8."""
+    from test_mpi import mpirun
+
+    spec = _write(tmp_path)
+    serial = subprocess.run([sys.executable, "-m", "fxcb", "static", str(spec), "--json",
+                             "--out", str(tmp_path / "serial")],
+                            capture_output=True, text=True, timeout=600)
+    assert serial.returncode == 0, serial.stderr
+    out = mpirun(2, ROOT / "fxcb" / "__main__.py", "static", str(spec), "--check", "--json",
+                 "--out", str(tmp_path / "mpi"), timeout=600)
+    a, b = json.loads(serial.stdout), json.loads(out)
+    for ca, cb in zip(a["cases"], b["cases"], strict=True):
+        assert cb["check"]["stress"] <= 1e-8
+        for ga, gb in zip(ca["groups"], cb["groups"], strict=True):
+            assert ga["group"] == gb["group"] and ga["nodes"] == gb["nodes"]
+            assert gb["von_mises"] == pytest.approx(ga["von_mises"], rel=1e-7)
+    with h5py.File(tmp_path / "serial.h5") as fa, h5py.File(tmp_path / "mpi.h5") as fb:
+        # the same nodes in the same order (coordinates to round-off across partitions)
+        np.testing.assert_allclose(fa["geometry"][()], fb["geometry"][()], rtol=0, atol=1e-12)
+        s_a, s_b = fa["step_000_01"][()], fb["step_000_01"][()]      # tip: stress
+        assert np.abs(s_a - s_b).max() <= 1e-7 * np.abs(s_a).max()
