@@ -197,3 +197,26 @@ def test_inertia_loads_carry_the_mass_and_rotary_inertia():
     assert rigid[:, 0] @ f[:, 0] == pytest.approx(mass, rel=1e-10)
     assert rigid[:, 1] @ f[:, 1] == pytest.approx(mass, rel=1e-10)
     assert rot_o @ f[:, 2] == pytest.approx(mass * (length**2 / 3 + h**2 / 12), rel=1e-10)
+
+
+def test_completeness_warning_names_an_inertia_load_below_99_percent():
+    """The warning rule (fxcb reduce) applies to the inertia loads like to any other:
+    a ratio C̄/C below 1 − COMPLIANCE_WARNING = 99 % at inertia.uy is named; at 99.5 %
+    nothing is said."""
+    from types import SimpleNamespace
+
+    from fxcb.cli.reduce import completeness_warning
+    from fxcb.reduce.residual import Completeness
+
+    labels = ("big.rz", "inertia.ux", "inertia.uy")
+    full = np.array([1.0, 2.0, 3.0])
+
+    def cm(ratio_uy):
+        comp = Completeness(labels=labels, full=full, reduced=full * [1.0, 1.0, ratio_uy],
+                            before=full * [1.0, 1.0, ratio_uy], residual_vectors=0,
+                            point_nodes=np.zeros((0, 3)))
+        return SimpleNamespace(completeness=comp, reduced=SimpleNamespace(size=12))
+
+    line = completeness_warning(cm(0.97))
+    assert line is not None and "at inertia.uy" in line and "97.0%" in line
+    assert completeness_warning(cm(0.995)) is None
