@@ -52,7 +52,7 @@ def _cases(args: argparse.Namespace, spec: Any) -> tuple[Any, ...]:
     from fxcb.tomlread import error, read_toml
 
     if args.loads is not None:
-        data = read_toml(args.loads, "load-case file")
+        data = read_toml(args.loads, "load-case")
         extra = sorted(set(data) - {"load_cases"})
         if extra:
             raise error(extra[0], "unknown key (a load-case file holds [[load_cases]] only)",
