@@ -33,7 +33,7 @@ least-squares problem, exact (to round-off) for a true cylinder; r = |ρ|.  Circ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +100,10 @@ class Shape:
         groups: Names of the physical groups that hold this entity.
         samples: (n, 3) points on the entity [m] (its surface-mesh nodes), used by the
             ``nearest`` query of :mod:`geometry.select`.
+        facets: (m, dim + 1) rows of ``samples`` spanning the entity's surface-mesh
+            elements (triangles of a face, segments of a curve; corner nodes only): the
+            ``nearest`` query measures the distance to these, so a point on the entity
+            is at distance 0 however coarse the sample mesh is against the entity.
     """
 
     dim: int
@@ -115,6 +119,8 @@ class Shape:
     groups: tuple[str, ...] = ()
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), compare=False,
                                 repr=False)
+    facets: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64),
+                               compare=False, repr=False)
 
     @property
     def kind(self) -> str:
@@ -196,6 +202,75 @@ class FileReport:
         b = self.bbox
         return float(math.dist(b[:3], b[3:]))
 
+    def as_record(self) -> dict[str, object]:
+        """Every field as plain JSON types, the shapes' samples included (what the gmsh
+        child hands back; :meth:`from_record` reads it).
+        """
+        return {
+            "path": self.path, "format": self.format, "dimension": self.dimension,
+            "unit": self.unit, "bbox": list(self.bbox),
+            "groups": [g.__dict__ for g in self.groups],
+            "shapes": [{**{k: (list(v) if isinstance(v, tuple) else v)
+                           for k, v in s.__dict__.items() if k != "samples"},
+                        "samples": np.asarray(s.samples, float).tolist()}
+                       for s in self.shapes],
+            "cells": [c.as_dict() for c in self.cells],
+            "parameters": [q.as_dict() for q in self.parameters],
+        }
+
+    @staticmethod
+    def from_record(rec: dict[str, Any]) -> FileReport:
+        """The report of :meth:`as_record` (types checked: the record comes from
+        another process).
+
+        Raises:
+            ValueError, TypeError, KeyError: a record that is not one.
+        """
+        from .parameters import GeoParameter
+
+        def floats(v: Any, n: int | None = None) -> tuple[float, ...]:
+            out = tuple(float(x) for x in v)
+            if n is not None and len(out) != n:
+                raise ValueError("wrong length")
+            return out
+
+        def opt(v: Any, n: int | None = None) -> Any:
+            return None if v is None else floats(v, n)
+
+        def num(v: Any) -> float | None:
+            return None if v is None else float(v)
+
+        shapes = []
+        for s in rec["shapes"]:
+            samples = np.asarray(s["samples"], float).reshape(-1, 3)
+            shapes.append(Shape(
+                dim=int(s["dim"]), tag=int(s["tag"]), type=str(s["type"]),
+                measure=num(s["measure"]), centre=opt(s["centre"], 3),
+                bbox=floats(s["bbox"], 6),  # type: ignore[arg-type]
+                axis=opt(s["axis"], 3), radius=num(s["radius"]),
+                axis_point=opt(s["axis_point"], 3), fit_residual=num(s["fit_residual"]),
+                groups=tuple(str(g) for g in s["groups"]), samples=samples))
+        cells = [Cell(dim=int(c["dim"]), tag=int(c["tag"]), measure=num(c["measure"]),
+                      centre=opt(c["centre"], 3),
+                      inertia=None if c["inertia"] is None else
+                      tuple(floats(r, 3) for r in c["inertia"]))  # type: ignore[misc]
+                 for c in rec["cells"]]
+        params = [GeoParameter(name=str(q["name"]), key=str(q["key"]),
+                               default=float(q["default"]), minimum=num(q["min"]),
+                               maximum=num(q["max"]),
+                               choices=tuple(float(x) for x in q["choices"]))
+                  for q in rec["parameters"]]
+        fmt = str(rec["format"])
+        if fmt not in ("step", "geo", "msh") or str(rec["unit"]) not in LENGTH_UNITS:
+            raise ValueError("bad format or unit")
+        return FileReport(
+            path=str(rec["path"]), format=fmt, dimension=int(rec["dimension"]),
+            unit=str(rec["unit"]),
+            groups=tuple(PhysicalGroup(int(g["dim"]), int(g["tag"]), str(g["name"]),
+                                       int(g["entities"])) for g in rec["groups"]),
+            shapes=tuple(shapes), cells=tuple(cells), bbox=floats(rec["bbox"], 6),  # type: ignore[arg-type]
+            parameters=tuple(params))
+
     def as_dict(self) -> dict[str, object]:
         """The record as plain JSON types."""
         return {
@@ -219,8 +294,12 @@ def _list(v: Any) -> list[float] | None:
 
 
 def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
-                 length_unit: str = "m") -> FileReport:
-    """Read ``path`` into a fresh gmsh model and describe it (see the module docstring).
+                 length_unit: str = "m", trust: bool = False) -> FileReport:
+    """Read ``path`` and describe it (see the module docstring).
+
+    A ``.geo`` (after :func:`geometry.filecheck.check_geo`) or a STEP file is read by
+    gmsh in a confined child process (:mod:`geometry.confine`) that hands back the
+    report; a ``.msh`` is read in this process.
 
     Args:
         path: A ``.step``/``.stp``, ``.geo`` or ``.msh`` file.
@@ -229,19 +308,17 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
         length_unit: "m" or "mm": the unit a STEP file is converted to (the spec's
             length unit, ``geometry.build("file", ...)``'s ``length_unit``), and the
             unit the report states for the unitless ``.geo``/``.msh``.
+        trust: The spec's ``geometry.trust_geo_code``: a ``.geo`` may use the whole
+            language (it still runs in the child).
 
     Returns:
-        The report; gmsh's current model is left holding the file.
+        The report (for a ``.msh``, gmsh's current model is left holding the file).
 
     Raises:
         FileNotFoundError: the file does not exist (message names it).
         ValueError: an unsupported suffix, a refused ``.geo`` directive, or a file gmsh
             cannot read (one line naming the file).
     """
-    import gmsh
-
-    from .common import ensure_session, run_gmsh
-
     if length_unit not in LENGTH_UNITS:
         raise ValueError(f"length unit must be one of {', '.join(LENGTH_UNITS)}, got "
                          f"{length_unit!r}")
@@ -253,11 +330,33 @@ def inspect_file(path: str | Path, parameters: dict[str, float] | None = None,
         raise ValueError(unsupported(p) or f"{p}: unsupported file type {p.suffix!r}")
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such file")
-    fmt = {".stp": "step"}.get(suffix, suffix[1:])
-    if fmt == "geo":
+    if suffix == ".msh":
+        return inspect_here(p, None, length_unit)
+    if suffix == ".geo":
         from .filecheck import check_geo
 
-        check_geo(p, trust=False)           # a .geo is a program: the reader's own refusal
+        check_geo(p, trust=trust)        # a .geo is a program: the reader's own refusal
+    from .confine import run
+
+    result, _ = run("inspect", p, trust, values=dict(parameters or {}),
+                    length_unit=length_unit)
+    try:
+        report = FileReport.from_record(result["report"])
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise ValueError(f"{p}: the gmsh process handed back an unreadable report") from None
+    return replace(report, path=str(p))
+
+
+def inspect_here(p: Path, parameters: dict[str, float] | None, length_unit: str) -> FileReport:
+    """:func:`inspect_file` in this process (the child's part for a ``.geo`` or STEP).
+
+    gmsh's current model is left holding the file.
+    """
+    import gmsh
+
+    from .common import ensure_session, run_gmsh
+
+    fmt = {".stp": "step"}.get(p.suffix.lower(), p.suffix.lower()[1:])
     from .parameters import onelab_values, read_onelab, resolve
 
     values = resolve(p, parameters) if parameters else {}
@@ -305,9 +404,10 @@ def _describe(p: Path, fmt: str, dimension: int, parameters: tuple[Any, ...],
     size = math.dist(box[:3], box[3:])
     samples = _surface_samples(dimension - 1, size) if fmt != "msh" else _mesh_nodes(dimension - 1)
     shapes = []
+    none = (np.zeros((0, 3)), np.zeros((0, dimension), dtype=np.int64))
     for _, tag in gmsh.model.getEntities(dimension - 1):
         shapes.append(_shape(dimension - 1, int(tag), cad, tuple(names_of.get((dimension - 1, tag), ())),
-                             samples.get(int(tag), np.zeros((0, 3))), fmt == "msh"))
+                             samples.get(int(tag), none), fmt == "msh"))
     cells = [_cell(dimension, int(tag), cad) for _, tag in gmsh.model.getEntities(dimension)]
     return FileReport(path=str(p), format=fmt, dimension=dimension, unit=unit,
                       groups=tuple(groups), shapes=tuple(shapes), cells=tuple(cells),
@@ -328,9 +428,10 @@ def _has_occ(dimension: int) -> bool:
         return False
 
 
-def _surface_samples(dim: int, size: float) -> dict[int, np.ndarray]:
+def _surface_samples(dim: int, size: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Mesh the model up to ``dim`` coarsely and return each entity's node coordinates
-    (boundary included); the mesh is cleared afterwards.
+    (boundary included) and elements (:func:`_mesh_nodes`); the mesh is cleared
+    afterwards.
     """
     import gmsh
 
@@ -344,13 +445,33 @@ def _surface_samples(dim: int, size: float) -> dict[int, np.ndarray]:
     return out
 
 
-def _mesh_nodes(dim: int) -> dict[int, np.ndarray]:
+def _mesh_nodes(dim: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per entity of dimension ``dim``: its mesh nodes (n, 3) [m], boundary included,
+    and its elements as rows of corner-node indices into them (m, dim + 1); a
+    quadrangle is split into two triangles, higher-order nodes are left out.
+    """
     import gmsh
 
     out = {}
     for _, tag in gmsh.model.getEntities(dim):
-        _, xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
-        out[int(tag)] = np.asarray(xyz, float).reshape(-1, 3)
+        node_tags, xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
+        tags = np.asarray(node_tags, dtype=np.int64)
+        order = np.argsort(tags)
+        rows: list[np.ndarray] = []
+        types, _, enodes = gmsh.model.mesh.getElements(dim, tag)
+        for etype, nodes in zip(types, enodes, strict=True):
+            props = gmsh.model.mesh.getElementProperties(int(etype))
+            edim, n_nodes, n_corner = int(props[1]), int(props[3]), int(props[5])
+            if edim != dim or n_corner not in (2, 3, 4):
+                continue
+            conn = np.asarray(nodes, dtype=np.int64).reshape(-1, n_nodes)[:, :n_corner]
+            at = np.clip(np.searchsorted(tags[order], conn), 0, max(tags.size - 1, 0))
+            ids = np.where(tags[order][at] == conn, order[at], -1) if tags.size else conn * 0 - 1
+            if n_corner == 4:                       # quadrangle → two triangles
+                ids = np.vstack([ids[:, [0, 1, 2]], ids[:, [0, 2, 3]]])
+            rows.append(ids[np.all(ids >= 0, axis=1)])
+        facets = np.vstack(rows) if rows else np.zeros((0, dim + 1), dtype=np.int64)
+        out[int(tag)] = (np.asarray(xyz, float).reshape(-1, 3), facets)
     return out
 
 
@@ -367,8 +488,8 @@ def _bbox(dim: int, tag: int, from_mesh: bool) -> tuple[float, ...]:
     return tuple(float(v) for v in (*x.min(axis=0), *x.max(axis=0)))
 
 
-def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...], samples: np.ndarray,
-           from_mesh: bool) -> Shape:
+def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...],
+           mesh: tuple[np.ndarray, np.ndarray], from_mesh: bool) -> Shape:
     import gmsh
 
     kind = gmsh.model.getType(dim, tag)
@@ -395,7 +516,7 @@ def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...], samples: np.n
         axis = _sign_free(n / np.linalg.norm(n))
     return Shape(dim=dim, tag=tag, type=kind, measure=measure, centre=centre,  # type: ignore[arg-type]
                  bbox=bbox, axis=axis, radius=radius, axis_point=axis_point,  # type: ignore[arg-type]
-                 fit_residual=residual, groups=groups, samples=samples)
+                 fit_residual=residual, groups=groups, samples=mesh[0], facets=mesh[1])
 
 
 def _cell(dim: int, tag: int, cad: bool) -> Cell:

@@ -215,7 +215,8 @@ def test_completeness_warning_names_an_inertia_load_below_99_percent():
         comp = Completeness(labels=labels, full=full, reduced=full * [1.0, 1.0, ratio_uy],
                             before=full * [1.0, 1.0, ratio_uy], residual_vectors=0,
                             point_nodes=np.zeros((0, 3)))
-        return SimpleNamespace(completeness=comp, reduced=SimpleNamespace(size=12))
+        return SimpleNamespace(completeness=comp, reduced=SimpleNamespace(size=12),
+                               spec=SimpleNamespace(output=SimpleNamespace(loads=None)))
 
     line = completeness_warning(cm(0.97))
     assert line is not None and "at inertia.uy" in line and "97.0%" in line
