@@ -24,6 +24,7 @@ from fxcb.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 BAR = ROOT / "examples" / "bar_msh.toml"
 METHODS = ("normal-modes", "cb", "cb-orthogonal", "improved-cb-1", "improved-cb-2")
+INERTIA = ("ux", "uy", "uz", "rx", "ry", "rz")   # the inertia loads of the completeness check
 
 
 def _toml(d: dict) -> str:
@@ -76,7 +77,10 @@ def test_a_cantilever_with_one_interface_reduces_with_every_method(tmp_path, cap
         ref = _euler_bernoulli_hz(width)
         assert abs(elastic[j] / ref - 1) < 0.01, (elastic[:2], ref)
     c = s["static_completeness"]
-    assert c is not None and c["labels"] == [] and c["full"] == []   # the empty load set
+    # no interface or point load (the empty set of those); the six rigid-body
+    # acceleration loads remain (fxcb.pipeline.completeness.inertia_loads)
+    assert c is not None and c["labels"] == [f"inertia.{d}" for d in INERTIA]
+    assert len(c["full"]) == 6
 
 
 @pytest.mark.slow
@@ -138,7 +142,8 @@ def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, c
     spec.write_text(_toml(d))
     s = _reduce(spec, capsys)
     labels = s["static_completeness"]["labels"]
-    assert labels == [f"{point_name(j)}.{c}" for j in (0, 1) for c in ("ux", "uy", "uz")]
+    assert labels == [f"{point_name(j)}.{c}" for j in (0, 1) for c in ("ux", "uy", "uz")] \
+        + [f"inertia.{d}" for d in INERTIA]
     assert main(["export", s["output"], "--to", "exudyn", "--out", str(tmp_path / "x"),
                  "--json"]) == 0
     manifest = json.loads(capsys.readouterr().out)

@@ -152,6 +152,7 @@ from typing import Any
 
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
+from fxcb.spec.loads import LoadCase, parse_cases
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
@@ -221,6 +222,13 @@ __all__ = [
     "NORMAL_MODES_DEFAULT_MODES",
 ]
 
+#: The inertia loads of the completeness check (:mod:`fxcb.pipeline.completeness`), by
+#: label prefix: the rigid-body accelerations and the unit centrifugal states.
+INERTIA_LOADS: dict[str, tuple[str, ...]] = {
+    "inertia": ("ux", "uy", "uz", "rx", "ry", "rz"),
+    "centrifugal": ("xx", "xy", "xz", "yy", "yz", "zz"),
+}
+
 # --------------------------------------------------------------------------- parser
 
 class _Parser(GeometryReader):
@@ -264,10 +272,14 @@ class _Parser(GeometryReader):
         output = self.output(data.get("output", {}), name, interfaces)
         self.points_inside(geometry, output.points)
         damping = self.damping(data.get("damping", {}))
+        load_cases: tuple[LoadCase, ...] = ()
+        if "load_cases" in data:
+            load_cases = parse_cases(data["load_cases"], [i.name for i in interfaces],
+                                     geometry.dim, self.source)
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
                              interfaces=interfaces, reference=reference,
                              reduction=reduction, output=output, units=units,
-                             source=self.source, damping=damping)
+                             source=self.source, damping=damping, load_cases=load_cases)
 
     def damping(self, value: Any) -> DampingSpec:
         tbl = self.table(value, "damping")
@@ -547,8 +559,10 @@ class _Parser(GeometryReader):
 
     def load_labels(self, raw: Any, interfaces: tuple[InterfaceSpec, ...],
                     n_points: int) -> tuple[str, ...]:
-        """``output.loads``: '<interface>.<dof>' (dof of :data:`NODE_DOFS`) or
-        'point<j>.<u>' (u in ux, uy, uz; j < the number of output points).
+        """``output.loads``: '<interface>.<dof>' (dof of :data:`NODE_DOFS`),
+        'point<j>.<u>' (u in ux, uy, uz; j < the number of output points), or an inertia
+        load: 'inertia.<dof>' (a unit rigid-body acceleration, ux … rz) or
+        'centrifugal.<ab>' (a unit centrifugal state, xx … zz; rotating parts).
         """
         if not is_array(raw):
             raise self.error("output.loads", f"expected an array of load names like "
@@ -566,14 +580,18 @@ class _Parser(GeometryReader):
                 ok = dof in NODE_DOFS[3]
             elif j_pt is not None and j_pt < n_points:
                 ok = dof in NODE_DOFS[3][:3]
+            elif where in INERTIA_LOADS:
+                ok = dof in INERTIA_LOADS[where]
             else:
                 have = sorted(names) + ([f"{point_name(0)}…{point_name(n_points - 1)}"]
                                         if n_points else [])
                 raise self.error(key, f"{where!r} is neither an interface nor an output "
                                       f"point (have {', '.join(have) or 'none'})")
             if not ok:
+                valid = NODE_DOFS[3] if where in names else INERTIA_LOADS[where] \
+                    if where in INERTIA_LOADS else NODE_DOFS[3][:3]
                 raise self.error(key, f"{dof!r} is not a DOF of {where} (valid: "
-                                      f"{', '.join(NODE_DOFS[3] if where in names else NODE_DOFS[3][:3])})")
+                                      f"{', '.join(valid)})")
             out.append(lab)
         return tuple(out)
 
