@@ -156,6 +156,7 @@ def _ccx(model_file: Path, case: str, modes: int, spec_path: Path, clamp: str,
     step = cx.Frequency(modes, (clamp,)) if case == "clamped" else cx.Frequency(modes + 6)
     mat = specmod.load(spec_path).meshed[1]          # in the spec's unit system
     material = cx.Elastic(mat.youngs_modulus, mat.poissons_ratio, mat.density)
+    cx.deck(mesh, material, step)                    # timed apart: run() writes it again
     deck_s = time.perf_counter() - t0
     res = cx.run(mesh, material, step, timeout=timeout, threads=1)
     hz = res.frequencies_hz if case == "clamped" else res.frequencies_hz[6:]
@@ -226,6 +227,12 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             f"{r['ccx_over_fxcb_reduce_time']:.2f}, {r['ccx_over_fxcb_reduce_cpu']:.2f}, "
             f"{r['ccx_over_fxcb_reduce_memory']:.2f} | {r['max_rel_freq_diff']:.1e} | "
             f"{r['load_average_before'][0]:.2f} → {r['load_average_after'][0]:.2f} |")
+    spread = [r[k]["seconds"] / r[k]["cpu_s"] for r in rows
+              for k in ("fxcb_modes", "fxcb_reduce", "ccx") if r[k]["cpu_s"] > 0]
+    if spread:
+        out += ["", f"Wall / CPU time of the processes: {min(spread):.2f} to {max(spread):.2f} "
+                "(1 on an idle machine; above it, other jobs took the cores and the CPU-time "
+                "ratios are the steadier figures)."]
     out += ["", "fxcb stages of `fxcb modes` [s]:", ""]
     for r in rows:
         st = ", ".join(f"{k} {v:.1f}" for k, v in r["fxcb_modes"]["timings_s"].items()

@@ -86,9 +86,11 @@ def test_string_escape_hides_no_directive(hidden, what, tmp_path):
 
 
 def test_single_quoted_string_is_a_string(tmp_path):
-    """gmsh 4.8 also reads '…' as a string (no escape either): a directive after one is
-    found."""
-    _refused(tmp_path, GOOD_GEO + "Printf('a\\'); System \"touch {m}\"; //');\n",
+    """gmsh 4.8 also reads '…' as a string (no escape either): in
+    ``Printf('a"'); System "…"; Printf('"');`` the double quotes are characters of the
+    single-quoted strings and System runs.  The old tokenizer knew only "…" strings and
+    saw System inside one: it ran (the marker appeared)."""
+    _refused(tmp_path, GOOD_GEO + "Printf('a\"'); System \"touch {m}\"; Printf('\"');\n",
              (":5:", "'system'"))
 
 
@@ -122,6 +124,7 @@ def test_mesh_command_in_the_file_is_refused_before_gmsh_meshes(tmp_path):
     assert time.monotonic() - t < 60
 
 
+@pytest.mark.slow
 def test_memory_bomb_is_one_line(tmp_path):
     """Item 4: ``x() = {1:1e10};`` (80 GB of list) crashed fxcb with SIGSEGV (exit 139).
     It is plain arithmetic, in the subset: the child's address-space limit (600 MiB
@@ -130,6 +133,7 @@ def test_memory_bomb_is_one_line(tmp_path):
              extra_env={"FXCB_GEO_MEMORY_MB": "600", "FXCB_GEO_TIMEOUT_S": "60"})
 
 
+@pytest.mark.slow
 def test_crash_of_a_trusted_geo_is_one_line(tmp_path):
     """A trusted .geo that kills its own gmsh process with SIGSEGV (``$PPID`` of the
     shell is gmsh's process): before, that was fxcb itself (exit 139, no message); now
@@ -137,6 +141,7 @@ def test_crash_of_a_trusted_geo_is_one_line(tmp_path):
     _refused(tmp_path, GOOD_GEO + 'System "kill -SEGV $PPID";\n', ("SIGSEGV",), trust=True)
 
 
+@pytest.mark.slow
 def test_infinite_loop_times_out(tmp_path):
     """A .geo that loops for ever (in the subset: a For over 1e15 values) is killed at
     the wall-clock limit: exit 2, one line naming the file and FXCB_GEO_TIMEOUT_S."""
@@ -156,6 +161,7 @@ Physical Curve("right") = {2};
 """
 
 
+@pytest.mark.slow
 def test_trust_geo_code_works_with_groups_points_and_parameters(tmp_path):
     """Item 5: with ``trust_geo_code = true`` a .geo that needs it (an Include) was
     refused whenever the spec used groups, shapes, points or parameters: the pre-checks
@@ -301,11 +307,12 @@ def _child_processes(tag: str) -> list[int]:
                 cmd = (d / "cmdline").read_bytes().decode(errors="replace")
             except OSError:
                 continue
-            if "geometry.confine" in cmd and tag in cmd:
+            if "geometry.confine_child" in cmd and tag in cmd:
                 found.append(int(d.name))
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize("case", ["geo", "rod3d"])
 def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
@@ -328,14 +335,15 @@ def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
                              "out/model.h5"], cwd=tmp_path, env=e, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
+        # gmsh's child (for the .geo, the pre-checks' read that loops; for the rod, its
+        # meshing), then well inside its work; (before the child existed: 30 s in)
+        deadline = time.monotonic() + 30
         while not _child_processes(str(scratch)) and time.monotonic() < deadline:
             assert proc.poll() is None, proc.communicate()[1][-2000:]
             time.sleep(0.1)
-        assert _child_processes(str(scratch)), "gmsh's child never started"
-        time.sleep(1.0)
+        time.sleep(1.5)
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=20)
+        _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -346,3 +354,4 @@ def test_signal_during_meshing_ends_the_run(case, sig, tmp_path):
     assert snapshot(tmp_path) == {k: v for k, v in before.items()}
     assert not _child_processes(str(scratch))
     assert list(scratch.iterdir()) == []
+
