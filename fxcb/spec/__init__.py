@@ -6,7 +6,9 @@ remove rigid-body motion from the deformation (paper Eq. 6), the reduction metho
 and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]``,
 ``[reference]`` and, usually, ``[interfaces.*]`` is optional)::
 
-    name = "extended_rod3d"            # default: the file stem
+    name = "extended_rod3d"            # default: the file stem; the static load
+                                       # cases of `fxcb static` are [[load_cases]]
+                                       # tables (:mod:`fxcb.spec.loads`)
 
     [units]
     system = "SI"                      # "SI" (default) or "mm-t-s"
