@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.errors import set_stage
     from fxcb.modelio.files import atomic_write_set, bytes_writer, ensure_dir, strict_json
     from fxcb.modelio.xdmf import fields_members
+    from fxcb.pipeline.body import pipeline_for
     from fxcb.pipeline.component import build_component
     from fxcb.pipeline.gather import node_fields, to_body
     from fxcb.pipeline.static import load_vector, solve_full, solve_reduced, static_spec
@@ -91,9 +92,9 @@ def run(args: argparse.Namespace) -> int:
     comm = MPI.COMM_WORLD
     rank0 = comm.rank == 0
     spec = specmod.load(args.spec)
-    if spec.geometry.kind == "matrices":
-        raise ValueError("geometry.kind: fxcb static needs a meshed part (a matrix model "
-                         "has no stress recovery)")
+    if not pipeline_for(spec).has_elements:
+        raise ValueError(f"geometry.kind: fxcb static needs a meshed part (a "
+                         f"{spec.geometry.kind!r} model has no stress recovery)")
     if spec.reference.mean_axis:
         raise ValueError("reference.conditions: a static load case needs supports; a "
                          "mean-axis (free-free) model has none")
