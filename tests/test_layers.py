@@ -23,14 +23,16 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                 "fxcb.timing", "fxcb.la_petsc", "fxcb.data")),
     # numpy/fatpack only, no other fxcb module but the shared ones
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",
-                    "fxcb.durability.fatigue", "fxcb.durability")),
+                    "fxcb.durability.fatigue", "fxcb.durability.superpose",
+                    "fxcb.durability")),
     ("geometry", ("geometry.params", "geometry.filecheck", "geometry.session",
-                  "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.rod",
-                  "geometry.conrod", "geometry.fromfile", "geometry.parameters",
-                  "geometry.inspect", "geometry.select", "geometry.kinds", "geometry")),
+                  "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.confine",
+                  "geometry.rod", "geometry.conrod", "geometry.parameters", "geometry.fromfile",
+                  "geometry.inspect", "geometry.select", "geometry.kinds", "geometry",
+                  "geometry.confine_child")),   # the child process runs the whole package
     ("assemble", ("fxcb.assemble.elasticity", "fxcb.assemble.mesh", "fxcb.assemble.surfaces",
                   "fxcb.assemble.matrices", "fxcb.assemble.inertia", "fxcb.assemble.prestress",
-                  "fxcb.assemble.stress", "fxcb.assemble")),
+                  "fxcb.assemble.stress", "fxcb.assemble.loads", "fxcb.assemble")),
     ("constrain", ("fxcb.constrain.partition", "fxcb.constrain.reference",
                    "fxcb.constrain.interfaces", "fxcb.constrain.petsc", "fxcb.constrain")),
     ("beam1d", ("fxcb.beam1d",)),
@@ -47,13 +49,14 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                  "fxcb.modelio.hdf5", "fxcb.modelio.xdmf", "fxcb.modelio.exudyn",
                  "fxcb.modelio.exporters",
                  "fxcb.modelio")),
-    ("spec", ("fxcb.spec.values", "fxcb.spec.types", "fxcb.spec.geometry", "fxcb.spec.data",
-              "fxcb.spec")),
+    ("spec", ("fxcb.spec.loads", "fxcb.spec.values", "fxcb.spec.types", "fxcb.spec.geometry",
+              "fxcb.spec.data", "fxcb.spec")),
     # result types at the bottom, the stages above them, the orchestration on top
     ("pipeline", ("fxcb.pipeline.types", "fxcb.pipeline.prechecks",
                   "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
                   "fxcb.pipeline.stress_shapes", "fxcb.pipeline.matrix_component",
                   "fxcb.pipeline.gather", "fxcb.pipeline.component", "fxcb.pipeline.body",
+                  "fxcb.pipeline.static",
                   "fxcb.pipeline.advice",
                   "fxcb.pipeline")),
     ("study", ("fxcb.study.families", "fxcb.study.rows", "fxcb.study.sweep_rows", "fxcb.study.sweep",
@@ -66,7 +69,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                "fxcb.scene.paper", "fxcb.scene")),
     ("cli", ("fxcb.cli.export", "fxcb.cli.fatigue", "fxcb.cli.inspect", "fxcb.cli.campbell",
              "fxcb.cli.paper", "fxcb.cli.reduce", "fxcb.cli.sweep", "fxcb.cli.simulate",
-             "fxcb.cli.study", "fxcb.cli", "fxcb.__main__")),
+             "fxcb.cli.study", "fxcb.cli.static", "fxcb.cli", "fxcb.__main__")),
 )
 ORDER = [m for _layer, modules in LAYERS for m in modules]
 LAYER_OF = {m: layer for layer, modules in LAYERS for m in modules}

@@ -29,7 +29,7 @@ from fxcb.scene.run import needs_prestress, resolve_body  # noqa: E402
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # A coarse P2 rod (h = 2 r): the stage logic is under test, not the accuracy.
 COARSE = {"mesh.size": 6.35e-3, "reduction.fixed_interface_modes": 6, "reduction.modes": 6,
-          "output.points": []}
+          "output.points": [], "output.loads": []}
 
 
 def _data(extra: dict | None = None) -> dict:
@@ -59,6 +59,7 @@ def test_output_prestress_is_a_validated_boolean():
         _spec({"output.prestress": "yes"})
 
 
+@pytest.mark.slow
 def test_fixed_frame_reduce_does_not_run_the_stage():
     before = STAGE_RUNS["prestress"]
     cm = build_component(_spec())
@@ -67,6 +68,7 @@ def test_fixed_frame_reduce_does_not_run_the_stage():
     assert to_body(cm).geometric_stiffness == {}
 
 
+@pytest.mark.slow
 def test_asked_for_prestress_runs_once_and_is_cached():
     spec = _spec({"output.prestress": True})
     cache: dict = {}
@@ -101,6 +103,7 @@ def test_which_scenes_need_the_prestress():
     assert not needs_prestress(_rotating(beam, False))
 
 
+@pytest.mark.slow
 def test_rotating_scene_on_a_spec_reduces_with_prestress(tmp_path):
     path = tmp_path / "rod.toml"
     path.write_text(_toml(_data()))

@@ -24,6 +24,7 @@ from fxcb.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 BAR = ROOT / "examples" / "bar_msh.toml"
 METHODS = ("normal-modes", "cb", "cb-orthogonal", "improved-cb-1", "improved-cb-2")
+INERTIA = ("ux", "uy", "uz", "rx", "ry", "rz")   # the inertia loads of the completeness check
 
 
 def _toml(d: dict) -> str:
@@ -57,6 +58,7 @@ def _reduce(spec: Path, capsys) -> dict:
     return json.loads(out.out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 def test_a_cantilever_with_one_interface_reduces_with_every_method(tmp_path, capsys, method):
     """One interface, all six of its DOFs held: improved-cb-1/-2 and normal-modes have no
@@ -75,9 +77,13 @@ def test_a_cantilever_with_one_interface_reduces_with_every_method(tmp_path, cap
         ref = _euler_bernoulli_hz(width)
         assert abs(elastic[j] / ref - 1) < 0.01, (elastic[:2], ref)
     c = s["static_completeness"]
-    assert c is not None and c["labels"] == [] and c["full"] == []   # the empty load set
+    # no interface or point load (the empty set of those); the six rigid-body
+    # acceleration loads remain (fxcb.pipeline.completeness.inertia_loads)
+    assert c is not None and c["labels"] == [f"inertia.{d}" for d in INERTIA]
+    assert len(c["full"]) == 6
 
 
+@pytest.mark.slow
 def test_the_clamped_methods_agree_on_a_cantilever(tmp_path, capsys):
     """With every interface DOF held, improved-cb-1/-2's basis is the fixed-interface
     modes of the clamped part, i.e. its normal modes: the same ω² to solver precision
@@ -123,6 +129,7 @@ def test_a_blocked_solve_of_no_right_hand_side_is_empty():
     a.destroy()
 
 
+@pytest.mark.slow
 def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, capsys):
     """Output point j is ``point<j>`` (0-based, its row of ``output.points``) in the
     completeness labels (and so in the completeness warning), in the Exudyn manifest
@@ -135,7 +142,8 @@ def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, c
     spec.write_text(_toml(d))
     s = _reduce(spec, capsys)
     labels = s["static_completeness"]["labels"]
-    assert labels == [f"{point_name(j)}.{c}" for j in (0, 1) for c in ("ux", "uy", "uz")]
+    assert labels == [f"{point_name(j)}.{c}" for j in (0, 1) for c in ("ux", "uy", "uz")] \
+        + [f"inertia.{d}" for d in INERTIA]
     assert main(["export", s["output"], "--to", "exudyn", "--out", str(tmp_path / "x"),
                  "--json"]) == 0
     manifest = json.loads(capsys.readouterr().out)
