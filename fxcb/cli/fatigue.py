@@ -146,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
     """``fxcb fatigue``: read and check everything, compute, then write."""
     from fxcb import modelio
     from fxcb.durability.fatigue import modal_damage
-    from fxcb.modelio.files import atomic_write, atomic_write_text
-    from fxcb.modelio.xdmf import write_node_fields
+    from fxcb.modelio.files import atomic_write_set, figure_writer, text_writer
+    from fxcb.modelio.xdmf import node_fields_members
 
     try:
         body = modelio.load(args.model)
@@ -172,16 +172,19 @@ def run(args: argparse.Namespace) -> int:
              "peak_stress": float(res.peak[i]), "cycles": float(res.cycles[i])}
             for k, i in enumerate(order)]
     fields = {"damage": res.damage, "peak_stress": res.peak, "cycles": res.cycles}
-    xdmf = write_node_fields(body, fields, stem.with_suffix(".xdmf"), title="fatigue damage")
+    members = node_fields_members(body, fields, stem.with_suffix(".xdmf"),
+                                  title="fatigue damage")
+    xdmf = members[1][0]
     png = stem.with_suffix(".png")
     fig = _plot(body, res.damage, order, curve, correction, opts.quantity)
-    atomic_write(png, lambda p: fig.savefig(p, dpi=110, format="png"))
     table = stem.with_name(stem.name + "_hotspots.csv")
     coord = ",".join("xyz"[: xyz.shape[1]])
     lines = [f"rank,node,{coord},damage,peak_stress_{unit},cycles"]
     lines += [f"{h['rank']},{h['node']},{','.join(f'{v:.6g}' for v in h['position'])},"
               f"{h['damage']:.6e},{h['peak_stress']:.6g},{h['cycles']:g}" for h in rows]
-    atomic_write_text(table, "\n".join(lines) + "\n")
+    # the four files are one set: all of the new ones, or the old ones untouched
+    atomic_write_set([*members, (png, figure_writer(fig, 110)),
+                      (table, text_writer("\n".join(lines) + "\n"))])
     summary = {"model": str(args.model), "history": str(args.history), "steps": int(q.shape[0]),
                "duration_s": float(t[-1] - t[0]), "quantity": opts.quantity,
                "correction": correction, "residue": opts.residue, "stress_unit": unit,

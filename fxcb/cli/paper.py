@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir, strict_json
+from fxcb.modelio.files import atomic_write_set, ensure_dir, figure_writer, strict_json, text_writer
 
 DEFAULT_OUT = Path("results/paper")
 
@@ -93,8 +93,6 @@ def run(args: argparse.Namespace) -> int:
     tables = result.tables
     text = strict_json(tables, "tables.json", indent=2)
     md = render(tables, ref)
-    atomic_write_text(out / "tables.json", text + "\n")
-    atomic_write_text(out / "tables.md", "# fxcb paper — the beam example\n\n" + md)
     closed = paper.closed_form_statics(result.beam)
     fig = plots.deformed_beam(
         result.beam.section, result.fields["extended"],
@@ -102,9 +100,12 @@ def run(args: argparse.Namespace) -> int:
         joints=paper.EXTENDED.joint_nodes,
         title="Extended beam under 600 N at node 5 (cf. Fig. 10)",
     )
-    atomic_write(out / "deformed_extended.png", lambda p: fig.savefig(p, dpi=120, format="png"))
     conv_fig = plots.cb_convergence(paper.convergence())
-    atomic_write(out / "cb_convergence.png", lambda p: conv_fig.savefig(p, dpi=120, format="png"))
+    atomic_write_set([                   # one set: all new, or the old ones untouched
+        (out / "tables.json", text_writer(text + "\n")),
+        (out / "tables.md", text_writer("# fxcb paper — the beam example\n\n" + md)),
+        (out / "deformed_extended.png", figure_writer(fig, 120)),
+        (out / "cb_convergence.png", figure_writer(conv_fig, 120))])
     if args.json:
         print(text)
     else:

@@ -192,16 +192,16 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
     xdmf_path = None
     if body is not None:                      # rank 0 holds the gathered body
         want_xdmf = spec.output.xdmf and not args.no_xdmf
-        written = write_model_and_modes(
-            body, out, out.with_name(out.stem + "_modes.xdmf") if want_xdmf else None)
-        xdmf_path = str(written[-1]) if want_xdmf else None
-        if args.plot:
-            from fxcb.modelio.files import atomic_write
+        extra = []
+        if args.plot:                     # the PNG belongs to the same set
+            from fxcb.modelio.files import figure_writer
             from fxcb.plots import mode_shapes
 
-            fig = mode_shapes(body)
-            png = out.with_name(out.stem + "_modes.png")
-            atomic_write(png, lambda p: fig.savefig(p, dpi=110, format="png"))
+            extra.append((out.with_name(out.stem + "_modes.png"),
+                          figure_writer(mode_shapes(body), 110)))
+        written = write_model_and_modes(
+            body, out, out.with_name(out.stem + "_modes.xdmf") if want_xdmf else None, extra)
+        xdmf_path = str(written[2]) if want_xdmf else None
     cm = cm.with_timing("write", time.perf_counter() - t_write)
     if body is None:
         return 0

@@ -46,11 +46,6 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _png(fig: Any, dpi: int) -> Callable[[Path], None]:
-    """A writer of ``fig`` as PNG for :func:`fxcb.modelio.files.atomic_write`."""
-    return lambda p: fig.savefig(p, dpi=dpi, format="png")
-
-
 def _say(t0: float) -> Callable[[str], None]:
     def say(msg: str) -> None:
         from fxcb.errors import set_stage
@@ -167,7 +162,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--rod: only with --paper")
     if args.scene is None:
         raise ValueError("SCENE.toml: missing (or use --paper)")
-    from fxcb.modelio.files import atomic_write, atomic_write_text, check_dir_creatable, strict_json
+    from fxcb.modelio.files import (
+        atomic_write_set,
+        check_dir_creatable,
+        figure_writer,
+        strict_json,
+        text_writer,
+    )
     from fxcb.scene import load
     from fxcb.scene.run import run as run_scene
 
@@ -191,12 +192,12 @@ def run(args: argparse.Namespace) -> int:
     def write_csv(tmp: Path) -> None:
         np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.9e")
 
-    files = [str(atomic_write(out / "history.csv", write_csv))]
+    members: list[tuple[Path, Callable[[Path], None]]] = [(out / "history.csv", write_csv)]
     from fxcb.scene.plots import history_figures
 
     for q, fig in history_figures(result).items():
-        files.append(str(atomic_write(out / f"{q}.png",
-                                      _png(fig, 110))))
+        members.append((out / f"{q}.png", figure_writer(fig, 110)))
+    files = [str(m[0]) for m in members]
     timings = dict(result.timings_s)
     timings["write"] = time.perf_counter() - t_w
     timings["total"] = time.perf_counter() - t0
@@ -210,14 +211,21 @@ def run(args: argparse.Namespace) -> int:
         "timings_s": timings, "files": files + [str(out / "summary.json")],
     }
     text = strict_json(summary, "summary.json", indent=2)
-    atomic_write_text(out / "summary.json", text)
+    # history, plots and summary are one set: all new, or the old ones untouched
+    atomic_write_set([*members, (out / "summary.json", text_writer(text))])
     print(text if args.json else render(summary))
     return 0
 
 
 def run_paper(args: argparse.Namespace) -> int:
     """``fxcb simulate --paper``: the paper's beam cases, 1D and 3D, beside its values."""
-    from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir, strict_json
+    from fxcb.modelio.files import (
+        atomic_write_set,
+        check_dir_creatable,
+        figure_writer,
+        strict_json,
+        text_writer,
+    )
     from fxcb.scene import paper
     from fxcb.scene.plots import paper_figure
 
@@ -225,7 +233,7 @@ def run_paper(args: argparse.Namespace) -> int:
     say = _say(t0)
     out = args.out if args.out is not None else PAPER_OUT
     try:
-        ensure_dir(out)
+        check_dir_creatable(out)     # created when the results are written
     except OSError as exc:
         raise OSError(f"--out: {exc}") from None
     rods = None
@@ -236,20 +244,19 @@ def run_paper(args: argparse.Namespace) -> int:
         rods = paper.rod_bodies(spec_dir, lambda p, m: cached_model(p, m, args.cache, say), say)
     say("integrate the paper's load case on every basis")
     study = paper.dynamic_study(rod_bodies=rods)
-    files = []
+    members: list[tuple[Path, Callable[[Path], None]]] = []
     names = {"extended_node5": "dynamic_extended_node5.png",
              "extended_free_end": "dynamic_extended_free_end.png",
              "simply_supported_mid": "dynamic_simply_supported_mid.png"}
     for case, fname in names.items():
-        fig = paper_figure(study[case])
-        files.append(str(atomic_write(out / fname,
-                                      _png(fig, 120))))
+        members.append((out / fname, figure_writer(paper_figure(study[case]), 120)))
     summ = paper.summary(study)
     summ["settings"] = {"load_n": paper.LOAD_N, "modal_damping_ratio": paper.ZETA,
                         "end_s": 1.0, "step_s": 1e-5, "integrator": "exact-modal",
                         "rod": bool(args.rod)}
     text = strict_json(summ, "dynamic.json", indent=2)
-    files.append(str(atomic_write_text(out / "dynamic.json", text)))
+    members.append((out / "dynamic.json", text_writer(text)))
+    files = [str(p) for p in atomic_write_set(members)]     # one set
     if args.json:
         print(text)
         return 0

@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from fxcb import spec as specmod
     from fxcb import study
-    from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
+    from fxcb.modelio.files import atomic_write_set, ensure_dir, figure_writer, text_writer
 
     paths = list(args.specs) or _default_specs()
     specs = [specmod.load(p) for p in paths]            # validate before any work
@@ -216,13 +216,14 @@ def run(args: argparse.Namespace) -> int:
                      "increasing size: an upper bound for each point"),
     }
     records = {k: v.as_dict() for k, v in references.items()}
-    atomic_write_text(out / "study.csv", study.csv_text(rows))
-    atomic_write_text(out / "summary.md", study.summary_markdown(rows, references, meta))
-    atomic_write_text(out / "study.json", json.dumps(
-        _finite({"meta": meta, "references": records, "rows": [r.as_dict() for r in rows]}),
-        indent=1, allow_nan=False))
     fig = study.plot(rows, references)
-    atomic_write(out / "pareto.png", lambda p: fig.savefig(p, dpi=120, format="png"))
+    atomic_write_set([                   # one set: all new, or the old ones untouched
+        (out / "study.csv", text_writer(study.csv_text(rows))),
+        (out / "summary.md", text_writer(study.summary_markdown(rows, references, meta))),
+        (out / "study.json", text_writer(json.dumps(
+            _finite({"meta": meta, "references": records,
+                     "rows": [r.as_dict() for r in rows]}), indent=1, allow_nan=False))),
+        (out / "pareto.png", figure_writer(fig, 120))])
     if args.json:
         print(json.dumps(_finite({"rows": [r.as_dict() for r in rows], "references": records,
                                   "meta": meta}), allow_nan=False))

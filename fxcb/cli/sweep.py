@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.completeness import interface_compliance
     from fxcb.component import build_component
     from fxcb.gather import to_body
-    from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
+    from fxcb.modelio.files import atomic_write_set, ensure_dir, figure_writer, text_writer
     from fxcb.modelio.xdmf import mode_shapes
     from fxcb.prechecks import file_faces
     from fxcb.study.families import LOW_MAC, track
@@ -202,9 +202,9 @@ def run(args: argparse.Namespace) -> int:
     w = csv.DictWriter(buf, fieldnames=csv_header(rows))
     w.writeheader()
     w.writerows(r.as_dict() for r in rows)
-    atomic_write_text(out / f"{name}.csv", buf.getvalue())
     fig = _plot(rows, key, specs[0].name, axis_label(key, specs[0].units.system))
-    atomic_write(out / f"{name}.png", lambda p: fig.savefig(p, dpi=120, format="png"))
+    atomic_write_set([(out / f"{name}.csv", text_writer(buf.getvalue())),   # one set
+                      (out / f"{name}.png", figure_writer(fig, 120))])
     if args.json:
         from fxcb.modelio.files import strict_json
 

@@ -188,11 +188,14 @@ def load(path: str | Path) -> FlexibleBody:
     """
     import h5py
 
+    from fxcb.modelio.files import settled
+
     p = Path(path)
-    if not p.is_file():
+    src = settled(p)          # a set interrupted after its commit point is completed first
+    if not src.is_file():
         raise FileNotFoundError(f"{p}: no such model file")
     try:
-        f = h5py.File(p, "r")
+        f = h5py.File(src, "r")
     except (OSError, ValueError) as exc:
         raise ValueError(f"{p}: not an HDF5 file ({_first_line(exc)})") from None
     try:

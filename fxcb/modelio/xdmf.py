@@ -18,7 +18,7 @@ file) are one set: written to temporaries, then all renamed.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
@@ -224,16 +224,19 @@ def write_modes(body: FlexibleBody, path: str | Path) -> Path:
 
 
 def write_model_and_modes(body: FlexibleBody, model_path: str | Path,
-                          xdmf_path: str | Path | None) -> list[Path]:
-    """The model file and (unless ``xdmf_path`` is None) its XDMF pair, as one set:
-    all are built and written to temporaries, then all renamed (or none).
+                          xdmf_path: str | Path | None,
+                          extra: Sequence[tuple[Path, Callable[[Path], None]]] = ()
+                          ) -> list[Path]:
+    """The model file, (unless ``xdmf_path`` is None) its XDMF pair (``.h5`` then
+    ``.xdmf``) and the ``extra`` members (a plot), as one set
+    (:func:`fxcb.modelio.files.atomic_write_set`): the whole new set or the old one.
     """
     from fxcb.modelio.hdf5 import to_bytes
 
     members = [(Path(model_path), bytes_writer(to_bytes(body)))]
     if xdmf_path is not None:
         members += modes_members(body, xdmf_path)
-    return atomic_write_set(members)
+    return atomic_write_set([*members, *extra])
 
 
 def _is_model_file(path: Path) -> bool:
@@ -295,6 +298,17 @@ def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
     """Write scalar nodal fields (N,) on ``body``'s mesh as ``path`` (.xdmf) + its .h5
     (e.g. the fatigue damage of ``fxcb fatigue``); both written atomically.
     """
+    members = node_fields_members(body, fields, path, title)
+    atomic_write_set(members)
+    return members[1][0]
+
+
+def node_fields_members(body: FlexibleBody, fields: dict[str, np.ndarray],
+                        path: str | Path, title: str = "fields"
+                        ) -> list[tuple[Path, Callable[[Path], None]]]:
+    """The ``.h5`` and ``.xdmf`` of :func:`write_node_fields` as members of
+    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
+    """
     from xml.sax.saxutils import quoteattr
 
     target, h5_target, xyz = _targets(body, path, "")
@@ -313,6 +327,5 @@ def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
 </Xdmf>
 """
     # the .xdmf and its .h5 are one set (module docstring)
-    atomic_write_set([(h5_target, bytes_writer(_h5_bytes(xyz, body.cells, flds))),
-                      (target, bytes_writer(xml.encode("utf-8")))])
-    return target
+    return [(h5_target, bytes_writer(_h5_bytes(xyz, body.cells, flds))),
+            (target, bytes_writer(xml.encode("utf-8")))]

@@ -107,11 +107,13 @@ def snapshot(*dirs: Path) -> dict[str, str]:
     return out
 
 
-TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.[A-Za-z0-9]+$|^\..+\.[A-Za-z0-9_]{8}$")
+TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.[A-Za-z0-9]+$|^\..+\.[A-Za-z0-9_]{8}$"
+                  r"|^\.fxcb-set\.")
 
 
 def temporaries(*dirs: Path) -> list[str]:
-    """Temporary files of fxcb's atomic writes (``.<name>.XXXXXXXX<suffix>``)."""
+    """Temporary files of fxcb's atomic writes (``.<name>.fxcb.XXXXXXXX<suffix>``) and
+    set journals (``.fxcb-set.*``)."""
     found = []
     for d in dirs:
         if d.exists():
