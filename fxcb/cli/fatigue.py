@@ -81,8 +81,49 @@ def read_sn(path: Path) -> tuple[Any, str, Options]:
     return curve, correction, opts
 
 
+BYTES_PER_VALUE = 8
+"""Memory per history value once read (float64) [bytes]."""
+
+
+def _history_budget(path: Path, values: float) -> None:
+    """Refuse a history of ``values`` numbers that this machine cannot hold (before it
+    is read), naming the file.
+    """
+    from fxcb.budget import ENV, memory_bytes
+
+    need = values * BYTES_PER_VALUE * 4          # the array, its copies while forming σ
+    have = memory_bytes()
+    if not need <= have:
+        raise ValueError(f"{path}: a history of {values:.3g} values needs about "
+                         f"{need / 1e9:.3g} GB or more, beyond this machine's "
+                         f"{have / 1e9:.3g} GB (set {ENV} on a bigger machine)")
+
+
+def _h5_dataset(f: Any, path: Path, name: str) -> Any:
+    import h5py
+
+    if name not in f:
+        raise ValueError(f"{path}: no dataset {name!r} (have {', '.join(sorted(f)) or 'none'})")
+    ds = f[name]
+    if not isinstance(ds, h5py.Dataset):
+        raise ValueError(f"{path}: {name!r} is a group, not a dataset of numbers")
+    if ds.dtype.kind == "c":
+        raise ValueError(f"{path}: dataset {name!r} is complex; a history is real")
+    if ds.dtype.kind not in "fiu":
+        raise ValueError(f"{path}: dataset {name!r} holds {ds.dtype} values, not numbers")
+    _history_budget(path, float(np.prod(ds.shape, dtype=float)))
+    return ds
+
+
 def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np.ndarray]:
-    """(time (n,), q (n, r)) from a CSV or HDF5 history (module docstring)."""
+    """(time (n,), q (n, r)) from a CSV or HDF5 history (module docstring).
+
+    A CSV may start with a UTF-8 byte-order mark; its first row is a header only when
+    every cell of it is non-numeric text.  Every other row must parse.
+
+    Raises:
+        ValueError: naming the file (and line) of a malformed or oversized history.
+    """
     if not path.is_file():
         raise ValueError(f"{path}: no such history file")
     if path.suffix in (".h5", ".hdf5"):
@@ -90,11 +131,12 @@ def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np
 
         try:
             with h5py.File(path, "r") as f:
-                if dataset not in f:
-                    raise ValueError(f"{path}: no dataset {dataset!r} (have "
-                                     f"{', '.join(sorted(f)) or 'none'})")
-                q = np.asarray(f[dataset][()], dtype=float)
-                t = np.asarray(f["time"][()], float) if "time" in f else np.arange(len(q), dtype=float)
+                ds = _h5_dataset(f, path, dataset)
+                q = np.asarray(ds[()], dtype=float)
+                if "time" in f:
+                    t = np.asarray(_h5_dataset(f, path, "time")[()], float)
+                else:
+                    t = np.arange(len(q), dtype=float)
         except OSError as exc:
             raise ValueError(f"{path}: not a readable HDF5 file ({exc})") from None
         if q.ndim == 1 and r == 1:
@@ -103,23 +145,27 @@ def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np
             raise ValueError(f"{path}: dataset {dataset!r} has shape {q.shape}; the model has "
                              f"{r} coordinates (expected n_steps × {r})")
     else:
+        # each row holds r + 1 numbers of at least 2 bytes ("0,"): a size guard first
+        _history_budget(path, path.stat().st_size / 2.0)
         try:
-            lines = path.read_text().splitlines()
+            lines = path.read_text(encoding="utf-8-sig").splitlines()   # Excel's BOM
         except (OSError, UnicodeDecodeError) as exc:
             raise ValueError(f"{path}: cannot read the history ({exc})") from None
-        rows = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
-        if rows and not _numeric(rows[0]):
+        rows = [(number, ln) for number, ln in enumerate(lines, start=1)
+                if ln.strip() and not ln.lstrip().startswith("#")]
+        if rows and _header(rows[0][1]):
             rows = rows[1:]                                 # header line
         data = []
-        for k, ln in enumerate(rows):
+        for number, ln in rows:
             cells = ln.split(",")
             if len(cells) != r + 1:
-                raise ValueError(f"{path}: data row {k + 1} has {len(cells)} columns; expected "
+                raise ValueError(f"{path}: line {number} has {len(cells)} columns; expected "
                                  f"{r + 1} (time, then the model's {r} coordinates)")
             try:
                 data.append([float(c) for c in cells])
             except ValueError:
-                raise ValueError(f"{path}: data row {k + 1} holds a value that is not a "
+                bad = next(c for c in cells if not _is_number(c))
+                raise ValueError(f"{path}: line {number}: {bad.strip()[:40]!r} is not a "
                                  "number") from None
         if not data:
             raise ValueError(f"{path}: no data rows")
@@ -134,18 +180,32 @@ def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np
     return t, q
 
 
-def _numeric(line: str) -> bool:
+def _is_number(cell: str) -> bool:
     try:
-        [float(c) for c in line.split(",")]
+        float(cell)
     except ValueError:
         return False
     return True
 
 
+def _header(line: str) -> bool:
+    """A header row: every cell is non-empty text, not a number and not starting like
+    one (``time,q_1``; not ``0.0;1e-3``, a row in another delimiter).
+    """
+    cells = [c.strip() for c in line.split(",")]
+    return all(c and not _is_number(c) and c[0] not in "0123456789+-." for c in cells)
+
+
 def run(args: argparse.Namespace) -> int:
     """``fxcb fatigue``: read and check everything, compute, then write."""
+    from mpi4py import MPI
+
     from fxcb import modelio
     from fxcb.durability.fatigue import modal_damage
+    from fxcb.errors import NumericalFailure
+
+    if MPI.COMM_WORLD.size > 1:
+        raise ValueError("fxcb fatigue runs on one process: run it without mpirun")
     from fxcb.modelio.files import atomic_write_set, figure_writer, text_writer
     from fxcb.modelio.xdmf import node_fields_members
 
@@ -163,12 +223,21 @@ def run(args: argparse.Namespace) -> int:
     if stem.suffix in (".h5", ".xdmf", ".png"):
         stem = stem.with_suffix("")
     unit = body.stress_unit
+    # |σ| ≤ Σ_j max|q_j| max|σ_j|: beyond ~1e150 the principal stresses' squares overflow
+    bound = float(np.sum(np.max(np.abs(q), axis=0)
+                         * np.max(np.abs(body.stress_shapes), axis=(0, 1))))
+    if not bound < 1e150:
+        raise ValueError(f"{args.history}: the stresses of this history are not finite "
+                         f"(|σ| up to {bound:.3g} {unit}); nothing written")
     res = modal_damage(body.stress_shapes, q, curve, unit, quantity=opts.quantity,
                        correction=correction, residue=opts.residue)
+    if not (np.all(np.isfinite(res.peak)) and not np.any(np.isnan(res.damage))):
+        raise NumericalFailure(f"fatigue: {args.history}: non-finite stress or damage; "
+                               "nothing written")
     order = res.hot_spots(opts.hot_spots)
     xyz = body.node_coordinates
     rows = [{"rank": k + 1, "node": int(res.nodes[i]),
-             "position": xyz[res.nodes[i]].tolist(), "damage": float(res.damage[i]),
+             "position": xyz[res.nodes[i]].tolist(), "damage": _damage(res.damage[i]),
              "peak_stress": float(res.peak[i]), "cycles": float(res.cycles[i])}
             for k, i in enumerate(order)]
     fields = {"damage": res.damage, "peak_stress": res.peak, "cycles": res.cycles}
@@ -181,14 +250,16 @@ def run(args: argparse.Namespace) -> int:
     coord = ",".join("xyz"[: xyz.shape[1]])
     lines = [f"rank,node,{coord},damage,peak_stress_{unit},cycles"]
     lines += [f"{h['rank']},{h['node']},{','.join(f'{v:.6g}' for v in h['position'])},"
-              f"{h['damage']:.6e},{h['peak_stress']:.6g},{h['cycles']:g}" for h in rows]
+              f"{_text(h['damage'], '.6e')},{h['peak_stress']:.6g},{h['cycles']:g}"
+              for h in rows]
     # the four files are one set: all of the new ones, or the old ones untouched
     atomic_write_set([*members, (png, figure_writer(fig, 110)),
                       (table, text_writer("\n".join(lines) + "\n"))])
     summary = {"model": str(args.model), "history": str(args.history), "steps": int(q.shape[0]),
                "duration_s": float(t[-1] - t[0]), "quantity": opts.quantity,
                "correction": correction, "residue": opts.residue, "stress_unit": unit,
-               "max_damage": float(res.damage.max()) if res.damage.size else 0.0,
+               "max_damage": _damage(res.damage.max()) if res.damage.size else 0.0,
+               "failed_nodes": int(np.count_nonzero(np.isinf(res.damage))),
                "hot_spots": rows, "xdmf": str(xdmf), "png": str(png), "table": str(table)}
     if args.json:
         print(json.dumps(summary, indent=2, allow_nan=False))
@@ -198,10 +269,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"\n| rank | node | position | damage | peak [{unit}] | cycles |\n|---:|---:|---|---:|---:|---:|")
     for h in rows:
         pos = ", ".join(f"{v:.4g}" for v in h["position"])
-        print(f"| {h['rank']} | {h['node']} | ({pos}) | {h['damage']:.3e} | "
+        print(f"| {h['rank']} | {h['node']} | ({pos}) | {_text(h['damage'], '.3e')} | "
               f"{h['peak_stress']:.4g} | {h['cycles']:g} |")
+    if summary["failed_nodes"]:
+        print(f"\n{summary['failed_nodes']} node(s) fail in one cycle (damage inf: a mean "
+              "stress at or beyond the ultimate strength)")
     print(f"\nwrote {xdmf}, {png} and {table}")
     return 0
+
+
+def _damage(d: float) -> float | str:
+    """A damage for JSON: the number, or the string "inf" (failure in one cycle)."""
+    return float(d) if np.isfinite(d) else "inf"
+
+
+def _text(d: float | str, fmt: str) -> str:
+    return d if isinstance(d, str) else format(d, fmt)
 
 
 def _plot(body: Any, damage: np.ndarray, order: np.ndarray, curve: Any, correction: str,
@@ -215,11 +298,16 @@ def _plot(body: Any, damage: np.ndarray, order: np.ndarray, curve: Any, correcti
     ax = fig.add_subplot(1, 1, 1)
     xyz = body.node_coordinates
     d = np.asarray(damage, float)
-    top = float(d.max()) if d.size and d.max() > 0 else 1.0
-    logd = np.log10(np.maximum(d, top * 1e-6))            # six decades below the worst
+    failed = np.isinf(d)                          # failure in one cycle: drawn apart
+    finite = d[~failed]
+    top = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+    logd = np.log10(np.maximum(np.where(failed, top, d), top * 1e-6))   # six decades
     sel = np.argsort(logd)                      # most damaged drawn last (on top)
     sc = ax.scatter(xyz[sel, 0], xyz[sel, 1], c=logd[sel], s=4, cmap="inferno",
                     linewidths=0)
+    if failed.any():
+        ax.scatter(xyz[failed, 0], xyz[failed, 1], s=14, marker="x", color="tab:red",
+                   label="failure in one cycle (damage inf)")
     ax.scatter(xyz[order[:3], 0], xyz[order[:3], 1], s=60, facecolors="none",
                edgecolors="tab:cyan", label="hot spots (top 3)")
     ax.set_aspect("equal")
