@@ -92,6 +92,30 @@ def memory_bytes() -> float:
         return math.inf
 
 
+INPUT_ENV = "FXCB_MAX_INPUT_BYTES"
+"""Environment variable: the largest geometry or matrix file read [bytes]."""
+
+
+def check_environment() -> None:
+    """Check fxcb's environment variables before any work, so that a bad value is
+    blamed on the variable, not on the key whose check first reads it.
+
+    Raises:
+        ValueError: naming ``FXCB_MEMORY_GB`` or ``FXCB_MAX_INPUT_BYTES`` when it is
+            set but not a finite positive number (bytes: a whole number).
+    """
+    memory_bytes()
+    text = os.environ.get(INPUT_ENV)
+    if text:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value >= 1 and value < 2.0**63):
+            raise ValueError(f"{INPUT_ENV}: expected a positive whole number of bytes, got "
+                             f"{text!r}")
+
+
 def _gb(x: float) -> str:
     return f"{x / 1e9:.3g} GB"
 

@@ -17,6 +17,18 @@ from fxcb import __version__
 from fxcb.cli import campbell, export, fatigue, inspect, paper, reduce, simulate, study, sweep
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``fxcb: error: …``, exit 2), as
+    every other input error, not a usage block.
+    """
+
+    def error(self, message: str) -> Any:   # noqa: D102 - argparse's hook
+        name = self.prog.removeprefix("fxcb").strip()
+        where = f"{name}: " if name else ""
+        print(f"fxcb: error: {where}{message} (--help for usage)", file=sys.stderr, flush=True)
+        raise SystemExit(2)
+
+
 class _MemoryAction(argparse.Action):
     """``--memory-gb``: sets ``FXCB_MEMORY_GB`` as soon as it is parsed (before the
     sub-command's arguments, some of which are checked against it).
@@ -34,7 +46,7 @@ class _MemoryAction(argparse.Action):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``fxcb`` argument parser with every sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fxcb",
         description=(
             "Craig-Bampton reduced flexible-body models with reference conditions "
@@ -260,6 +272,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "ignore", message=r"(overflow|invalid value|divide by zero|underflow) encountered",
         category=RuntimeWarning)
     try:
+        from fxcb.budget import check_environment
+
+        check_environment()
         _setup_mpi()
         return int(args.func(args))
     except KeyboardInterrupt as exc:

@@ -3,38 +3,64 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+MAX_RATE = 1.0e6
+"""Largest rotation rate accepted [rad/s] (about 10⁷ rpm, beyond any rotor)."""
+MAX_RATES = 10_000
+"""Most rates in one diagram (each is an eigen solve)."""
 
-def _rates(text: str) -> np.ndarray:
+
+def parse_rates(text: str) -> np.ndarray:
+    """``START:STOP:N`` → N rates [rad/s], ends included.
+
+    Raises:
+        ValueError: naming ``--rate``, for anything but finite 0 ≤ START ≤ STOP ≤
+            :data:`MAX_RATE` and an integer 1 ≤ N ≤ :data:`MAX_RATES`.
+    """
     parts = text.split(":")
     try:
         if len(parts) != 3:
             raise ValueError
-        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+        start, stop, count = float(parts[0]), float(parts[1]), float(parts[2])
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--rate: expected START:STOP:N in rad/s, got "
-                                         f"{text!r}") from None
-    if n < 1 or start < 0 or stop < start:
-        raise argparse.ArgumentTypeError(f"--rate: need 0 <= START <= STOP and N >= 1, got {text!r}")
-    return np.linspace(start, stop, n)
+        raise ValueError(f"--rate: expected START:STOP:N in rad/s, got {text!r}") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"--rate: START and STOP must be finite numbers, got {text!r}")
+    if not 0 <= start <= stop <= MAX_RATE:
+        raise ValueError(f"--rate: need 0 <= START <= STOP <= {MAX_RATE:g} rad/s, got {text!r}")
+    if not (math.isfinite(count) and count == int(count) and 1 <= count <= MAX_RATES):
+        raise ValueError(f"--rate: N must be a whole number from 1 to {MAX_RATES}, got "
+                         f"{parts[2]!r}")
+    return np.linspace(start, stop, int(count))
 
 
-def _axis(text: str) -> np.ndarray:
+def parse_axis(text: str) -> np.ndarray:
+    """``x``, ``y``, ``z`` or ``NX,NY,NZ`` → a unit vector (scaled by its largest
+    component first, so that neither 1e200 nor 1e-200 over- or underflows).
+
+    Raises:
+        ValueError: naming ``--axis``, for anything but three finite numbers, not all 0.
+    """
     named = {"x": [1.0, 0.0, 0.0], "y": [0.0, 1.0, 0.0], "z": [0.0, 0.0, 1.0]}
-    if text in named:
-        return np.array(named[text])
+    if text.strip() in named:
+        return np.array(named[text.strip()])
     try:
         v = np.array([float(c) for c in text.split(",")])
     except ValueError:
         v = np.zeros(0)
-    if v.size != 3 or not np.linalg.norm(v) > 0:
-        raise argparse.ArgumentTypeError(f"--axis: expected x, y, z or three numbers "
-                                         f"'nx,ny,nz', got {text!r}")
-    return v
+    if v.size != 3 or not np.all(np.isfinite(v)):
+        raise ValueError(f"--axis: expected x, y, z or three finite numbers 'nx,ny,nz', got "
+                         f"{text!r}")
+    top = float(np.max(np.abs(v)))
+    if top == 0.0:
+        raise ValueError(f"--axis: the zero vector has no direction, got {text!r}")
+    v = v / top
+    return v / np.linalg.norm(v)
 
 
 def add_parser(sub: Any) -> None:
@@ -51,9 +77,9 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("model", type=Path, metavar="MODEL.h5", help="reduced-model file")
-    p.add_argument("--rate", type=_rates, required=True, metavar="START:STOP:N",
+    p.add_argument("--rate", required=True, metavar="START:STOP:N",
                    help="rotation rates [rad/s], N points, ends included")
-    p.add_argument("--axis", type=_axis, default=np.array([0.0, 0.0, 1.0]),
+    p.add_argument("--axis", default="z",
                    metavar="x|y|z|NX,NY,NZ", help="rotation axis in the body frame (default z)")
     p.add_argument("--about", metavar="INTERFACE",
                    help="interface the axis passes through (default: the first)")
@@ -74,13 +100,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.modes < 1:
         raise ValueError(f"--modes: must be positive, got {args.modes}")
+    rates, axis = parse_rates(args.rate), parse_axis(args.axis)
     body = modelio.load(args.model)
     if not args.no_stiffening and not body.geometric_stiffness:
         why = ("a matrix model has no elements to assemble it on" if body.cell_type == "none"
                else "reduce its spec with [output] prestress = true")
         raise ValueError(f"{args.model}: no geometric stiffness K_G ({why}); --no-stiffening "
                          "gives the diagram with spin softening and Coriolis alone")
-    c = campbell(body, args.rate, args.axis, args.about, stiffening=not args.no_stiffening,
+    c = campbell(body, rates, axis, args.about, stiffening=not args.no_stiffening,
                  softening=not args.no_softening, coriolis=not args.no_coriolis)
     k = min(args.modes, c.frequencies_hz.shape[1])
     f = c.frequencies_hz[:, :k]

@@ -45,24 +45,23 @@ def _range(text: str) -> tuple[str, np.ndarray]:
     key, sep, rng = text.partition("=")
     parts = rng.split(":")
     if not sep or not key or len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"--set: expected KEY=START:STOP:N, got {text!r}")
+        raise ValueError(f"--set: expected KEY=START:STOP:N, got {text!r}")
     try:
         start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--set: START and STOP must be numbers and N an "
+        raise ValueError(f"--set: START and STOP must be numbers and N an "
                                          f"integer, got {rng!r}") from None
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise ValueError(f"--set: START and STOP must be finite numbers, got {rng!r}")
     if n < 2:
-        raise argparse.ArgumentTypeError(f"--set: N must be at least 2, got {n}")
+        raise ValueError(f"--set: N must be at least 2, got {n}")
     from fxcb.budget import check_points
 
-    try:
-        check_points(n, "--set")      # before allocating the points
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    check_points(n, "--set")      # before allocating the points
     values = np.array([float(f"{v:.12g}") for v in np.linspace(start, stop, n)])
     if key in INTEGER_KEYS:
         if np.any(values != np.round(values)) or len(set(values.tolist())) != n:
-            raise argparse.ArgumentTypeError(
+            raise ValueError(
                 f"--set: {key} is an integer key; START:STOP:N must give {n} distinct "
                 f"integers, got {', '.join(f'{v:g}' for v in values)}")
         values = values.astype(np.int64)
@@ -82,7 +81,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("spec", type=Path, metavar="SPEC.toml", help="component spec")
-    p.add_argument("--set", dest="sweep", type=_range, required=True, metavar="KEY=START:STOP:N",
+    p.add_argument("--set", dest="sweep", required=True, metavar="KEY=START:STOP:N",
                    help="the dotted spec key and its range (N points, ends included)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
                    help=f"output directory (default: {DEFAULT_OUT})")
@@ -108,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     from fxcb.tomlread import read_toml
     from fxcb.vocabulary import ROD_KINDS
 
-    key, values = args.sweep
+    key, values = _range(args.sweep)      # parsed here: its errors are one line
     path = Path(args.spec)
     data = read_toml(path, "spec")
 
