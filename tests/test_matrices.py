@@ -203,8 +203,8 @@ def test_rigid_coupling_on_six_dof_grids():
     (lambda k, m, i, x: (k + sp.csr_matrix(([1.0], ([0], [1])), shape=k.shape), m, i, x),
      r"src: K is not symmetric"),
     (lambda k, m, i, x: (k, m[:6, :6], i, x), r"src: K is 9 × 9 but M is 6 × 6"),
-    (lambda k, m, i, x: (k, m, i[:2], x[:2]), r"src: 9 matrix rows for 2 grids"),
-    (lambda k, m, i, x: (k, m, np.array([1, 1, 2]), x), r"src: a grid id is listed twice"),
+    (lambda k, m, i, x: (k, m, i[:2], x[:2]), r"src: 9 matrix rows for the 2 grids of src"),
+    (lambda k, m, i, x: (k, m, np.array([1, 1, 2]), x), r"src: grid id 1 is listed twice"),
 ])
 def test_model_checks(change, match):
     k = sp.csr_matrix(np.diag(np.arange(1.0, 10.0)))

@@ -134,7 +134,8 @@ def node_major_dofs(grid_ids: np.ndarray, dofs_per_node: int) -> tuple[np.ndarra
 
 def make_model(k: Any, m: Any, grid_ids: Any, coordinates: Any, dof_grid: Any = None,
                dof_component: Any = None, dofs_per_node: int | None = None,
-               units: str = "SI", source: str = "matrices") -> MatrixModel:
+               units: str = "SI", source: str = "matrices",
+               nodes_source: str | None = None) -> MatrixModel:
     """Check and assemble a :class:`MatrixModel` (see the module docstring's checks).
 
     Args:
@@ -147,22 +148,26 @@ def make_model(k: Any, m: Any, grid_ids: Any, coordinates: Any, dof_grid: Any = 
         dof_component: (n,) component 1–6 of each row, with ``dof_grid``.
         dofs_per_node: 3 or 6 for node-major rows (None: inferred as n / g).
         units: "SI" or "mm-t-s".
-        source: Named in every error message.
+        source: Named in every error message about the matrices.
+        nodes_source: The nodes file, named in the errors about the grids (default:
+            ``source``).
 
     Raises:
         ValueError: one line naming ``source`` and the problem.
     """
     if units not in UNIT_SYSTEMS:
         raise ValueError(f"{source}: units must be one of {', '.join(UNIT_SYSTEMS)}, got {units!r}")
+    grids = nodes_source or source
     ids = np.asarray(grid_ids, dtype=np.int64).ravel()
     xyz = np.asarray(coordinates, dtype=float)
     if xyz.ndim != 2 or xyz.shape != (ids.size, 3):
-        raise ValueError(f"{source}: coordinates of shape {xyz.shape} for {ids.size} grids "
+        raise ValueError(f"{grids}: coordinates of shape {xyz.shape} for {ids.size} grids "
                          "(expected one x y z per grid)")
     if np.unique(ids).size != ids.size:
-        raise ValueError(f"{source}: a grid id is listed twice")
+        uniq, counts = np.unique(ids, return_counts=True)
+        raise ValueError(f"{grids}: grid id {int(uniq[np.argmax(counts > 1)])} is listed twice")
     if not np.all(np.isfinite(xyz)):
-        raise ValueError(f"{source}: non-finite grid coordinates")
+        raise ValueError(f"{grids}: non-finite grid coordinates")
     mats = []
     for name, a in (("K", k), ("M", m)):
         a = sp.csr_matrix(a, dtype=float)
@@ -186,17 +191,22 @@ def make_model(k: Any, m: Any, grid_ids: Any, coordinates: Any, dof_grid: Any = 
     if kk.shape != mm.shape:
         raise ValueError(f"{source}: K is {kk.shape[0]} × {kk.shape[0]} but M is "
                          f"{mm.shape[0]} × {mm.shape[0]}")
+    negative = negative_eigenvalues(mm)
+    if negative:
+        raise ValueError(f"{source}: M is indefinite ({negative} negative eigenvalue(s), by "
+                         "the inertia of its LDLᵀ factorisation); a mass matrix must be "
+                         "positive (semi)definite")
     n = kk.shape[0]
     if dof_grid is None:
         d = dofs_per_node
         if d is None:
             if ids.size == 0 or n % ids.size or n // ids.size not in (3, 6):
-                raise ValueError(f"{source}: {n} matrix rows for {ids.size} grids is neither 3 "
-                                 "nor 6 DOFs per grid")
+                raise ValueError(f"{source}: {n} matrix rows for the {ids.size} grids of "
+                                 f"{grids} is neither 3 nor 6 DOFs per grid")
             d = n // ids.size
         if d * ids.size != n:
-            raise ValueError(f"{source}: {n} matrix rows, but {ids.size} grids × {d} DOFs = "
-                             f"{d * ids.size}")
+            raise ValueError(f"{source}: {n} matrix rows, but the {ids.size} grids of {grids} "
+                             f"× {d} DOFs = {d * ids.size}")
         dg, dc = node_major_dofs(ids, d)
     else:
         dg = np.asarray(dof_grid, dtype=np.int64).ravel()
@@ -209,13 +219,46 @@ def make_model(k: Any, m: Any, grid_ids: Any, coordinates: Any, dof_grid: Any = 
         missing = np.setdiff1d(dg, ids)
         if missing.size:
             raise ValueError(f"{source}: grid {int(missing[0])} has matrix rows but no "
-                             "coordinates")
+                             f"coordinates in {grids}")
         pairs = dg * 10 + dc
         if np.unique(pairs).size != n:
             raise ValueError(f"{source}: a (grid, component) pair appears twice in the DOF map")
     model = MatrixModel(kk, mm, ids, xyz, dg, dc, units, source)
     model.translation_rows()    # every grid carries its three translations
     return model
+
+
+PSD_SHIFT = 1e-10
+"""Shift (× max |M_ij|) under which a negative eigenvalue of M counts as round-off."""
+
+
+def negative_eigenvalues(a: sp.csr_matrix) -> int:
+    """The number of eigenvalues of the symmetric ``a`` below −:data:`PSD_SHIFT` ·
+    max |a_ij|, by Sylvester's law of inertia: the signs of D in the LDLᵀ factorisation
+    of a + δI (SuperLU with a symmetric ordering and no row pivoting, so that U's
+    diagonal is D).  A factorisation that had to pivot (or failed) is settled by a
+    dense eigenvalue solve when a is small enough, else by one Lanczos solve for the
+    smallest eigenvalue.
+    """
+    import scipy.sparse.linalg as spla
+
+    n = a.shape[0]
+    if n == 0:
+        return 0
+    delta = PSD_SHIFT * float(abs(a).max())
+    shifted = (a + delta * sp.identity(n, format="csr")).tocsc()
+    try:
+        lu = spla.splu(shifted, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        if np.array_equal(lu.perm_r, lu.perm_c):
+            return int(np.count_nonzero(lu.U.diagonal() < 0))
+    except RuntimeError:          # an exactly singular pivot: the eigenvalues decide
+        pass
+    if n <= 4000:
+        w = np.linalg.eigvalsh(shifted.toarray())
+        return int(np.count_nonzero(w < 0))
+    w = spla.eigsh(shifted, k=1, which="SA", return_eigenvectors=False)
+    return int(np.count_nonzero(w < 0))
 
 
 # --------------------------------------------------------------------------- nodes
@@ -230,8 +273,13 @@ def read_nodes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such nodes file")
+    check_file_size(p)
     ids, xyz = [], []
-    for number, line in enumerate(p.read_text().splitlines(), start=1):
+    try:
+        text_lines = p.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise ValueError(f"{p}: not a text nodes file (not UTF-8)") from None
+    for number, line in enumerate(text_lines, start=1):
         text = line.split("#", 1)[0].replace(",", " ").split()
         if not text:
             continue
@@ -277,15 +325,56 @@ def write_matrix_market(path: str | Path, a: Any, comment: str = "") -> Path:
     return p if p.suffix else p.with_suffix(".mtx")
 
 
+BYTES_PER_ENTRY = 48
+"""Memory per stored matrix entry while reading and converting it [bytes]."""
+
+
+def check_file_size(path: Path) -> None:
+    """Refuse a matrix or nodes file larger than ``FXCB_MAX_INPUT_BYTES`` (default: a
+    quarter of the machine's memory), naming it, before it is read.
+    """
+    import os
+
+    from fxcb.budget import INPUT_ENV, memory_bytes
+
+    size = path.stat().st_size
+    text = os.environ.get(INPUT_ENV)
+    limit = float(text) if text else max(memory_bytes() / 4, 64 * 2**20)
+    if size > limit:
+        raise ValueError(f"{path}: {size} bytes is larger than fxcb reads ({limit:.0f}; "
+                         f"{INPUT_ENV} overrides it)")
+
+
 def _mmread(path: Path) -> sp.csr_matrix:
-    from scipy.io import mmread
+    """A real Matrix Market matrix, its header checked before anything is allocated."""
+    from scipy.io import mminfo, mmread
+
+    from fxcb.budget import ENV, memory_bytes
 
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
+    check_file_size(path)
+    try:
+        rows, cols, entries, fmt, field, _sym = mminfo(str(path))
+    except Exception as exc:
+        raise ValueError(f"{path}: not a readable Matrix Market file ({exc})") from None
+    if field not in ("real", "integer", "pattern"):
+        raise ValueError(f"{path}: a {field} Matrix Market matrix; K and M must be real")
+    stored = float(rows) * float(cols) if fmt == "array" else float(entries)
+    # each stored entry takes at least 2 bytes of text ("0\n"), a coordinate one 6 ("1 1 0\n")
+    room = path.stat().st_size / (2.0 if fmt == "array" else 6.0)
+    if stored > room + 1:
+        raise ValueError(f"{path}: the header declares {stored:.3g} entries, more than the "
+                         f"file's {path.stat().st_size} bytes can hold")
+    if stored * BYTES_PER_ENTRY > memory_bytes():
+        raise ValueError(f"{path}: {stored:.3g} entries need more memory than this machine's "
+                         f"{memory_bytes() / 1e9:.3g} GB (set {ENV} on a bigger machine)")
     try:
         a = mmread(str(path))
     except Exception as exc:
         raise ValueError(f"{path}: not a readable Matrix Market file ({exc})") from None
+    if np.iscomplexobj(a.data if sp.issparse(a) else a):
+        raise ValueError(f"{path}: a complex matrix; K and M must be real")
     return sp.csr_matrix(a)
 
 
@@ -300,7 +389,7 @@ def read_matrix_market(k_path: str | Path, m_path: str | Path, nodes_path: str |
     k, m = _mmread(k_path), _mmread(m_path)
     ids, xyz = read_nodes(nodes_path)
     return make_model(k, m, ids, xyz, dofs_per_node=dofs_per_node, units=units,
-                      source=f"{k_path} + {m_path.name}")
+                      source=f"{k_path} + {m_path.name}", nodes_source=str(nodes_path))
 
 
 # ---------------------------------------------------------------------------- OP4
@@ -356,7 +445,7 @@ def read_op4(path: str | Path, nodes_path: str | Path, k_name: str = "KAA",
             raise ValueError(f"{p}: no matrix {name!r} (the file has {', '.join(mats) or 'none'})")
     ids, xyz = read_nodes(nodes_path)
     return make_model(mats[k_name], mats[m_name], ids, xyz, dofs_per_node=dofs_per_node,
-                      units=units, source=str(p))
+                      units=units, source=str(p), nodes_source=str(nodes_path))
 
 
 # --------------------------------------------------------------------------- DMIG

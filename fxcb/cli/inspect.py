@@ -54,8 +54,11 @@ def _parse_set(items: list[str]) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report of ``args.path`` (text or ``--json``); returns the exit code."""
+    from geometry.filecheck import check_file
     from geometry.inspect import format_report, inspect_file
 
+    if args.path.is_file() and args.path.suffix.lower() != ".geo":
+        check_file(args.path)     # the size and header checks that reduce makes
     report = inspect_file(args.path, _parse_set(args.set), UNITS[args.units]["length"])
     if args.json:
         print(json.dumps({"units": args.units, **report.as_dict()}, indent=1,
