@@ -53,9 +53,12 @@ class CylinderQuery:
 
 @dataclass(frozen=True)
 class NearestQuery:
-    """The face nearest a point [model length unit]."""
+    """The face nearest a point [model length unit]; ``given``: the number of
+    coordinates written (2 only on a 2D part, whose z is 0).
+    """
 
     point: tuple[float, float, float]
+    given: int = 3
 
 
 Query = CylinderQuery | NearestQuery
@@ -76,7 +79,9 @@ def parse_query(key: str, table: Mapping[str, object]) -> Query:
         raise ValueError(f"{key}: give exactly one of cylinder, nearest (got "
                          f"{', '.join(given) or 'none'})")
     if given[0] == "nearest":
-        return NearestQuery(_point(table["nearest"], f"{key}.nearest"))
+        value = table["nearest"]
+        count = len(value) if isinstance(value, Sequence) and not isinstance(value, str) else 3
+        return NearestQuery(_point(value, f"{key}.nearest"), given=count)
     cyl = table["cylinder"]
     if not isinstance(cyl, Mapping):
         raise ValueError(f"{key}.cylinder must be a table like {{ radius = 0.011, "
@@ -161,6 +166,9 @@ def _cylinder(shapes: Sequence[Shape], q: CylinderQuery, key: str, size: float) 
 
 def _nearest(shapes: Sequence[Shape], q: NearestQuery, key: str, size: float) -> tuple[int, ...]:
     p = np.asarray(q.point)
+    if q.given == 2 and any(s.dim == 2 for s in shapes):      # faces: a 3D part
+        raise ValueError(f"{key}.nearest: two coordinates {_fmt(q.point[:2])} on a 3D part; "
+                         "give [x, y, z]")
     dist = []
     for s in shapes:
         pts = s.samples if len(s.samples) else (np.asarray([s.centre]) if s.centre else None)

@@ -106,3 +106,20 @@ def test_memory_variable_blamed_in_simulate(value, tmp_path):
                  extra_env={"FXCB_MEMORY_GB": value})
     line = check_failure(r, ("FXCB_MEMORY_GB",), watched=[tmp_path], before=before)
     assert "time.step" not in line
+
+
+def test_two_coordinate_nearest_on_a_3d_part(tmp_path):
+    """`nearest = [x, y]` on the 3D bracket would be read at z = 0, a face it never
+    meant: refused, naming the key."""
+    import shutil
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "examples/bracket_step.toml").read_text())
+    shutil.copy(ROOT / "examples/parts/bracket.step", tmp_path / "bracket.step")
+    spec["geometry"]["path"] = "bracket.step"
+    spec["interfaces"] = {"left": {"nearest": [0.015, 0.02], "coupling": "rigid"}}
+    spec["output"] = {"file": "out/b.h5", "xdmf": False}
+    (tmp_path / "spec.toml").write_text(dump_toml(spec))
+    before = snapshot(tmp_path)
+    r = run_fxcb(["reduce", "spec.toml"], tmp_path)
+    check_failure(r, ("interfaces.left.nearest", "3D"), watched=[tmp_path], before=before)
