@@ -101,13 +101,11 @@ def test_matrices_spec_errors(tmp_path):
 
 
 def test_sweep_integer_keys_and_parameter_keys():
-    import argparse
-
     from fxcb.cli.sweep import _range
 
     assert _range("mesh.order=1:2:2")[1].tolist() == [1, 2]
     assert _range("reduction.modes=4:10:4")[1].tolist() == [4, 6, 8, 10]
-    with pytest.raises(argparse.ArgumentTypeError, match="reduction.modes is an integer key"):
+    with pytest.raises(ValueError, match="reduction.modes is an integer key"):
         _range("reduction.modes=4:5:3")
     from fxcb.cli.sweep import axis_label
 
