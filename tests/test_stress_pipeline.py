@@ -42,9 +42,9 @@ import scipy.sparse.linalg as spla  # noqa: E402
 
 from fxcb import modelio  # noqa: E402
 from fxcb import spec as S  # noqa: E402
-from fxcb.completeness import _unit_loads  # noqa: E402
-from fxcb.component import build_component, material_of, to_body  # noqa: E402
 from fxcb.durability.stress import combine  # noqa: E402
+from fxcb.pipeline.completeness import _unit_loads  # noqa: E402
+from fxcb.pipeline.component import build_component, material_of, to_body  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -87,7 +87,7 @@ def test_residual_vectors_make_the_basis_statically_complete(with_rv, without_rv
     c0, c1 = without_rv.completeness, with_rv.completeness
     assert c0.labels == c1.labels
     assert c0.labels[:3] == ("O.rz", "A.ux", "A.rz")             # free interface DOFs
-    assert c0.labels[3:] == ("point 1.ux", "point 1.uy", "point 2.ux", "point 2.uy")
+    assert c0.labels[3:] == ("point0.ux", "point0.uy", "point1.ux", "point1.uy")
     assert np.all(c0.ratio <= 1 + 1e-9)                          # Galerkin: never softer
     assert c0.ratio.min() < 0.99                                 # 4 modes are incomplete
     assert c1.residual_vectors > 0 and c0.residual_vectors == 0
@@ -107,7 +107,7 @@ def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypa
     # improved-cb-2 reduces K̂ with the constrained DOFs in neither set; the static
     # responses then come from its K_ii factorisation by condensation (no second
     # factorisation), and equal the independent scipy solve (as above, 1e-9)
-    import fxcb.completeness as C
+    import fxcb.pipeline.completeness as C
 
     calls = []
     orig = C._condensed_solve
@@ -123,7 +123,7 @@ def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
     # Sturm count's LDLᵀ: the two factors never coexist (memory: the peak of
     # `fxcb reduce` was that coexistence); the completeness stage factorises nothing;
     # its compliances equal the independent scipy solve (as above, 1e-9)
-    import fxcb.completeness as C
+    import fxcb.pipeline.completeness as C
     from fxcb.la_petsc import FACTORISATIONS
     from fxcb.reduce.petsc import PetscBackend
 
@@ -142,7 +142,7 @@ def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
         seen.update({k: v - before.get(k, 0) for k, v in FACTORISATIONS.items()})
         return out
 
-    monkeypatch.setattr("fxcb.component.complete_component", counted)
+    monkeypatch.setattr("fxcb.pipeline.component.complete_component", counted)
     cm = build_component(_spec())
     assert order[:2] == ["condense", "condense"] and "sturm" in order[2:], order
     assert not any(seen.values()), f"the completeness stage factorised: {seen}"
@@ -155,7 +155,7 @@ def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
     from fxcb.la_petsc import matmul
 
     f, x, labels, k = _static(with_rv)
-    j = labels.index("point 2.uy")                  # free-end transverse point load
+    j = labels.index("point1.uy")                  # free-end transverse point load
     psi = with_rv.reduced.transform
     q = np.linalg.solve(psi.T @ (k @ psi), psi.T @ f[:, j])
     direct = recover(with_rv.space, material_of(with_rv.spec),
@@ -281,7 +281,7 @@ def test_stored_strain_of_a_static_case_equals_the_direct_fe_strain(with_rv):
     body = to_body(with_rv)
     idx, sign = _stored_index_and_sign(with_rv, body)
     f, x, labels, k = _static(with_rv)
-    j = labels.index("point 2.uy")                  # free-end transverse point load
+    j = labels.index("point1.uy")                  # free-end transverse point load
     psi = with_rv.reduced.transform
     q = np.linalg.solve(psi.T @ (k @ psi), psi.T @ f[:, j])
     u = matmul(with_rv.coupled.t_mat, x[:, [j]])[:, 0]
