@@ -87,7 +87,7 @@ def test_constant_amplitude_damage_is_n_over_n_f(model, tmp_path):
     ("bad-unit", r"sn\.unit: 'psi' is not one of"),
     ("goodman", r"sn\.ultimate_strength: the goodman"),
     ("unknown-key", r"sn\.slop: unknown key"),
-    ("columns", r"q\.csv: data row 1 has 2 columns; expected"),
+    ("columns", r"q\.csv: line 1 has 2 columns; expected"),
     ("v1-model", r"model_v1\.h5: the model holds no stress shapes"),
 ])
 def test_bad_input_exits_2_naming_the_key_and_writes_nothing(model, tmp_path, case, match):
