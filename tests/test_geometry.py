@@ -127,6 +127,7 @@ def test_rod3d_mesh_volume_curved_p2():
     assert volumes[1] < 0.98 * exact
 
 
+@pytest.mark.slow
 def test_rod3d_second_moment_curved_p2():
     """∫ y² dV = L π r⁴ / 4: curved P2 within 1 % at h = r; straight tets ~20 % low
     (stack notes)."""
@@ -260,6 +261,7 @@ def test_file_msh_round_trip(tmp_path):
     assert {gmsh.model.mesh.getElementProperties(t)[2] for t in gmsh.model.mesh.getElementTypes(2)} == {2}
 
 
+@pytest.mark.slow
 def test_file_step(tmp_path):
     """A 0.1 × 0.02 × 0.03 m box exported to STEP: "body" plus six "surface_<tag>"."""
     gmsh.clear()
@@ -388,6 +390,7 @@ def test_straighten_inverted_repairs_a_tangled_element():
     assert mesh_measure(2) == pytest.approx(L * geometry.DEFAULTS["rod2d"]["height"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_meshing_failure_does_not_poison_the_session():
     """gmsh 4.8 keeps an internal lock after a meshing exception, so every later mesh
     would be empty; a failure must surface as ValueError(mesh.size) and the next build
