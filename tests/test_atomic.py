@@ -97,7 +97,10 @@ _KILLER = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("k", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("k", [pytest.param(1, marks=pytest.mark.slow),
+                               pytest.param(2, marks=pytest.mark.slow), 3,
+                               pytest.param(4, marks=pytest.mark.slow),
+                               pytest.param(5, marks=pytest.mark.slow)])
 def test_sigkill_at_any_rename_leaves_one_whole_set(tmp_path: Path, k: int):
     """SIGKILL at the k-th rename of a three-file set (rename 1 is the journal's, the
     commit point; 2-4 the files'; 5: never reached, the set completes).  Whatever the
@@ -142,6 +145,7 @@ _WRITER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_concurrent_writers_never_mix_a_set(tmp_path: Path):
     """Two processes writing sets into one directory at once, ten rounds each, while a
     reader samples: every sample is one writer's whole set (the directory lock
@@ -175,6 +179,7 @@ _FSIZE = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_full_disk_keeps_the_old_set(tmp_path: Path):
     """A file-size limit (EFBIG, as a full disk) at the set's second file: one message
     naming it, the old set intact, no temporary left."""
