@@ -3,7 +3,9 @@ solver objects needed, so the file is the same for any number of processes).
 
 ``<stem>.xdmf`` + ``<stem>.h5`` hold the mesh (P1 or curved P2 cells, nodes as in the
 model file) and one vector field per mode, named ``mode_01_88.85Hz``, as a time
-series (one "time" per mode, so ParaView's time slider steps through the modes).
+series (one "time" per mode, so ParaView's time slider steps through the modes); the
+residual vectors of a residual-augmented basis (static corrections, not modes) are
+named ``residual_01_395012.33Hz``.
 For cb and improved-cb-1, whose coordinates are not modes, the modes are those of the
 reduced pair (K̄, M̄).  With stress shapes (``output.stress``) each step also holds
 ``stress``, the full symmetric 3 × 3 tensor of the mode (row-major xx, xy, xz, yx, …;
@@ -27,7 +29,12 @@ import numpy as np
 
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer
+from fxcb.modelio.hdf5 import Filters
 from fxcb.vocabulary import Method
+
+#: The XDMF .h5's fields are written uncompressed: gzip + shuffle saves 5 % of the bytes
+#: of these float64 fields at 4–6 × the write time (benchmarks/model_write.py, 22k–54k DOFs).
+XDMF_FILTERS = Filters(compression=None)
 
 XDMF_CELL = {("triangle", 3): "Triangle", ("triangle", 6): "Triangle_6",
              ("tetrahedron", 4): "Tetrahedron", ("tetrahedron", 10): "Tetrahedron_10"}
@@ -99,10 +106,12 @@ def _attr(text: str) -> str:
     return escape(text, {'"': "&quot;", "'": "&apos;"})
 
 
-def modes_members(body: FlexibleBody, path: str | Path
+def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_FILTERS
                   ) -> list[tuple[Path, Callable[[Path], None]]]:
     """The ``.xdmf`` and its ``.h5`` for ``path`` as members of
-    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
+    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written); the
+    .h5's fields written with ``filters`` (default uncompressed, :data:`XDMF_FILTERS`;
+    gzip is read by any HDF5 reader, ParaView's included).
     """
     target, h5_target, xyz = _targets(body, path, " (e.g. <model>_modes.xdmf)")
     n_nodes, gdim = body.node_coordinates.shape
@@ -126,9 +135,18 @@ def modes_members(body: FlexibleBody, path: str | Path
             step.append(_Field("strain", "Tensor", f"strain_{j:03d}",
                                functools.partial(_strain_tensor, body, coeff[:, j])))
         steps.append(step)
-    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step])
+    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step], filters)
     h5 = escape(h5_target.name)
-    grids = "\n".join(f"""      <Grid Name="mode_{j + 1:02d}_{freqs[j]:.2f}Hz" GridType="Uniform">
+    kinds = body.coordinate_kinds() if body.method in ORTHOGONAL else ("mode",) * freqs.size
+    n_modes = kinds.count("mode")
+
+    def step_name(j: int) -> str:
+        # residual vectors are static corrections: named as such, not as modes
+        if kinds[j] == "residual vector":
+            return f"residual_{j + 1 - n_modes:02d}_{freqs[j]:.2f}Hz"
+        return f"mode_{j + 1:02d}_{freqs[j]:.2f}Hz"
+
+    grids = "\n".join(f"""      <Grid Name="{step_name(j)}" GridType="Uniform">
         <xi:include xpointer="{_POINTER}" />
         <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in step)}
       </Grid>""" for j, step in enumerate(steps))
@@ -177,8 +195,11 @@ def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Pat
     return target, h5_target, xyz
 
 
-def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field]) -> bytes:
-    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset."""
+def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field],
+              filters: Filters = XDMF_FILTERS) -> bytes:
+    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset
+    (with ``filters``).
+    """
     import io
 
     import h5py
@@ -188,7 +209,7 @@ def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field]) -> bytes
         f["geometry"] = xyz
         f["topology"] = cells.astype(np.int64)
         for fld in fields:
-            f[fld.dataset] = fld.values()
+            f.create_dataset(fld.dataset, data=fld.values(), **filters.kwargs())
     return buf.getvalue()
 
 
@@ -330,3 +351,65 @@ def node_fields_members(body: FlexibleBody, fields: dict[str, np.ndarray],
     # the .xdmf and its .h5 are one set (module docstring)
     return [(h5_target, bytes_writer(_h5_bytes(xyz, body.cells, flds))),
             (target, bytes_writer(xml.encode("utf-8")))]
+
+
+def _vector_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+    v = np.asarray(values, float).reshape(n_nodes, -1)
+    out = np.zeros((n_nodes, 3))
+    out[:, :v.shape[1]] = v
+    return out
+
+
+def _voigt_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+    return _tensor(np.asarray(values, float).reshape(n_nodes, -1))
+
+
+_KINDS = {"Scalar": _scalar_field, "Vector": _vector_field, "Tensor": _voigt_field}
+
+
+def fields_members(body: FlexibleBody, steps: list[tuple[str, dict[str, tuple[str, np.ndarray]]]],
+                   path: str | Path, title: str = "fields"
+                   ) -> list[tuple[Path, Callable[[Path], None]]]:
+    """Nodal fields on ``body``'s mesh as a time series, one step per named state (e.g.
+    the load cases of ``fxcb static``): the ``.xdmf`` and its ``.h5`` as members of
+    :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written).
+
+    Args:
+        body: the model (mesh and node order).
+        steps: (step name, {field name: (kind, values)}) with kind "Scalar" (N,),
+            "Vector" (N, gdim) (written with 3 components) or "Tensor" given as Voigt
+            components (N, n_v) (:data:`_PAIRS`; written as the full 3 × 3 tensor,
+            row-major).
+        path: the .xdmf path (the .h5 beside it).
+        title: the collection's name.
+    """
+    target, h5_target, xyz = _targets(body, path, "")
+    n_nodes = body.node_coordinates.shape[0]
+    fields: list[list[_Field]] = []
+    for j, (_name, step) in enumerate(steps):
+        row = []
+        for k, (fname, (kind, values)) in enumerate(step.items()):
+            if kind not in _KINDS:
+                raise ValueError(f"internal: field kind {kind!r}")
+            row.append(_Field(fname, kind, f"step_{j:03d}_{k:02d}",
+                              functools.partial(_KINDS[kind], values, n_nodes)))
+        fields.append(row)
+    h5_bytes = _h5_bytes(xyz, body.cells, [f for row in fields for f in row])
+    h5 = escape(h5_target.name)
+    grids = "\n".join(f"""      <Grid Name="{_attr(name)}" GridType="Uniform">
+        <xi:include xpointer="{_POINTER}" />
+        <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in row)}
+      </Grid>""" for j, ((name, _s), row) in enumerate(zip(steps, fields, strict=True)))
+    xml = f"""<?xml version="1.0"?>
+<Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
+  <Domain>
+    <Grid Name="mesh" GridType="Uniform">{_mesh_xml(body, h5)}
+    </Grid>
+    <Grid Name="{_attr(f"{title} of {body.name}")}" GridType="Collection" \
+CollectionType="Temporal">
+{grids}
+    </Grid>
+  </Domain>
+</Xdmf>
+"""
+    return [(h5_target, bytes_writer(h5_bytes)), (target, bytes_writer(xml.encode("utf-8")))]
