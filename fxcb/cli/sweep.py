@@ -42,26 +42,25 @@ def _range(text: str) -> tuple[str, np.ndarray]:
     key, sep, rng = text.partition("=")
     parts = rng.split(":")
     if not sep or not key or len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"--set: expected KEY=START:STOP:N, got {text!r}")
+        raise ValueError(f"--set: expected KEY=START:STOP:N, got {text!r}")
     try:
         start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--set: START and STOP must be numbers and N an "
+        raise ValueError(f"--set: START and STOP must be numbers and N an "
                                          f"integer, got {rng!r}") from None
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise ValueError(f"--set: START and STOP must be finite numbers, got {rng!r}")
     if n < 2:
-        raise argparse.ArgumentTypeError(f"--set: N must be at least 2, got {n}")
+        raise ValueError(f"--set: N must be at least 2, got {n}")
     from fxcb.budget import check_points
 
-    try:
-        check_points(n, "--set")      # before allocating the points
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    check_points(n, "--set")      # before allocating the points
     values = np.array([float(f"{v:.12g}") for v in np.linspace(start, stop, n)])
     from fxcb.study.sweep import INTEGER_KEYS
 
     if key in INTEGER_KEYS:
         if np.any(values != np.round(values)) or len(set(values.tolist())) != n:
-            raise argparse.ArgumentTypeError(
+            raise ValueError(
                 f"--set: {key} is an integer key; START:STOP:N must give {n} distinct "
                 f"integers, got {', '.join(f'{v:g}' for v in values)}")
         values = values.astype(np.int64)
@@ -81,7 +80,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("spec", type=Path, metavar="SPEC.toml", help="component spec")
-    p.add_argument("--set", dest="sweep", type=_range, required=True, metavar="KEY=START:STOP:N",
+    p.add_argument("--set", dest="sweep", required=True, metavar="KEY=START:STOP:N",
                    help="the dotted spec key and its range (N points, ends included)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
                    help=f"output directory (default: {DEFAULT_OUT})")
@@ -100,13 +99,13 @@ def run(args: argparse.Namespace) -> int:
     :func:`fxcb.study.sweep.run_sweep`); write the CSV and the plot once.
     """
     from fxcb import spec as specmod
-    from fxcb.modelio.files import atomic_write, atomic_write_text, ensure_dir
+    from fxcb.modelio.files import atomic_write_set, ensure_dir, figure_writer, text_writer
     from fxcb.pipeline.prechecks import file_faces
     from fxcb.study.sweep import point_value, run_sweep
     from fxcb.study.sweep_rows import csv_header
     from fxcb.tomlread import read_toml
 
-    key, values = args.sweep
+    key, values = _range(args.sweep)      # parsed here: its errors are one line
     path = Path(args.spec)
     data = read_toml(path, "spec")
     specs = [specmod.parse(specmod.with_overrides(data, {key: point_value(key, v)}),
@@ -126,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     if MPI.COMM_WORLD.rank == 0:
         for line in spec_warnings(specs[0]):  # the swept key rarely changes the advice
             print(f"fxcb: {line}", file=sys.stderr, flush=True)
-    found = run_sweep(specs, key, values, ranks_per_point=args.ranks_per_point,
+    found = run_sweep(specs, key, list(values), ranks_per_point=args.ranks_per_point,
                       save_models=out if args.save_models else None,
                       say=lambda m: print(m, file=sys.stderr, flush=True))
     if not found:                             # ranks other than 0 write nothing
@@ -137,9 +136,9 @@ def run(args: argparse.Namespace) -> int:
     w = csv.DictWriter(buf, fieldnames=csv_header(rows))
     w.writeheader()
     w.writerows(r.as_dict() for r in rows)
-    atomic_write_text(out / f"{name}.csv", buf.getvalue())
     fig = _plot(rows, key, specs[0].name, axis_label(key, specs[0].units.system))
-    atomic_write(out / f"{name}.png", lambda p: fig.savefig(p, dpi=120, format="png"))
+    atomic_write_set([(out / f"{name}.csv", text_writer(buf.getvalue())),   # one set
+                      (out / f"{name}.png", figure_writer(fig, 120))])
     if args.json:
         from fxcb.modelio.files import strict_json
 
