@@ -61,10 +61,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                "fxcb.scene.plots", "fxcb.scene.beam", "fxcb.scene.spec", "fxcb.scene.effects",
                "fxcb.scene.rotating", "fxcb.scene.campbell", "fxcb.scene.outputs",
                "fxcb.scene.forcing", "fxcb.scene.rotating_run", "fxcb.scene.run",
-               "fxcb.scene.paper", "fxcb.scene")),
+               "fxcb.scene.paper", "fxcb.scene.mechanism", "fxcb.scene")),
     ("cli", ("fxcb.cli.export", "fxcb.cli.fatigue", "fxcb.cli.inspect", "fxcb.cli.campbell",
              "fxcb.cli.paper", "fxcb.cli.reduce", "fxcb.cli.sweep", "fxcb.cli.simulate",
-             "fxcb.cli.study", "fxcb.cli", "fxcb.__main__")),
+             "fxcb.cli.study", "fxcb.cli.mechanism", "fxcb.cli", "fxcb.__main__")),
 )
 ORDER = [m for _layer, modules in LAYERS for m in modules]
 LAYER_OF = {m: layer for layer, modules in LAYERS for m in modules}

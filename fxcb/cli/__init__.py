@@ -14,7 +14,18 @@ from collections.abc import Sequence
 from typing import Any
 
 from fxcb import __version__
-from fxcb.cli import campbell, export, fatigue, inspect, paper, reduce, simulate, study, sweep
+from fxcb.cli import (
+    campbell,
+    export,
+    fatigue,
+    inspect,
+    mechanism,
+    paper,
+    reduce,
+    simulate,
+    study,
+    sweep,
+)
 
 
 class _MemoryAction(argparse.Action):
@@ -57,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_parser(sub)
     campbell.add_parser(sub)
     fatigue.add_parser(sub)
+    mechanism.add_parser(sub)
     return parser
 
 
