@@ -47,6 +47,15 @@ def test_a_deficit_at_a_declared_load_warns(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_an_inertia_load_can_be_declared(tmp_path, capsys):
+    """An axial acceleration of the cantilever loads it along its axis, where the six
+    bending modes carry no compliance: declared, its deficit is the warning."""
+    assert main(["reduce", str(_tip_spec(tmp_path, loads=["inertia.ux"])), "--no-xdmf"]) == 0
+    (w,) = _warnings(capsys.readouterr().err)
+    assert "at inertia.ux" in w
+
+
+@pytest.mark.slow
 def test_without_output_loads_every_load_is_declared(tmp_path, capsys):
     assert main(["reduce", str(_tip_spec(tmp_path)), "--no-xdmf"]) == 0
     assert len(_warnings(capsys.readouterr().err)) == 1
@@ -57,7 +66,10 @@ def test_a_deficit_at_an_undeclared_load_is_a_report_line(tmp_path, capsys):
     out = capsys.readouterr()
     assert not _warnings(out.err)
     (line,) = [ln for ln in out.out.splitlines() if ln.startswith("static completeness:")]
-    assert "point0.ux" in line and "no load of the model acts there" in line
+    # the axial loads (the tip's point0.ux and the axial acceleration inertia.ux) both
+    # keep ~0 %: the line names the lowest of them
+    assert ("at point0.ux" in line or "at inertia.ux" in line)
+    assert "no load of the model acts there" in line
 
 
 @pytest.mark.slow
@@ -67,6 +79,7 @@ def test_a_deficit_at_an_undeclared_load_is_a_report_line(tmp_path, capsys):
     (["point0.rz"], "output.loads[0]"),        # a point carries no moment
     (["root.uy", "root"], "output.loads[1]"),
     ("point0.uy", "output.loads"),
+    (["inertia.xx"], "output.loads[0]"),       # inertia loads are ux … rz
 ])
 def test_output_loads_names_are_checked(tmp_path, loads, key):
     spec = _tip_spec(tmp_path, loads=loads)

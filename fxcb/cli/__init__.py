@@ -23,6 +23,7 @@ from fxcb.cli import (
     paper,
     reduce,
     simulate,
+    static,
     study,
     sweep,
 )
@@ -68,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_parser(sub)
     campbell.add_parser(sub)
     fatigue.add_parser(sub)
+    static.add_parser(sub)
     mechanism.add_parser(sub)
     return parser
 
