@@ -141,3 +141,26 @@ def test_cli_bad_input_exits_2_naming_the_option(model, tmp_path, args, option):
     assert len(lines) == 1 and lines[0].startswith(f"fxcb: error: {option}:"), lines
     assert "Traceback" not in run.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_cli_run_without_a_top_dead_centre_is_an_ordinary_case(model, tmp_path):
+    """Half a revolution from rest at full speed (no ramp) passes no top dead centre
+    after the start: the force and stress checks are empty lists and null, not an
+    error; the initial state (t = 0, θ = 0, at rest) is not counted as one (it used
+    to be, and reported a TDC force of 0)."""
+    from test_exudyn import _exudyn
+
+    _exudyn()
+    out = tmp_path / "out"
+    run = _fxcb("mechanism", model, "--crank", "big", "--piston", "small", "--radius", R,
+                "--rpm", RPM, "--piston-mass", M_P, "--ramp", 0, "--revolutions", 0.5,
+                "--step", 5e-4, "--out", out, "--quiet")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stderr == ""
+    report = json.loads((out / "mechanism.json").read_text())
+    assert report["tdc_force"] == [] and report["tdc_force_rel_err"] is None
+    assert report["mid_shank"]["tdc_rel_err"] is None
+    lines = (out / "history.csv").read_text().splitlines()
+    assert len(lines) == 1 + report["steps"]

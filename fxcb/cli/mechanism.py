@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
               f"(m_p r ω² (1 + r/l) = {f_ref:.6g}; max rel. diff. "
               f"{report['tdc_force_rel_err']:.3g})")
     shank = report.get("mid_shank", {})
-    if "tdc_rel_err" in shank:
+    if shank.get("tdc_rel_err") is not None:
         print(f"  mid-shank σ at TDC vs N/A: max rel. diff. {shank['tdc_rel_err']:.3g}; "
               f"over the last revolution vs N/A ∓ Mc/I: {shank['revolution_rel_err']:.3g} "
               f"(A = {shank['area']:.6g}, I = {shank['second_moment']:.6g} from the mesh)")

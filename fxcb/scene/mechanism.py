@@ -341,13 +341,16 @@ def history_csv(run: SliderCrankRun) -> str:
 
 
 def tdc_indices(run: SliderCrankRun) -> np.ndarray:
-    """Samples nearest each top dead centre θ = 2πk after the ramp."""
+    """Samples nearest each top dead centre θ = 2πk after the ramp (the initial state,
+    t = 0, at rest, is never one), as indices into ``run``; (0,) when there is none.
+    """
     th, t = run.theta, run.t
-    late = th[t >= run.setup.ramp]
+    late = np.flatnonzero((t >= run.setup.ramp) & (t > t[0]))
     if late.size == 0:
         return np.zeros(0, dtype=int)
-    ks = np.arange(int(np.ceil(late[0] / (2 * np.pi))), int(th[-1] // (2 * np.pi)) + 1)
-    return np.array([int(np.argmin(np.abs(th - 2 * np.pi * k))) for k in ks], dtype=int)
+    ks = np.arange(int(np.ceil(th[late[0]] / (2 * np.pi))), int(th[-1] // (2 * np.pi)) + 1)
+    return np.array([late[int(np.argmin(np.abs(th[late] - 2 * np.pi * k)))] for k in ks],
+                    dtype=int)
 
 
 def tdc_force_reference(setup: SliderCrank, length: float) -> float:
