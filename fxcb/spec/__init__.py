@@ -6,7 +6,9 @@ remove rigid-body motion from the deformation (paper Eq. 6), the reduction metho
 and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]``,
 ``[reference]`` and, usually, ``[interfaces.*]`` is optional)::
 
-    name = "extended_rod3d"            # default: the file stem
+    name = "extended_rod3d"            # default: the file stem; the static load
+                                       # cases of `fxcb static` are [[load_cases]]
+                                       # tables (:mod:`fxcb.spec.loads`)
 
     [units]
     system = "SI"                      # "SI" (default) or "mm-t-s"
@@ -61,6 +63,9 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     xdmf = true                        # also write XDMF for ParaView (default true)
     stress = false                     # stage "stress": modal stress shapes in the
                                        # model file and the XDMF (default false)
+    stress_precision = "float64"       # float64 | float32: the stored stress and
+                                       # strain shapes (float32: half their size,
+                                       # 6e-8 relative rounding; default float64)
     prestress = false                  # also the centrifugal/body-force prestress
                                        # stiffness K̄_G, needed by rotating scenes
                                        # (default false; `fxcb simulate` sets it for a
@@ -158,6 +163,7 @@ from fxcb.spec.types import (
     INTERFACE_NAME,
     METHODS,
     NORMAL_MODES_DEFAULT_MODES,
+    STRESS_PRECISIONS,
     SURFACE_KEYS,
     SURFACE_WHAT,
     TABLE_KEYS,
@@ -543,6 +549,9 @@ class _Parser(GeometryReader):
                                               f"got {show(raw)}")
         xdmf = self.boolean(tbl.get("xdmf", True), "output.xdmf")
         stress = self.boolean(tbl.get("stress", False), "output.stress")
+        precision = self.choice(tbl.get("stress_precision", "float64"),
+                                "output.stress_precision", STRESS_PRECISIONS,
+                                "a floating-point type")
         prestress = self.boolean(tbl.get("prestress", False), "output.prestress")
         if self.kind == MATRICES_KIND:
             return OutputSpec(file=file, xdmf=xdmf, grids=self.output_grids(raw),
@@ -555,7 +564,7 @@ class _Parser(GeometryReader):
         loads = self.load_labels(tbl["loads"], interfaces, len(points)) if "loads" in tbl \
             else None
         return OutputSpec(file=file, points=points, xdmf=xdmf, stress=stress,
-                          prestress=prestress, loads=loads)
+                          stress_precision=precision, prestress=prestress, loads=loads)
 
     def load_labels(self, raw: Any, interfaces: tuple[InterfaceSpec, ...],
                     n_points: int) -> tuple[str, ...]:
