@@ -19,6 +19,7 @@ from fxcb.cli import (
     export,
     fatigue,
     inspect,
+    mechanism,
     paper,
     reduce,
     simulate,
@@ -81,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     campbell.add_parser(sub)
     fatigue.add_parser(sub)
     static.add_parser(sub)
+    mechanism.add_parser(sub)
     return parser
 
 
