@@ -74,10 +74,11 @@ def test_first_frequency_follows_inverse_square_of_length(sweep):
 
 
 def test_bad_range_is_a_usage_error(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["sweep", str(EXAMPLE), "--set", "geometry.length=0.3:0.6"])
-    assert exc.value.code == 2
-    assert "KEY=START:STOP:N" in capsys.readouterr().err
+    """A range without N is exit 2 with one line naming the form (parsed inside the
+    command's error handling, not in argparse's type function)."""
+    assert main(["sweep", str(EXAMPLE), "--set", "geometry.length=0.3:0.6"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "KEY=START:STOP:N" in err[0]
 
 
 def test_unknown_key_is_named(capsys):

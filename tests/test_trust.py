@@ -943,19 +943,20 @@ def test_sweep_points_guard(tmp_path):
 
 
 
-def test_memory_option_applies_before_the_sweep_range_is_read(monkeypatch):
+def test_memory_option_applies_before_the_sweep_range_is_read(monkeypatch, capsys):
     """fxcb --memory-gb sets the limit before --set is converted: 1e5 points (100 MB at
     1 kB each) pass on this machine and are refused under --memory-gb 1e-5 (10 kB)."""
     from fxcb import budget
-    from fxcb.cli import build_parser
+    from fxcb.cli import main as cli_main
+    from fxcb.cli.sweep import _range
 
     monkeypatch.setenv(budget.ENV, "1000")      # restored after the test, whatever sets it
     monkeypatch.delenv(budget.ENV)
-    args = build_parser().parse_args(["sweep", "s.toml", "--set", "geometry.length=0.3:0.6:100000"])
-    assert args.sweep[1].size == 100000
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(["--memory-gb", "1e-5", "sweep", "s.toml", "--set",
-                                   "geometry.length=0.3:0.6:100000"])
+    assert _range("geometry.length=0.3:0.6:100000")[1].size == 100000
+    assert cli_main(["--memory-gb", "1e-5", "sweep", "s.toml", "--set",
+                     "geometry.length=0.3:0.6:100000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--set" in err[0] and "1e-05 GB" in err[0]
     assert os.environ[budget.ENV] == "1e-05"
 
 

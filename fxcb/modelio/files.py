@@ -294,7 +294,8 @@ def atomic_write_set(members: Sequence[tuple[Path, Callable[[Path], None]]]) -> 
                 journal_tmp = Path(name)
                 journal = journal_tmp.with_name(journal_tmp.name.removesuffix(".part"))
                 text = json.dumps({"format": "fxcb output set", "renames": [
-                    [tmp.name, target.name] for tmp, target in zip(temps, targets, strict=True)]})
+                    [tmp.name, target.name] for tmp, target in zip(temps, targets, strict=True)]},
+                    allow_nan=False)
                 try:
                     _write_bytes(journal_tmp, text.encode())
                     os.replace(journal_tmp, journal)            # the commit point
