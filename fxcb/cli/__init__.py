@@ -242,6 +242,9 @@ def _reader_gone() -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``fxcb`` with ``argv``; the exit code (see README "Exit statuses")."""
+    from fxcb.modelio.files import WRITTEN
+
+    WRITTEN.clear()        # the files of this run only (main may run many times in a process)
     _install_signal_handlers()
     try:
         parser = build_parser()

@@ -505,6 +505,12 @@ class _Parser(GeometryReader):
         residual = None
         if "residual_vectors" in tbl:
             residual = self.boolean(tbl["residual_vectors"], "reduction.residual_vectors")
+            if residual and self.kind == MATRICES_KIND:
+                # the matrix path computes no static completeness (no unit loads on
+                # grids): asking for its residual vectors must not pass silently
+                raise self.error("reduction.residual_vectors", "a matrix model "
+                                 "(geometry.kind = \"matrices\") is reduced without static "
+                                 "completeness or residual vectors; leave it false")
         eigensolver = self.choice(tbl.get("eigensolver", "block"), "reduction.eigensolver",
                                   EIGENSOLVERS, "eigensolver")
         return ReductionSpec(method=method, fixed_interface_modes=n_fixed, modes=modes,
