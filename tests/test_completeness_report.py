@@ -60,7 +60,7 @@ def test_a_deficit_at_an_undeclared_load_is_a_report_line(tmp_path, capsys):
 
 @pytest.mark.parametrize("loads, key", [
     (["tip.uy"], "output.loads[0]"),           # no interface tip in this spec
-    (["point1.uy"], "output.loads[0]"),        # one output point only
+    (["pointA.uy"], "output.loads[0]"),        # not a point<j> name
     (["point0.rz"], "output.loads[0]"),        # a point carries no moment
     (["root.uy", "root"], "output.loads[1]"),
     ("point0.uy", "output.loads"),

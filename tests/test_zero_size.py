@@ -142,3 +142,19 @@ def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, c
     assert [p["name"] for p in manifest["points"]] == ["point0", "point1"]
     assert [point_index(point_name(j)) for j in (0, 7, 12)] == [0, 7, 12]
     assert point_index("points") is None and point_index("tip") is None
+
+
+@pytest.mark.parametrize("method,extra", [("improved-cb-2", {"output": {"stress": True}}),
+                                          ("normal-modes", {"reduction": {"residual_vectors": True}})])
+def test_residual_vectors_of_an_empty_load_set_are_none(tmp_path, capsys, method, extra):
+    """Residual vectors (explicit, or the default with output.stress) on the clamped
+    cantilever without output points: no load, so no residual vector and the model of
+    the retained modes (the Rayleigh–Ritz step used to fail on the 0 × 0 pencil)."""
+    spec = _cantilever(tmp_path, method)
+    d = tomllib.loads(spec.read_text())
+    for table, values in extra.items():
+        d[table].update(values)
+    spec.write_text(_toml(d))
+    s = _reduce(spec, capsys)
+    assert s["verified"] and s["static_completeness"]["residual_vectors"] == 0
+    assert len(s["frequencies_hz"]) == 6

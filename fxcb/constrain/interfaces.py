@@ -45,8 +45,8 @@ import scipy.sparse as sp
 from fxcb.constrain.reference import ReferenceConditions, fixed_dofs
 from fxcb.vocabulary import COUPLINGS, NODE_DOFS
 
-# Rank test of G = Σ RᵀR, relative to its largest eigenvalue (scale-free): below this
-# the surface cannot carry a rigid coupling.
+# Rank test of G = Σ RᵀR (rotations measured times the surface's RMS lever arm),
+# relative to its largest eigenvalue: below this the surface cannot carry a coupling.
 SINGULAR_RTOL = 1e-10
 
 
@@ -103,8 +103,18 @@ class InterfaceSurface:
                              f"{', '.join(COUPLINGS)}")
         gdim = self.coords.shape[1]
         g = self.gram()
-        lam, vec = np.linalg.eigh(g)
-        weak = lam <= SINGULAR_RTOL * lam.max()
+        # G mixes translations (entries ~1) and rotations (~ℓ², ℓ the surface's RMS
+        # lever arm): measured in rotations times ℓ, the rank test is free of the
+        # length unit and of the part's size (a 0.2 mm face passes like a 0.2 m one)
+        n_t = gdim
+        d = self.coords - self.position
+        w = self.node_weights() if self.nodes.size else np.zeros(0)
+        ell = float(np.sqrt(np.sum(w * np.einsum("ij,ij->i", d, d)))) if d.size else 0.0
+        scale = np.ones(g.shape[0])
+        if ell > 0:
+            scale[n_t:] = 1.0 / ell
+        lam, vec = np.linalg.eigh(scale[:, None] * g * scale[None, :])
+        weak = lam <= SINGULAR_RTOL * float(lam.max())
         if self.nodes.size == 0 or np.any(weak):
             motion = _MOTION_NAMES[gdim][int(np.argmax(np.abs(vec[:, int(np.argmax(weak))])))] \
                 if self.nodes.size else "every motion"

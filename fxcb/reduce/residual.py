@@ -141,9 +141,12 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
     ref = float(np.max(np.diag(g))) if g.size else 0.0
     keep = w > rtol * max(scale, ref, np.finfo(float).tiny)
     basis = project_out(x @ (v[:, keep] / np.sqrt(w[keep])))
-    kr = gram(basis, kmul(basis))
-    mr = gram(basis, mmul(basis))
-    lam, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    if basis.shape[1]:
+        kr = gram(basis, kmul(basis))
+        mr = gram(basis, mmul(basis))
+        lam, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    else:   # no load (e.g. one interface fully held, no output point), or none new
+        lam, y = np.zeros(0), np.zeros((0, 0))
     r = basis @ y
     if phi.shape[1] and r.shape[1]:
         m_norm = np.sqrt(max(float(np.max(np.abs(np.diag(g_phi)))), 1e-300))

@@ -564,7 +564,9 @@ class _Parser(GeometryReader):
             j_pt = point_index(where)
             if where in names:
                 ok = dof in NODE_DOFS[3]
-            elif j_pt is not None and j_pt < n_points:
+            elif j_pt is not None:
+                # a point the spec does not have (output.points overridden, e.g. by a
+                # sweep) matches no load: the name is kept, not refused
                 ok = dof in NODE_DOFS[3][:3]
             else:
                 have = sorted(names) + ([f"{point_name(0)}…{point_name(n_points - 1)}"]
