@@ -53,3 +53,22 @@ def test_residual_vectors_on_a_matrix_model_are_refused_not_ignored(tmp_path):
 
     with pytest.raises(specmod.SpecError, match="reduction.residual_vectors"):
         specmod.parse(data)
+
+
+def test_prestress_on_a_mean_axis_model_is_refused_not_ignored(tmp_path):
+    """A free-free model has no supports for the prestress states' static problem:
+    ``output.prestress = true`` used to give a model without them, silently; now one
+    line naming the key, exit 2, before meshing."""
+    from adversarial.helpers import error_line, run_fxcb
+
+    d = tomllib.loads((ROOT / "examples" / "bar_msh.toml").read_text())
+    d["geometry"]["path"] = str(ROOT / "examples" / "parts" / "bar.msh")
+    d["reference"]["conditions"] = "mean-axis"
+    d["reduction"]["method"] = "cb-orthogonal"
+    d["output"] = {"file": str(tmp_path / "m.h5"), "xdmf": False, "prestress": True}
+    spec = tmp_path / "m.toml"
+    spec.write_text(dump_toml(d))
+    r = run_fxcb(["reduce", str(spec)], cwd=tmp_path)
+    assert r.returncode == 2
+    assert "output.prestress" in error_line(r.stderr, late=False)
+    assert not (tmp_path / "m.h5").exists()

@@ -233,6 +233,12 @@ def early_reference_check(spec: ComponentSpec) -> None:
     method = spec.reduction.method
     if spec.reduction.residual_vectors:
         residual_vectors_allowed(method, spec.reference.mean_axis)
+    if spec.output.prestress and spec.reference.mean_axis:
+        # the prestress states are static solutions under the supports: none exist for
+        # a free-free model, and asking for them must not pass silently
+        raise ValueError("output.prestress: a mean-axis (free-free) model has no supports "
+                         "for the static problem of the prestress states; give nodal "
+                         "reference conditions")
     if spec.reference.mean_axis and method.needs_nodal_reference:
         raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
                          "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
