@@ -1,8 +1,8 @@
 # fxcb — the commands of the README:
 #   make demo       set up (once) and run the main job on the embedded default
 #   make test       set up (once), run the checks (ruff, mypy), then the full test suite
-#   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn or
-#                   adversarial-suite tests)
+#   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn,
+#                   adversarial-suite or generated-suite tests)
 VENV := .venv
 SETUP := $(VENV)/.fxcb-installed
 
@@ -27,7 +27,7 @@ test: check
 	$(PYTEST)
 
 test-fast: check
-	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial"
+	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial and not valid"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
