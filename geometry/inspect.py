@@ -211,8 +211,9 @@ class FileReport:
             "unit": self.unit, "bbox": list(self.bbox),
             "groups": [g.__dict__ for g in self.groups],
             "shapes": [{**{k: (list(v) if isinstance(v, tuple) else v)
-                           for k, v in s.__dict__.items() if k != "samples"},
-                        "samples": np.asarray(s.samples, float).tolist()}
+                           for k, v in s.__dict__.items() if k not in ("samples", "facets")},
+                        "samples": np.asarray(s.samples, float).tolist(),
+                        "facets": np.asarray(s.facets, np.int64).tolist()}
                        for s in self.shapes],
             "cells": [c.as_dict() for c in self.cells],
             "parameters": [q.as_dict() for q in self.parameters],
@@ -243,13 +244,18 @@ class FileReport:
         shapes = []
         for s in rec["shapes"]:
             samples = np.asarray(s["samples"], float).reshape(-1, 3)
+            facets = np.asarray(s.get("facets", []), np.int64)
+            facets = facets.reshape(-1, facets.shape[1] if facets.ndim == 2 else int(s["dim"]) + 1)
+            if facets.size and (facets.min() < 0 or facets.max() >= len(samples)):
+                raise ValueError("facet rows outside the samples")
             shapes.append(Shape(
                 dim=int(s["dim"]), tag=int(s["tag"]), type=str(s["type"]),
                 measure=num(s["measure"]), centre=opt(s["centre"], 3),
                 bbox=floats(s["bbox"], 6),  # type: ignore[arg-type]
                 axis=opt(s["axis"], 3), radius=num(s["radius"]),
                 axis_point=opt(s["axis_point"], 3), fit_residual=num(s["fit_residual"]),
-                groups=tuple(str(g) for g in s["groups"]), samples=samples))
+                groups=tuple(str(g) for g in s["groups"]), samples=samples,
+                facets=facets))
         cells = [Cell(dim=int(c["dim"]), tag=int(c["tag"]), measure=num(c["measure"]),
                       centre=opt(c["centre"], 3),
                       inertia=None if c["inertia"] is None else
