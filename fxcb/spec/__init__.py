@@ -21,9 +21,9 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     order = 2                          # 1 or 2 (default 2)
 
     [material]
-    youngs_modulus = "206.8 GPa"
+    youngs_modulus = "206.8 GPa"       # E (pressure), within 1 kPa … 1e13 Pa
     poissons_ratio = 0.3               # strictly inside (-1, 0.5)
-    density = "7840 kg/m^3"
+    density = "7840 kg/m^3"            # ρ, within 0.1 … 1e5 kg/m^3
 
     [interfaces.O]                     # one sub-table per interface
     at = [0.0, 0.0, 0.0]               # a point ... or group = "physical_group", or
@@ -46,13 +46,13 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # factor; taken when the factor would not fit)
     residual_vectors = true            # static correction modes for the interface DOFs
                                        # and output points (default: = output.stress)
+    eigensolver = "block"              # fixed-interface modes: "block" (blocked MUMPS
+                                       # solves) or SLEPc's "krylov-schur"
 
     [damping]                          # optional, stored with the model
     modal_ratio = 0.02                 # ζ of every mode, or modal_ratios = [ζ1, ζ2, …]
                                        # (one per retained mode), or rayleigh = [α, β]
                                        # (C = α M + β K; α [1/s], β [s])
-    eigensolver = "block"              # fixed-interface modes: "block" (blocked MUMPS
-                                       # solves) or SLEPc's "krylov-schur"
 
     [output]
     file = "results/extended_rod3d.h5" # default results/<name>.h5
@@ -65,6 +65,11 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # stiffness K̄_G, needed by rotating scenes
                                        # (default false; `fxcb simulate` sets it for a
                                        # rotating scene on a component spec)
+    loads = ["point0.uy", "A.ux"]      # the loads the model is meant to carry:
+                                       # <interface>.<dof> or point<j>.<u>; static
+                                       # completeness below 99 % is a warning at
+                                       # these, a report line at the other unit loads
+                                       # (default: every unit load is such a load)
 
 Geometry parameters per kind (all lengths; omitted ones take the geometry builder's
 defaults, except ``path``, which ``file`` requires)::
@@ -94,7 +99,7 @@ converted into that system. The unit table is small and explicit (case-sensitive
     pressure  Pa = 1, kPa = 1e3, MPa = 1e6, GPa = 1e9, N/mm^2 = 1e6   [Pa]
     density   kg/m^3 = 1, g/cm^3 = 1e3, t/mm^3 = 1e12                 [kg/m^3]
 
-and the unit systems are
+and the unit systems are::
 
     SI        m,  Pa,  kg/m^3   (and N, kg, s)
     mm-t-s    mm, MPa, t/mm^3   (and N, tonne, s: 1 mm = 1e-3 m, 1 MPa = 1e6 Pa,
@@ -171,6 +176,7 @@ from fxcb.spec.values import SYSTEM_EXP, is_array, path_problem
 from fxcb.tomlread import SpecError, read_toml, show, suggest
 from fxcb.vocabulary import (
     COUPLINGS,
+    DEFAULT_METHOD,
     DOFS_2D,
     DOFS_3D,
     EIGENSOLVERS,
@@ -493,7 +499,7 @@ class _Parser(GeometryReader):
     def reduction(self, value: Any) -> ReductionSpec:
         tbl = self.table(value, "reduction")
         self.check_keys(tbl, TABLE_KEYS["reduction"], "reduction")
-        method = Method(self.choice(tbl.get("method", Method.IMPROVED_CB_2.value),
+        method = Method(self.choice(tbl.get("method", DEFAULT_METHOD.value),
                                     "reduction.method", METHODS, "method"))
         n_fixed = self.integer(tbl.get("fixed_interface_modes", 20),
                                "reduction.fixed_interface_modes", minimum=0)
