@@ -8,7 +8,7 @@ Writes DIR/summary.json (every case: its values, exit status, error line, proble
 seconds) and DIR/summary.md (counts, every refusal with its reason, every failure).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/valid_full.py [--limit N | --full]
-        [--out results/valid] [--seed 19] [--subprocess]
+        [--out results/valid] [--seed 19] [--subprocess [--timeout S]]
 """
 from __future__ import annotations
 
@@ -43,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "valid")
     ap.add_argument("--subprocess", action="store_true",
                     help="one python -m fxcb process per case (isolated, ~2 s slower)")
+    ap.add_argument("--timeout", type=float, default=600.0,
+                    help="seconds per case with --subprocess (a case over it fails)")
     args = ap.parse_args(argv)
     cases = list(product())
     total = len(cases)
@@ -59,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         for n, case in enumerate(cases):
             out = work / f"case{n}"
             o = run_case(case, out, mats if case.geometry == "matrices" else None,
-                         subprocess_run=args.subprocess)
+                         subprocess_run=args.subprocess, timeout=args.timeout)
             outcomes.append(o)
             mark = "ok" if not o.problems else "FAIL"
             print(f"[{n + 1}/{len(cases)} {time.perf_counter() - t0:7.1f} s] {mark} "

@@ -446,7 +446,7 @@ class Outcome:
 
 
 def run_case(case: Case, out: Path, matrices: dict | None = None,
-             subprocess_run: bool = False) -> Outcome:
+             subprocess_run: bool = False, timeout: float = 600.0) -> Outcome:
     """Write the spec of ``case`` under ``out``, run ``fxcb reduce --json`` on it (in
     this process, or in a subprocess), and judge the result (:func:`check_outcome`)."""
     import contextlib
@@ -464,9 +464,13 @@ def run_case(case: Case, out: Path, matrices: dict | None = None,
     path.write_text(dump_toml(spec))
     t0 = time.perf_counter()
     if subprocess_run:
-        r = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(path), "--json"],
-                           capture_output=True, text=True, timeout=600, cwd=out)
-        code, stdout, stderr = r.returncode, r.stdout, r.stderr
+        try:
+            r = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(path), "--json"],
+                               capture_output=True, text=True, timeout=timeout, cwd=out)
+            code, stdout, stderr = r.returncode, r.stdout, r.stderr
+        except subprocess.TimeoutExpired:
+            return Outcome(case, -1, f"timeout after {timeout:g} s", None,
+                           (f"did not finish in {timeout:g} s",), timeout)
     else:
         from fxcb.cli import main
 
