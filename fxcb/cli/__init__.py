@@ -14,7 +14,31 @@ from collections.abc import Sequence
 from typing import Any
 
 from fxcb import __version__
-from fxcb.cli import campbell, export, fatigue, inspect, paper, reduce, simulate, study, sweep
+from fxcb.cli import (
+    campbell,
+    export,
+    fatigue,
+    inspect,
+    mechanism,
+    paper,
+    reduce,
+    simulate,
+    static,
+    study,
+    sweep,
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``fxcb: error: …``, exit 2), as
+    every other input error, not a usage block.
+    """
+
+    def error(self, message: str) -> Any:   # noqa: D102 - argparse's hook
+        name = self.prog.removeprefix("fxcb").strip()
+        where = f"{name}: " if name else ""
+        print(f"fxcb: error: {where}{message} (--help for usage)", file=sys.stderr, flush=True)
+        raise SystemExit(2)
 
 
 class _MemoryAction(argparse.Action):
@@ -34,7 +58,7 @@ class _MemoryAction(argparse.Action):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``fxcb`` argument parser with every sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fxcb",
         description=(
             "Craig-Bampton reduced flexible-body models with reference conditions "
@@ -57,6 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_parser(sub)
     campbell.add_parser(sub)
     fatigue.add_parser(sub)
+    static.add_parser(sub)
+    mechanism.add_parser(sub)
     return parser
 
 
@@ -263,6 +289,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "ignore", message=r"(overflow|invalid value|divide by zero|underflow) encountered",
         category=RuntimeWarning)
     try:
+        from fxcb.budget import check_environment
+
+        check_environment()
         _setup_mpi()
         return int(args.func(args))
     except KeyboardInterrupt as exc:

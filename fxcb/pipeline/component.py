@@ -34,7 +34,12 @@ from fxcb.constrain.interfaces import (
     coupled_rigid_motions,
     nodal_reference,
 )
-from fxcb.pipeline.completeness import complete_component, condensed_responses, static_loads
+from fxcb.pipeline.completeness import (
+    complete_component,
+    condensed_responses,
+    direct_responses,
+    static_loads,
+)
 from fxcb.pipeline.prechecks import (
     add_groups,
     check_at_inside,
@@ -431,10 +436,13 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     # while it lives (static condensation), before the Sturm count factorises again
     loads = static_loads(coupled, spec, comm) if coupled.reference is not None else None
     condense = loads is not None and spec.reduction.method is Method.IMPROVED_CB_2
+    direct = loads is not None and spec.reduction.method is Method.NORMAL_MODES
     backend = PetscBackend(spec.reduction.solver, comm=comm,
                            eigensolver=spec.reduction.eigensolver,
                            on_static=condensed_responses(coupled, loads, comm)
-                           if condense and loads is not None else None)
+                           if condense and loads is not None else None,
+                           on_factor=direct_responses(coupled, loads)
+                           if direct and loads is not None else None)
     model, t_reduce = reduce_component(coupled, spec, comm, say, backend)
     release_garbage(comm, ops_comm)
     model, completeness, t_complete = complete_component(coupled, model, spec, comm, say,

@@ -6,7 +6,9 @@ remove rigid-body motion from the deformation (paper Eq. 6), the reduction metho
 and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]``,
 ``[reference]`` and, usually, ``[interfaces.*]`` is optional)::
 
-    name = "extended_rod3d"            # default: the file stem
+    name = "extended_rod3d"            # default: the file stem; the static load
+                                       # cases of `fxcb static` are [[load_cases]]
+                                       # tables (:mod:`fxcb.spec.loads`)
 
     [units]
     system = "SI"                      # "SI" (default) or "mm-t-s"
@@ -61,6 +63,9 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     xdmf = true                        # also write XDMF for ParaView (default true)
     stress = false                     # stage "stress": modal stress shapes in the
                                        # model file and the XDMF (default false)
+    stress_precision = "float64"       # float64 | float32: the stored stress and
+                                       # strain shapes (float32: half their size,
+                                       # 6e-8 relative rounding; default float64)
     prestress = false                  # also the centrifugal/body-force prestress
                                        # stiffness K̄_G, needed by rotating scenes
                                        # (default false; `fxcb simulate` sets it for a
@@ -152,11 +157,13 @@ from typing import Any
 
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
+from fxcb.spec.loads import LoadCase, parse_cases
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
     METHODS,
     NORMAL_MODES_DEFAULT_MODES,
+    STRESS_PRECISIONS,
     SURFACE_KEYS,
     SURFACE_WHAT,
     TABLE_KEYS,
@@ -221,6 +228,13 @@ __all__ = [
     "NORMAL_MODES_DEFAULT_MODES",
 ]
 
+#: The inertia loads of the completeness check (:mod:`fxcb.pipeline.completeness`), by
+#: label prefix: the rigid-body accelerations and the unit centrifugal states.
+INERTIA_LOADS: dict[str, tuple[str, ...]] = {
+    "inertia": ("ux", "uy", "uz", "rx", "ry", "rz"),
+    "centrifugal": ("xx", "xy", "xz", "yy", "yz", "zz"),
+}
+
 # --------------------------------------------------------------------------- parser
 
 class _Parser(GeometryReader):
@@ -264,10 +278,14 @@ class _Parser(GeometryReader):
         output = self.output(data.get("output", {}), name, interfaces)
         self.points_inside(geometry, output.points)
         damping = self.damping(data.get("damping", {}))
+        load_cases: tuple[LoadCase, ...] = ()
+        if "load_cases" in data:
+            load_cases = parse_cases(data["load_cases"], [i.name for i in interfaces],
+                                     geometry.dim, self.source)
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
                              interfaces=interfaces, reference=reference,
                              reduction=reduction, output=output, units=units,
-                             source=self.source, damping=damping)
+                             source=self.source, damping=damping, load_cases=load_cases)
 
     def damping(self, value: Any) -> DampingSpec:
         tbl = self.table(value, "damping")
@@ -537,6 +555,9 @@ class _Parser(GeometryReader):
                                               f"got {show(raw)}")
         xdmf = self.boolean(tbl.get("xdmf", True), "output.xdmf")
         stress = self.boolean(tbl.get("stress", False), "output.stress")
+        precision = self.choice(tbl.get("stress_precision", "float64"),
+                                "output.stress_precision", STRESS_PRECISIONS,
+                                "a floating-point type")
         prestress = self.boolean(tbl.get("prestress", False), "output.prestress")
         if self.kind == MATRICES_KIND:
             return OutputSpec(file=file, xdmf=xdmf, grids=self.output_grids(raw),
@@ -549,12 +570,14 @@ class _Parser(GeometryReader):
         loads = self.load_labels(tbl["loads"], interfaces, len(points)) if "loads" in tbl \
             else None
         return OutputSpec(file=file, points=points, xdmf=xdmf, stress=stress,
-                          prestress=prestress, loads=loads)
+                          stress_precision=precision, prestress=prestress, loads=loads)
 
     def load_labels(self, raw: Any, interfaces: tuple[InterfaceSpec, ...],
                     n_points: int) -> tuple[str, ...]:
-        """``output.loads``: '<interface>.<dof>' (dof of :data:`NODE_DOFS`) or
-        'point<j>.<u>' (u in ux, uy, uz; j < the number of output points).
+        """``output.loads``: '<interface>.<dof>' (dof of :data:`NODE_DOFS`),
+        'point<j>.<u>' (u in ux, uy, uz; j < the number of output points), or an inertia
+        load: 'inertia.<dof>' (a unit rigid-body acceleration, ux … rz) or
+        'centrifugal.<ab>' (a unit centrifugal state, xx … zz; rotating parts).
         """
         if not is_array(raw):
             raise self.error("output.loads", f"expected an array of load names like "
@@ -574,14 +597,18 @@ class _Parser(GeometryReader):
                 # a point the spec does not have (output.points overridden, e.g. by a
                 # sweep) matches no load: the name is kept, not refused
                 ok = dof in NODE_DOFS[3][:3]
+            elif where in INERTIA_LOADS:
+                ok = dof in INERTIA_LOADS[where]
             else:
                 have = sorted(names) + ([f"{point_name(0)}…{point_name(n_points - 1)}"]
                                         if n_points else [])
                 raise self.error(key, f"{where!r} is neither an interface nor an output "
                                       f"point (have {', '.join(have) or 'none'})")
             if not ok:
+                valid = NODE_DOFS[3] if where in names else INERTIA_LOADS[where] \
+                    if where in INERTIA_LOADS else NODE_DOFS[3][:3]
                 raise self.error(key, f"{dof!r} is not a DOF of {where} (valid: "
-                                      f"{', '.join(NODE_DOFS[3] if where in names else NODE_DOFS[3][:3])})")
+                                      f"{', '.join(valid)})")
             out.append(lab)
         return tuple(out)
 

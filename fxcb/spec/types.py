@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
 from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
 from geometry.select import Query
@@ -24,7 +25,7 @@ NORMAL_MODES_DEFAULT_MODES = 10
 INTERFACE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
-             "reference", "reduction", "damping", "output")
+             "reference", "reduction", "damping", "output", "load_cases")
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "units": ("system",),
     "mesh": ("size", "order"),
@@ -32,7 +33,7 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "reference": ("conditions",),
     "reduction": ("method", "fixed_interface_modes", "modes", "solver", "residual_vectors",
                   "eigensolver"),
-    "output": ("file", "points", "xdmf", "stress", "prestress", "loads"),
+    "output": ("file", "points", "xdmf", "stress", "stress_precision", "prestress", "loads"),
     "damping": ("modal_ratio", "modal_ratios", "rayleigh"),
 }
 INTERFACE_KEYS = ("group", "at", "cylinder", "nearest", "grids", "coupling", "node")
@@ -177,6 +178,10 @@ class DampingSpec:
         return self.modal_ratios
 
 
+#: ``output.stress_precision`` values: numpy dtype names.
+STRESS_PRECISIONS: tuple[str, ...] = ("float64", "float32")
+
+
 @dataclass(frozen=True)
 class OutputSpec:
     """The model file, output points, whether XDMF is written and whether the
@@ -186,6 +191,9 @@ class OutputSpec:
     points: tuple[tuple[float, ...], ...] = ()
     xdmf: bool = True
     stress: bool = False
+    #: the floating-point type the stress and strain shapes are stored in
+    #: (:data:`STRESS_PRECISIONS`); float32 halves their share of the model file
+    stress_precision: str = "float64"
     prestress: bool = False
     grids: tuple[int, ...] = ()       # a matrix model's output points, by grid id
     #: the unit loads the model is meant to carry, '<interface>.<dof>' or
@@ -217,6 +225,9 @@ class ComponentSpec:
     units: UnitsSpec
     source: str = "<spec>"
     damping: DampingSpec = DampingSpec()
+    #: ``[[load_cases]]`` for ``fxcb static`` (:mod:`fxcb.spec.loads`); not part of the
+    #: reduced model (nothing of the reduction depends on them, nor do the cache keys)
+    load_cases: tuple[LoadCase, ...] = ()
 
     @property
     def meshed(self) -> tuple[MeshSpec, MaterialSpec]:
