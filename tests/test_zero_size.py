@@ -156,13 +156,16 @@ def test_an_output_point_has_one_name_in_labels_warnings_and_exports(tmp_path, c
                                           ("normal-modes", {"reduction": {"residual_vectors": True}})])
 def test_residual_vectors_of_an_empty_load_set_are_none(tmp_path, capsys, method, extra):
     """Residual vectors (explicit, or the default with output.stress) on the clamped
-    cantilever without output points: no load, so no residual vector and the model of
-    the retained modes (the Rayleigh–Ritz step used to fail on the 0 × 0 pencil)."""
+    cantilever without output points: no interface or point load (the Rayleigh–Ritz
+    step used to fail on the 0 × 0 pencil of an empty load set); only the body-force
+    (inertia) loads, if the load set has them, add residual vectors."""
     spec = _cantilever(tmp_path, method)
     d = tomllib.loads(spec.read_text())
     for table, values in extra.items():
         d[table].update(values)
     spec.write_text(_toml(d))
     s = _reduce(spec, capsys)
-    assert s["verified"] and s["static_completeness"]["residual_vectors"] == 0
-    assert len(s["frequencies_hz"]) == 6
+    c = s["static_completeness"]
+    assert s["verified"] and all(lab.startswith("inertia.") for lab in c["labels"])
+    assert c["residual_vectors"] <= len(c["labels"])
+    assert len(s["frequencies_hz"]) == 6 + c["residual_vectors"]
