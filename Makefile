@@ -1,8 +1,8 @@
 # fxcb — the commands of the README:
 #   make demo       set up (once) and run the main job on the embedded default
 #   make test       set up (once), run the checks (ruff, mypy), then the full test suite
-#   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn or
-#                   adversarial-suite tests)
+#   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn,
+#                   adversarial-suite or generated-suite tests)
 #   make docs       the documentation site under docs/_build/html (warnings are errors;
 #                   the gallery's examples run and check their numbers)
 VENV := .venv
@@ -29,7 +29,7 @@ test: check
 	$(PYTEST)
 
 test-fast: check
-	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial"
+	$(PYTEST) -m "not slow and not mpi and not exudyn and not adversarial and not valid"
 
 docs: setup
 	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m sphinx -W --keep-going -E -q -b html docs docs/_build/html

@@ -529,6 +529,12 @@ class _Parser(GeometryReader):
         residual = None
         if "residual_vectors" in tbl:
             residual = self.boolean(tbl["residual_vectors"], "reduction.residual_vectors")
+            if residual and self.kind == MATRICES_KIND:
+                # the matrix path computes no static completeness (no unit loads on
+                # grids): asking for its residual vectors must not pass silently
+                raise self.error("reduction.residual_vectors", "a matrix model "
+                                 "(geometry.kind = \"matrices\") is reduced without static "
+                                 "completeness or residual vectors; leave it false")
         eigensolver = self.choice(tbl.get("eigensolver", "block"), "reduction.eigensolver",
                                   EIGENSOLVERS, "eigensolver")
         return ReductionSpec(method=method, fixed_interface_modes=n_fixed, modes=modes,
@@ -587,7 +593,9 @@ class _Parser(GeometryReader):
             j_pt = point_index(where)
             if where in names:
                 ok = dof in NODE_DOFS[3]
-            elif j_pt is not None and j_pt < n_points:
+            elif j_pt is not None:
+                # a point the spec does not have (output.points overridden, e.g. by a
+                # sweep) matches no load: the name is kept, not refused
                 ok = dof in NODE_DOFS[3][:3]
             elif where in INERTIA_LOADS:
                 ok = dof in INERTIA_LOADS[where]
