@@ -106,16 +106,17 @@ def _conrod_spec(tmp_path: Path, **over: object) -> Path:
 
 @pytest.mark.slow
 def test_iterative_path_is_chosen_when_the_factor_does_not_fit(tmp_path):
-    """FXCB_MEMORY_GB = 0.2: the process alone holds more than that, so the estimated
-    K_ii factor cannot fit; the reduction takes the iterative path, says so in one
+    """FXCB_MEMORY_GB = 0.1: the process alone holds more than that (about 0.19 GB with
+    DOLFINx and PETSc loaded; gmsh meshes in a child process), so the estimated K_ii
+    factor cannot fit; the reduction takes the iterative path, says so in one
     line, skips the Sturm count (recorded with its reason) and still verifies; its
     frequencies equal a direct run's (the reference, run without the limit)."""
     spec = _conrod_spec(tmp_path)
-    r = run_fxcb(["reduce", spec, "--json"], tmp_path, extra_env={"FXCB_MEMORY_GB": "0.2"})
+    r = run_fxcb(["reduce", spec, "--json"], tmp_path, extra_env={"FXCB_MEMORY_GB": "0.1"})
     assert r.returncode == 0, r.stderr[-2000:]
     notes = [ln for ln in r.stderr.splitlines() if "iterative path" in ln]
     assert len(notes) == 1 and notes[0].startswith("fxcb: note: reduction.solver:")
-    assert "FXCB_MEMORY_GB=0.2" in notes[0]
+    assert "FXCB_MEMORY_GB=0.1" in notes[0]
     res = json.loads(r.stdout)
     fixed = res["verification"][0]
     assert fixed["solver"] == ITER
