@@ -392,13 +392,15 @@ sys.exit(main(sys.argv[1:]))
 SLOW_PLOT = """
 import sys, time
 import fxcb.modelio.files as files
-real = files.atomic_write
-def slow(target, write):
-    if str(target).endswith(".png"):
+real = files.figure_writer
+def slow(fig, dpi):
+    write = real(fig, dpi)
+    def drawn(tmp):
         print("PLOTTING", file=sys.stderr, flush=True)
         time.sleep(60)
-    return real(target, write)
-files.atomic_write = slow
+        write(tmp)
+    return drawn
+files.figure_writer = slow
 from fxcb.cli import main
 sys.exit(main(sys.argv[1:]))
 """
@@ -450,10 +452,17 @@ def test_signal_mid_write_leaves_the_old_set(sig, tmp_path):
 
 
 @pytest.mark.slow
-def test_interrupt_after_the_model_set_reports_it(tmp_path):
-    """9.9: Ctrl-C after the model's rename said "nothing was written".  Interrupted
-    while the --plot PNG is drawn, the message names the files of the set."""
+def test_interrupt_while_the_plot_is_drawn_leaves_the_old_set(tmp_path):
+    """9.9: Ctrl-C after the model's rename said "nothing was written".  The --plot PNG
+    now belongs to the model's set (one commit point): interrupted while the PNG is
+    drawn, the run writes nothing, says so, leaves no temporary, and the model of an
+    earlier run stays as it was."""
     (tmp_path / "spec.toml").write_text(dump_toml(base_rod2d()))
+    first = subprocess.run([sys.executable, "-m", "fxcb", "reduce", "spec.toml", "--out",
+                            "out/model.h5"], cwd=tmp_path, env=env(), capture_output=True,
+                           text=True)
+    assert first.returncode == 0, first.stderr
+    before = (tmp_path / "out" / "model.h5").read_bytes()
     proc = _start(SLOW_PLOT, ["reduce", "spec.toml", "--out", "out/model.h5", "--plot"],
                   tmp_path)
     _wait_for(proc, "PLOTTING")
@@ -461,8 +470,9 @@ def test_interrupt_after_the_model_set_reports_it(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     line = [ln for ln in err.splitlines() if "interrupted" in ln][0]
-    assert "out/model.h5" in line and "model_modes.xdmf" in line and "model_modes.h5" in line
-    assert "nothing was written" not in line.split(";")[1]
+    assert "nothing was written" in line, line
+    assert (tmp_path / "out" / "model.h5").read_bytes() == before
+    assert not (tmp_path / "out" / "model_modes.png").exists()
     assert not temporaries(tmp_path / "out")
 
 
