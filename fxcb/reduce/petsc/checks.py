@@ -20,7 +20,7 @@ from fxcb.la_petsc import (
     matmul,
     release_garbage,
 )
-from fxcb.reduce.petsc.common import PetscCore, Restricted, _shifted
+from fxcb.reduce.petsc.common import PetscCore, Restricted, _ldlt, _shifted
 from fxcb.reduce.verify import ModeCheck, PairMeasures, judge
 
 if TYPE_CHECKING:
@@ -109,25 +109,13 @@ class Checks(PetscCore):
 
     def _inertia(self, a: Any) -> tuple[int, int, int]:
         """(negative, null, positive) pivots of a MUMPS LDLᵀ factorisation of ``a``."""
-        a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        ksp = PETSc.KSP().create(comm=a.getComm())
-        ksp.setOptionsPrefix("fxcb_sturm_")
-        ksp.setOperators(a)
-        ksp.setType(PETSc.KSP.Type.PREONLY)
-        pc = ksp.getPC()
-        pc.setType("cholesky")
-        pc.setFactorSolverType("mumps")
-        pc.setFactorSetUpSolverType()
-        f = pc.getFactorMatrix()
-        f.setMumpsIcntl(13, 1)
         # PETSc requires null-pivot detection before it reports MUMPS's inertia.  It
         # is confined to these counts (Sturm: σ lies between eigenvalues, so K − σM is
         # regular; definiteness test): this factor serves no solve.
-        f.setMumpsIcntl(24, 1)
-        ksp.setFromOptions()
-        ksp.setUp()
-        FACTORISATIONS["sturm"] += 1
-        nneg, nzero, npos = pc.getFactorMatrix().getInertia()
+        ksp = _ldlt(a, detect_null=True, prefix="fxcb_sturm_", count="sturm")
+        pc = ksp.getPC()
+        f = pc.getFactorMatrix()
+        nneg, nzero, npos = f.getInertia()
         # destroyed here: an object whose last reference Python drops is only queued
         # (release_garbage), and this factor is as large as K_ii's
         f.destroy()

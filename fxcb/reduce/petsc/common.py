@@ -320,7 +320,7 @@ class PetscCore:
             self.static_responses = self.on_static((k, partition, solver, static))
 
 
-def _ldlt(a: Any, detect_null: bool) -> Any:
+def _ldlt(a: Any, detect_null: bool, prefix: str = "fxcb_shift_", count: str = "shift") -> Any:
     """A KSP (preonly) holding a MUMPS LDLᵀ factor of the symmetric ``a`` that can
     also report its inertia: ICNTL(13) = 1 (the root node off ScaLAPACK, so that MUMPS
     can count; a no-op on one process); ``detect_null`` switches on the null-pivot
@@ -330,7 +330,7 @@ def _ldlt(a: Any, detect_null: bool) -> Any:
     """
     a.setOption(PETSc.Mat.Option.SYMMETRIC, True)
     ksp = PETSc.KSP().create(comm=a.getComm())
-    ksp.setOptionsPrefix("fxcb_shift_")
+    ksp.setOptionsPrefix(prefix)
     ksp.setOperators(a)
     ksp.setType(PETSc.KSP.Type.PREONLY)
     pc = ksp.getPC()
@@ -343,7 +343,7 @@ def _ldlt(a: Any, detect_null: bool) -> Any:
         f.setMumpsIcntl(24, 1)
     ksp.setFromOptions()
     ksp.setUp()
-    FACTORISATIONS["shift"] += 1
+    FACTORISATIONS[count] += 1
     return ksp
 
 
