@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -140,6 +141,29 @@ def _deficits(cm: Any) -> tuple[list[tuple[str, float]], list[tuple[str, float]]
     return ([d for d in low if d[0] in declared], [d for d in low if d[0] not in declared])
 
 
+def start_progress(out: Path, rank0: bool) -> Callable[[str], None]:
+    """Make the directory of the output ``out`` (rank 0; an error names ``--out``) and
+    return the progress reporter of the run: it sets the error stage and prints
+    ``[fxcb <elapsed> s] <stage>`` on stderr (rank 0), timed from this call.
+    """
+    from fxcb.errors import set_stage
+    from fxcb.modelio.files import ensure_dir
+
+    if rank0:
+        try:
+            ensure_dir(out.parent.resolve())
+        except OSError as exc:
+            raise OSError(f"--out: {out}: {exc}") from None
+    t0 = time.perf_counter()
+
+    def progress(stage: str) -> None:
+        set_stage(stage)
+        if rank0:
+            print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
+
+    return progress
+
+
 def completeness_warning(cm: Any) -> str | None:
     """One line when the reduced static compliance at a load the model is meant to
     carry (``output.loads``; default: every completeness load) falls more than
@@ -178,8 +202,6 @@ def completeness_line(cm: Any) -> str | None:
 def _run(args: argparse.Namespace, spec: Any) -> int:
     from mpi4py import MPI
 
-    from fxcb.errors import set_stage
-    from fxcb.modelio.files import ensure_dir
     from fxcb.modelio.xdmf import mode_shapes as nodal_modes
     from fxcb.modelio.xdmf import write_model_and_modes
     from fxcb.pipeline import reference1d
@@ -194,17 +216,7 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
         raise ValueError(f"{src}: {out} is a directory; give the model file's name")
     if not args.out:
         out = out.with_name(out.stem + getattr(args, "default_suffix", "") + out.suffix)
-    if rank0:
-        try:
-            ensure_dir(out.parent.resolve())
-        except OSError as exc:
-            raise OSError(f"--out: {out}: {exc}") from None
-    t0 = time.perf_counter()
-
-    def progress(stage: str) -> None:
-        set_stage(stage)
-        if rank0:
-            print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr, flush=True)
+    progress = start_progress(out, rank0)
 
     from fxcb.pipeline.body import pipeline_for
 

@@ -16,8 +16,6 @@ the spec's ``output.file`` stem with ``_static`` (results/conrod3d_static).
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -81,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
     from mpi4py import MPI
 
     from fxcb import spec as specmod
-    from fxcb.errors import set_stage
-    from fxcb.modelio.files import atomic_write_set, bytes_writer, ensure_dir, strict_json
+    from fxcb.cli.reduce import start_progress
+    from fxcb.modelio.files import atomic_write_set, bytes_writer, strict_json
     from fxcb.modelio.xdmf import fields_members
     from fxcb.pipeline.body import pipeline_for
     from fxcb.pipeline.component import build_component
@@ -101,18 +99,7 @@ def run(args: argparse.Namespace) -> int:
     cases = _cases(args, spec)
     spec = static_spec(spec, cases)
     stem = _stem(args, spec)
-    if rank0:
-        try:
-            ensure_dir(stem.parent.resolve())
-        except OSError as exc:
-            raise OSError(f"--out: {stem}: {exc}") from None
-    t0 = time.perf_counter()
-
-    def progress(stage: str) -> None:
-        set_stage(stage)
-        if rank0:
-            print(f"[fxcb {time.perf_counter() - t0:6.1f} s] {stage}", file=sys.stderr,
-                  flush=True)
+    progress = start_progress(stem, rank0)
 
     cm = build_component(spec, comm, progress=progress, prestress=False)
     progress("load cases")
