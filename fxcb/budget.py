@@ -262,3 +262,33 @@ def check_points(n: int, key: str = "--set") -> None:
     have = memory_bytes()
     if need > have:
         raise ValueError(f"{key}: {n} sweep points; " + _over("the sweep", need, have))
+
+
+def check_cells(cells: float, gdim: int, order: int, key: str) -> None:
+    """Refuse, before meshing, a mesh of about ``cells`` cells (a refined mesh's
+    estimate, :func:`geometry.refine.refined_cells`) that this machine cannot hold:
+    gdim · c_p · cells DOFs (module docstring) at the pipeline's bytes per DOF.
+
+    Raises:
+        ValueError: naming ``key``.
+    """
+    dofs = gdim * NODES_PER_CELL[(gdim, order)] * cells
+    need = dofs * ITERATIVE_BYTES_PER_DOF.get((gdim, order), BYTES_PER_DOF[(gdim, order)])
+    have = memory_bytes()
+    if not need <= have:
+        raise ValueError(f"{key}: the refined mesh would have about {dofs:.3g} DOFs; "
+                         + _over("the model", need, have))
+
+
+def check_dofs(dofs: float, gdim: int, order: int, key: str) -> None:
+    """Refuse, right after meshing, a mesh of ``dofs`` DOFs that this machine cannot
+    hold (the pipeline's bytes per DOF, as :func:`check_mesh`).
+
+    Raises:
+        ValueError: naming ``key``.
+    """
+    need = dofs * ITERATIVE_BYTES_PER_DOF.get((gdim, order), BYTES_PER_DOF[(gdim, order)])
+    have = memory_bytes()
+    if not need <= have:
+        raise ValueError(f"{key}: the refined mesh has {dofs:.3g} DOFs; "
+                         + _over("the model", need, have))

@@ -31,6 +31,7 @@ if TYPE_CHECKING:  # the lazy names of _LAZY, for type checkers
         ROD2D_DEFAULTS,
         ROD3D_DEFAULTS,
     )
+    from .refine import Refinement
 
 KINDS: tuple[str, ...] = MESHED_KINDS
 """Accepted values of ``kind``."""
@@ -56,6 +57,7 @@ def build(
     mesh_size: float,
     order: int,
     cuts: Sequence[float] = (),
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Build, group and mesh a body in a fresh gmsh model (left as the current model).
 
@@ -72,6 +74,7 @@ def build(
         order: Geometric order of the mesh, 1 or 2.
         cuts: x positions [L] where the mesh must be conforming; each gets a group
             ``f"x={c:g}"`` of dimension gdim − 1.  Not supported for kind "file".
+        refine: Local element sizes (``[[mesh.refine]]``, :mod:`geometry.refine`) [L].
 
     Returns:
         The dimension, the physical groups name -> (dim, tag) and the cut positions.
@@ -94,7 +97,7 @@ def build(
     geometric_order = params_mod.check_order(order)
     module, function = entry.builder
     builder = getattr(importlib.import_module(f".{module}", __name__), function)
-    result: GeometryResult = builder(params, size, geometric_order, cuts)
+    result: GeometryResult = builder(params, size, geometric_order, cuts, tuple(refine))
     return result
 
 

@@ -37,6 +37,7 @@ from .params import (
     cut_group_name,
     resolve_params,
 )
+from .refine import Refinement
 from .session import close_session, ensure_session, run_gmsh, set_mesh_options, start_model
 
 __all__ = [
@@ -146,12 +147,19 @@ class GroupRegistry:
 
 def finish_body(kind: str, gdim: int, registry: GroupRegistry, axis_cuts: tuple[float, ...],
                 params: dict[str, float | str], mesh_size: float, order: int,
-                extent: tuple[float, float], tol: float) -> GeometryResult:
-    """The tail every generated body shares: the cut groups, the mesh of dimension
-    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`) and the result.
+                extent: tuple[float, float], tol: float,
+                refine: Sequence[Refinement] = ()) -> GeometryResult:
+    """The tail every generated body shares: the cut groups, the local sizes of
+    ``refine`` (:func:`geometry.refine.prepare`: budget, fields), the mesh of dimension
+    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`), the refined mesh's
+    node count (:func:`geometry.refine.check_meshed`) and the result.
     """
+    from .refine import check_meshed, prepare
+
     registry.add_cuts(gdim, axis_cuts, tol)
+    prepare(refine, mesh_size, gdim, 1.0, order)
     straightened = generate(gdim, order)
+    check_meshed(refine, gdim, order)
     return GeometryResult(gdim=gdim, groups=dict(registry.groups), cell_group="body",
                           axis_cuts=axis_cuts, kind=kind, parameters=params,
                           mesh_size=mesh_size, order=order, x_extent=extent,

@@ -357,7 +357,7 @@ def read_mesh(path: Path, data: bytes) -> None:
 
 
 def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
-          values: dict[str, float]) -> Any:
+          values: dict[str, float], refine: Any = ()) -> Any:
     """``geometry.build`` of one of fxcb's own kinds in a child process (interruptible,
     bounded by the limits); its mesh is left as gmsh's current model here.
 
@@ -368,6 +368,8 @@ def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
         order: Geometric order, 1 or 2.
         cuts: x positions of conforming cuts [length unit].
         values: ONELAB numbers to set in the child (none for fxcb's own kinds).
+        refine: Local sizes (:class:`geometry.refine.Refinement`) [length unit]; they
+            cross as JSON records.
 
     Returns:
         The ``GeometryResult`` the child's builder returned.
@@ -380,7 +382,7 @@ def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
     label = Path(f"geometry ({kind})")
     result, data = run("build", label, True, kind=kind, params=dict(params),
                        mesh_size=mesh_size, order=order, cuts=[float(c) for c in cuts],
-                       values=values)
+                       values=values, refine=[r.record() for r in refine])
     assert data is not None
     try:
         rec = result["result"]

@@ -108,9 +108,11 @@ def serve(req: dict[str, Any]) -> dict[str, Any]:
     path = Path(req["path"])
     if op == "mesh":
         from .fromfile import mesh_here
+        from .refine import Refinement
 
         return mesh_here(path, Path(MESH), req["values"],
-                         float(req["mesh_size"]), int(req["order"]), float(req["scale"]))
+                         float(req["mesh_size"]), int(req["order"]), float(req["scale"]),
+                         tuple(Refinement.from_record(r) for r in req.get("refine", ())))
     if op == "inspect":
         from .inspect import inspect_here
 
@@ -119,10 +121,12 @@ def serve(req: dict[str, Any]) -> dict[str, Any]:
     if op == "build":
         from . import build
         from .parameters import onelab_values
+        from .refine import Refinement
 
+        refine = tuple(Refinement.from_record(r) for r in req.get("refine", ()))
         with onelab_values(path, req["values"]):
             result = build(req["kind"], req["params"], float(req["mesh_size"]),
-                           int(req["order"]), tuple(float(c) for c in req["cuts"]))
+                           int(req["order"]), tuple(float(c) for c in req["cuts"]), refine)
         write_mesh(Path(MESH))
         return {"result": {k: getattr(result, k) for k in result.__dataclass_fields__}}
     if op == "parameters":
@@ -148,7 +152,7 @@ def _child(argv: list[str]) -> None:
 
     import fxcb.budget  # noqa: F401
 
-    from . import fromfile, inspect, parameters, select  # noqa: F401
+    from . import fromfile, inspect, parameters, refine, select  # noqa: F401
 
     parameters._IN_CHILD = True
     from .common import ensure_session

@@ -33,6 +33,7 @@ from .common import (
     start_model,
 )
 from .params import CONROD_DEFAULTS
+from .refine import Refinement
 
 
 def check_conrod(p: Mapping[str, float]) -> None:
@@ -63,7 +64,8 @@ def check_conrod(p: Mapping[str, float]) -> None:
 
 
 def build_conrod2d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the conrod profile with triangles (gdim = 2); thickness is only carried.
 
@@ -72,12 +74,14 @@ def build_conrod2d(
         mesh_size: Characteristic element size [L], already validated.
         order: 1 or 2, already validated.
         cuts: x positions [L] strictly inside (−R_s, c + R_b).
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
-    return _build("conrod2d", 2, params, mesh_size, order, cuts)
+    return _build("conrod2d", 2, params, mesh_size, order, cuts, refine)
 
 
 def build_conrod3d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the conrod profile extruded over z ∈ [−t/2, t/2] with tetrahedra (gdim = 3).
 
@@ -86,8 +90,9 @@ def build_conrod3d(
         mesh_size: Characteristic element size [L], already validated.
         order: 1 or 2, already validated.
         cuts: x positions [L] strictly inside (−R_s, c + R_b).
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
-    return _build("conrod3d", 3, params, mesh_size, order, cuts)
+    return _build("conrod3d", 3, params, mesh_size, order, cuts, refine)
 
 
 def _profile(p: Mapping[str, float], z: float) -> list[tuple[int, int]]:
@@ -113,6 +118,7 @@ def _build(
     mesh_size: float,
     order: int,
     cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     p = resolve_params(kind, params, CONROD_DEFAULTS)
     check_conrod(p)
@@ -140,4 +146,5 @@ def _build(
         ("big_end", c, p["big_hole_radius"]),
     ):
         registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (x, 0.0), r, (-half, half), tol))
-    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol,
+                       refine)

@@ -70,6 +70,7 @@ from .filecheck import (  # noqa: F401  (re-exported)
     geo_tokens,
     max_input_bytes,
 )
+from .refine import Refinement
 
 SUFFIXES = (".msh", ".geo", ".step", ".stp")
 """File types accepted by :func:`build_file`."""
@@ -127,7 +128,8 @@ def _check_budget(path: Path, box: Sequence[float], gdim: int, size: float, orde
 
 
 def build_file(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Read a file into a fresh gmsh model and mesh it (``.geo``/STEP) or keep its mesh.
 
@@ -138,6 +140,8 @@ def build_file(
         order: 1 or 2, already validated.  A ``.msh`` of another order is converted with
             ``setOrder`` (without CAD the new nodes are straight).
         cuts: Must be empty (not supported for files).
+        refine: Local sizes [spec length unit] (:mod:`geometry.refine`; a ``near``
+            region's shape query resolved to its faces); not for a ``.msh``.
 
     Raises:
         ValueError: for unknown keys, cuts, an unsupported suffix, an unreadable file or a
@@ -182,14 +186,18 @@ def build_file(
         straightened = straighten_inverted(gdim) if order == 2 else 0
         if mesh_size > 0.0:
             _note(f"{path.name}: a .msh is used as it is; mesh.size is ignored")
+        if refine:
+            raise ValueError("mesh.refine: a .msh is used as it is: it cannot be refined")
     else:
         if not mesh_size > 0.0:
             raise ValueError("mesh.size: required for a .geo or STEP file")
         from .confine import run
 
         values = _onelab_numbers()
+        # the refinements in the unit the file is meshed in (a STEP: metres)
+        records = [r.scaled(1.0 / scale).record() for r in refine]
         result, data = run("mesh", path, trust, values=values, mesh_size=mesh_size,
-                           order=order, scale=scale)
+                           order=order, scale=scale, refine=records)
         straightened = _handed_back(path, result, data)
         gdim = _model_dimension(path)
         _check_nodes(path)
@@ -259,7 +267,8 @@ def _handed_back(path: Path, result: Mapping[str, object], data: bytes | None) -
 
 
 def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: float,
-              order: int, scale: float) -> dict[str, object]:
+              order: int, scale: float, refine: Sequence[Refinement] = ()
+              ) -> dict[str, object]:
     """Read a ``.geo`` or STEP file in this process and mesh it (the child's part of
     :func:`build_file`, :mod:`geometry.confine`): the size guard on its bounding box,
     ``mesh.size`` as the largest element size, the order, a STEP's groups and units;
@@ -272,6 +281,7 @@ def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: flo
         mesh_size: Largest element size [spec length unit].
         order: 1 or 2.
         scale: Spec length units per unit of the gmsh model (a STEP is read in metres).
+        refine: Local sizes in the gmsh model's unit (:func:`geometry.refine.prepare`).
 
     Returns:
         ``{"straightened": n}``: elements straightened by :func:`straighten_inverted`.
@@ -307,7 +317,11 @@ def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: flo
     gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
     gmsh.option.setNumber("Mesh.ElementOrder", 1)
     gmsh.model.mesh.clear()
+    from .refine import check_meshed, prepare
+
+    prepare(refine, mesh_size / scale, gdim, FILE_FILL, order)
     straightened = generate(gdim, order)
+    check_meshed(refine, gdim, order)
     if scale != 1.0:
         _scale_nodes(scale)
     _check_nodes(path)

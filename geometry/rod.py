@@ -23,10 +23,12 @@ from .common import (
     start_model,
 )
 from .params import ROD2D_DEFAULTS, ROD3D_DEFAULTS
+from .refine import Refinement
 
 
 def build_rod2d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the rectangle [0, L] × [−h/2, h/2] with triangles (gdim = 2).
 
@@ -36,6 +38,7 @@ def build_rod2d(
         mesh_size: Characteristic element size [L], already validated.
         order: 1 or 2, already validated.
         cuts: x positions [L] in [0, L].
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
     p = resolve_params("rod2d", params, ROD2D_DEFAULTS)
     check_positive(p)
@@ -44,11 +47,13 @@ def build_rod2d(
     def shape() -> list[tuple[int, int]]:
         return [(2, gmsh.model.occ.addRectangle(0.0, -height / 2, 0.0, length, height))]
 
-    return _build("rod2d", 2, shape, p, length, max(length, height), mesh_size, order, cuts)
+    return _build("rod2d", 2, shape, p, length, max(length, height), mesh_size, order, cuts,
+                  refine)
 
 
 def build_rod3d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the cylinder of radius r on the x axis from 0 to L with tetrahedra (gdim = 3).
 
@@ -58,6 +63,7 @@ def build_rod3d(
         order: 1 or 2, already validated.  Order 2 curves the nodes onto the cylinder:
             straight tetrahedra at h = r lose ~11 % of A and ~20 % of I.
         cuts: x positions [L] in [0, L].
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
     p = resolve_params("rod3d", params, ROD3D_DEFAULTS)
     check_positive(p)
@@ -66,7 +72,8 @@ def build_rod3d(
     def shape() -> list[tuple[int, int]]:
         return [(3, gmsh.model.occ.addCylinder(0.0, 0.0, 0.0, length, 0.0, 0.0, radius))]
 
-    return _build("rod3d", 3, shape, p, length, max(length, 2 * radius), mesh_size, order, cuts)
+    return _build("rod3d", 3, shape, p, length, max(length, 2 * radius), mesh_size, order, cuts,
+                  refine)
 
 
 def _build(
@@ -79,6 +86,7 @@ def _build(
     mesh_size: float,
     order: int,
     cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Shared rod pipeline: CAD from shape(), cuts, groups, mesh."""
     extent = (0.0, length)
@@ -91,5 +99,6 @@ def _build(
     registry.add_body(gdim)
     registry.add("end_x0", gdim - 1, entities_on_plane(gdim, 0.0, tol))
     registry.add("end_xL", gdim - 1, entities_on_plane(gdim, length, tol))
-    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol,
+                       refine)
 

@@ -46,6 +46,7 @@ from fxcb.pipeline.prechecks import (
     cuts_and_groups,
     early_reference_check,
     file_faces,
+    refinements,
 )
 from fxcb.pipeline.stress_shapes import stress_component
 from fxcb.pipeline.types import (
@@ -131,6 +132,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     params = spec_params(spec.geometry.kind, spec.geometry.as_dict(), spec.units.system)
     mesh_spec = spec.meshed[0]
     faces = file_faces(spec)
+    refine = refinements(spec)
 
     def build() -> Any:
         # gmsh meshes in a child process (geometry.confine): a file in the confined one
@@ -140,11 +142,11 @@ def assemble_component(spec: ComponentSpec, comm: Any,
             from geometry.confine import build as build_in_child
 
             return build_in_child(spec.geometry.kind, params, mesh_spec.size,
-                                  mesh_spec.order, cuts, {})
+                                  mesh_spec.order, cuts, {}, refine)
         path = Path(str(params.get("path", "")))
         with onelab_values(path, dict(faces.parameters)):
             result = geometry.build(spec.geometry.kind, params, mesh_spec.size,
-                                    mesh_spec.order, cuts)
+                                    mesh_spec.order, cuts, refine)
         return add_groups(result, faces.new_groups)
 
     say("mesh")

@@ -18,7 +18,7 @@ from fxcb.vocabulary import UNITS
 
 __all__ = [
     "FileFaces", "add_groups", "check_at_inside", "cuts_and_groups", "early_reference_check",
-    "file_faces", "residual_vectors_allowed",
+    "file_faces", "refinements", "residual_vectors_allowed",
 ]
 
 
@@ -164,6 +164,40 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
         surfaces.append((iname, tuple(names)))
     return FileFaces(parameters=tuple(sorted(resolved.items())), surfaces=tuple(surfaces),
                      new_groups=tuple(new_groups))
+
+
+def refinements(spec: ComponentSpec) -> tuple[Any, ...]:
+    """``mesh.refine`` with the faces of each ``near`` shape query resolved on the
+    merged file (:func:`geometry.select.select_faces`, as the interfaces' queries), in
+    the spec's units.
+
+    Raises:
+        ValueError: naming ``mesh.refine[i].near`` when a query chooses no face.
+    """
+    if spec.mesh is None or not spec.mesh.refine:
+        return ()
+    refs = spec.mesh.refine
+    if not any(r.shape is not None for r in refs):
+        return refs
+    path = str(spec.geometry.param("path"))
+    trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
+    faces = _refine_faces(path, Path(path).stat().st_mtime_ns,
+                          tuple(sorted(spec.geometry.file_parameters.items())),
+                          tuple((r.key, r.shape) for r in refs if r.shape is not None),
+                          UNITS[spec.units.system]["length"], trust)
+    return tuple(replace(r, faces=faces[r.key]) if r.shape is not None else r for r in refs)
+
+
+@functools.lru_cache(maxsize=8)
+def _refine_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
+                  queries: tuple[tuple[str, Any], ...], length_unit: str,
+                  trust: bool) -> dict[str, tuple[int, ...]]:
+    from geometry.inspect import inspect_file
+    from geometry.select import select_faces
+
+    report = inspect_file(path, dict(values) if values else None, length_unit, trust)
+    return {key: tuple(int(t) for t in select_faces(report.shapes, query, f"{key}.near"))
+            for key, query in queries}
 
 
 def _resolved(report: Any, values: tuple[tuple[str, float], ...]) -> dict[str, float]:

@@ -21,6 +21,17 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     [mesh]
     size = 3.175e-3                    # target element size (length, > 0)
     order = 2                          # 1 or 2 (default 2)
+    refine = []                        # local sizes, [[mesh.refine]] tables (default
+                                       # none), each a size (0 < size <= mesh.size)
+                                       # and one region: box = {min = [..], max =
+                                       # [..]}, ball = {centre = [..], radius = r},
+                                       # cylinder = {centre = [..], axis = [..],
+                                       # radius = r, length = l (default unbounded)},
+                                       # or near = {group = "hole"} (kind file also
+                                       # near = {cylinder = {...}} or {nearest =
+                                       # [..]}, the interfaces' shape queries) with
+                                       # distance = d: the size grows linearly from
+                                       # size at the boundary to mesh.size at d
 
     [material]
     youngs_modulus = "206.8 GPa"       # E (pressure), within 1 kPa … 1e13 Pa
@@ -158,6 +169,7 @@ from typing import Any
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
 from fxcb.spec.loads import LoadCase, parse_cases
+from fxcb.spec.refine import parse_refine
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
@@ -352,7 +364,8 @@ class _Parser(GeometryReader):
         order = self.integer(tbl.get("order", 2), "mesh.order")
         if order not in (1, 2):
             raise self.error("mesh.order", f"must be 1 or 2, got {order}")
-        return MeshSpec(size=size, order=order)
+        refine = parse_refine(self, tbl.get("refine", []), size, geometry.kind)
+        return MeshSpec(size=size, order=order, refine=refine)
 
     def material(self, value: Any) -> MaterialSpec:
         tbl = self.table(value, "material")

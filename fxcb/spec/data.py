@@ -162,6 +162,10 @@ def to_dict(spec: ComponentSpec) -> dict:
     }
     if spec.mesh is not None:
         out["mesh"] = {"size": spec.mesh.size, "order": spec.mesh.order}
+        if spec.mesh.refine:
+            from fxcb.spec.refine import refine_record
+
+            out["mesh"]["refine"] = [refine_record(r) for r in spec.mesh.refine]
     if spec.material is not None:
         out["material"] = {
             "youngs_modulus": spec.material.youngs_modulus,

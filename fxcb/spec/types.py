@@ -11,6 +11,7 @@ from typing import Any
 from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
 from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
+from geometry.refine import Refinement
 from geometry.select import Query
 
 __all__ = [
@@ -28,7 +29,7 @@ TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
              "reference", "reduction", "damping", "output", "load_cases")
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "units": ("system",),
-    "mesh": ("size", "order"),
+    "mesh": ("size", "order", "refine"),
     "material": ("youngs_modulus", "poissons_ratio", "density"),
     "reference": ("conditions",),
     "reduction": ("method", "fixed_interface_modes", "modes", "solver", "residual_vectors",
@@ -81,9 +82,12 @@ class GeometrySpec:
 
 @dataclass(frozen=True)
 class MeshSpec:
-    """Element size [length] and element order (1 or 2)."""
+    """Element size [length], element order (1 or 2) and the local refinements
+    (``[[mesh.refine]]``, lengths in the spec's units).
+    """
     size: float
     order: int = 2
+    refine: tuple[Refinement, ...] = ()
 
 
 @dataclass(frozen=True)
