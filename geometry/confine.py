@@ -234,6 +234,9 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
             raise ValueError(f"{path}: {why}" + (f": {tail}" if tail else ""))
         if "error" in result:
             raise ValueError(str(result["error"]))
+        for text in result.get("warnings") or ():
+            print(f"fxcb: warning: {_one_line(str(text), path, target)}", file=sys.stderr,
+                  flush=True)
         if "confinement" in result and isinstance(result["confinement"], dict):
             c = result["confinement"]
             LAST[:] = [Confinement(bool(c.get("network")), bool(c.get("filesystem")),

@@ -155,6 +155,7 @@ def _child(argv: list[str]) -> None:
     from . import fromfile, inspect, parameters, refine, select  # noqa: F401
 
     parameters._IN_CHILD = True
+    refine.IN_CHILD[0] = True
     from .common import ensure_session
 
     ensure_session()
@@ -171,6 +172,8 @@ def _child(argv: list[str]) -> None:
         result = serve(req)
     except (ValueError, FileNotFoundError) as exc:
         result = {"error": str(exc)}
+    if refine.WARNINGS:
+        result["warnings"] = list(refine.WARNINGS)
     result["confinement"] = {"network": network, "filesystem": filesystem, "user": user}
     tmp = Path(RESULT + ".tmp")
     tmp.write_text(json.dumps(result))

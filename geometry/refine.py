@@ -47,6 +47,14 @@ SAMPLES = 48
 DISTANCE_SAMPLING = 100
 """Points per curve of gmsh's Distance field (``NNodesByEdge``)."""
 
+WARNINGS: list[str] = []
+"""The warnings of the last :func:`prepare` in a meshing child process, handed back
+with its result (:mod:`geometry.confine` prints them); empty in any other process,
+where they are printed at once."""
+
+IN_CHILD: list[bool] = [False]
+"""Set by :mod:`geometry.confine_child`: this process is a meshing child."""
+
 
 @dataclass(frozen=True)
 class Refinement:
@@ -394,8 +402,8 @@ def body_fill(gdim: int, box: Sequence[float], default: float) -> float:
 
 def prepare(refs: Sequence[Refinement], mesh_size: float, gdim: int, fill: float,
             order: int) -> None:
-    """Before meshing the current model (lengths in its unit): refuse a region that
-    misses the body's box (a warning on stderr, the refinement still applies), check
+    """Before meshing the current model (lengths in its unit): warn of a region that
+    misses the body's box (:data:`WARNINGS` in a child, else stderr), check
     the estimated element count against the memory (:func:`fxcb.budget.check_cells`),
     then set the fields (:func:`add_fields`).
 
@@ -408,6 +416,7 @@ def prepare(refs: Sequence[Refinement], mesh_size: float, gdim: int, fill: float
 
     from fxcb.budget import check_cells
 
+    WARNINGS.clear()
     if not refs:
         return
     box = tuple(gmsh.model.getBoundingBox(-1, -1))
@@ -416,8 +425,12 @@ def prepare(refs: Sequence[Refinement], mesh_size: float, gdim: int, fill: float
         if ref.region == "near" and not ref.faces:
             _near_entities(ref, gdim, groups)            # the group exists
         if outside_box(ref, box, gdim):
-            print(f"fxcb: warning: {ref.key}: the region lies outside the body's bounding "
-                  "box; it refines nothing", file=sys.stderr, flush=True)
+            text = f"{ref.key}: the region lies outside the body's bounding box; it " \
+                "refines nothing"
+            if IN_CHILD[0]:
+                WARNINGS.append(text)
+            else:
+                print(f"fxcb: warning: {text}", file=sys.stderr, flush=True)
     fill = body_fill(gdim, box, fill)
     measures = [near_measure(r, gdim, groups) for r in refs]
     extra = refined_cells(refs, box, gdim, fill, mesh_size, measures)
