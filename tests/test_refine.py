@@ -320,12 +320,13 @@ def test_kt_of_the_strip_with_a_hole_converges_to_the_handbook_value(tmp_path):
 
     With the example's refinement (0.4 mm at the hole's edge, mesh.size 10 mm) within
     1 %: the convergence study (benchmarks/kt_refine.py,
-    results/benchmarks/kt_refine.txt) has +0.70 % at this size and settles at
-    +0.54 … +0.58 % for sizes 2 and 4 times smaller, i.e. the mesh's part is below
-    0.2 % here and the rest is the handbook fit's distance from the converged
+    results/benchmarks/kt_refine.txt) has +0.77, +0.70, +0.54, +0.58 % at 0.78, 0.39,
+    0.20 and 0.10 mm, i.e. it has settled at 2.169 (±0.03 %) and the mesh's part at
+    0.4 mm is below 0.2 %; the rest is the handbook fit's distance from the converged
     elasticity value (Howland's own 4.32 × 0.5 = 2.160 and Roark's fit 2.1589 lie
-    0.1 % from Peterson's); 1 % bounds both.  Without refinement, at the same
-    mesh.size, the study has −17 %: more than 5 % off.
+    0.1 % from Peterson's; a strip twice as long moves K_t by 0.03 %); 1 % bounds
+    both.  Without refinement, at the same mesh.size, the study has −17 %: more than
+    5 % off.
     """
     ref = 2 + 0.284 * 0.5 - 0.600 * 0.5 ** 2 + 1.32 * 0.5 ** 3
     refined = _kt(tmp_path, True)
