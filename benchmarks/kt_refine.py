@@ -79,7 +79,7 @@ group = "right"
 conditions = ["left.ux", "left.uy", "left.rz"]
 [reduction]
 method = "improved-cb-2"
-fixed_interface_modes = 4
+fixed_interface_modes = 6
 [output]
 xdmf = false
 [[load_cases]]

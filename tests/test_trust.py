@@ -119,7 +119,7 @@ _COARSE = {  # mesh.size [spec units] giving a few thousand DOFs at P1
     "extended_rod3d.toml": 6e-3, "rod3d_length_sweep.toml": 6e-3,
     "simply_supported_rod2d.toml": 5e-3, "simply_supported_rod3d.toml": 6e-3,
     "isection_conrod.toml": 8e-3, "bar_geo.toml": 1.2e-2, "bar_msh.toml": 8e-3,
-    "bracket_step.toml": 8e-3, "conrod3d_stress.toml": 8e-3,
+    "bracket_step.toml": 8e-3, "conrod3d_stress.toml": 8e-3, "plate_hole.toml": 1e-2,
 }
 METHODS = ("normal-modes", "cb", "cb-orthogonal", "improved-cb-1", "improved-cb-2")
 
