@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray
+
 DOFS_PER_NODE = 3
 COMPONENTS = ("u", "v", "theta")
 
@@ -91,7 +93,7 @@ def node_dofs(node: int) -> tuple[int, int, int]:
     return tuple(dof(node, c) for c in COMPONENTS)  # type: ignore[return-value]
 
 
-def element_matrices(section: BeamSection) -> tuple[np.ndarray, np.ndarray]:
+def element_matrices(section: BeamSection) -> tuple[FloatArray, FloatArray]:
     """Element stiffness and consistent mass of one frame element, 6 × 6, DOF order
     (u₁, v₁, θ₁, u₂, v₂, θ₂).
 
@@ -141,9 +143,9 @@ class BeamModel:
     section: BeamSection
     stiffness: sp.csr_matrix
     mass: sp.csr_matrix
-    x: np.ndarray
+    x: FloatArray
 
-    def rigid_modes(self) -> np.ndarray:
+    def rigid_modes(self) -> FloatArray:
         """The three in-plane rigid-body motions, n × 3: axial and transverse
         translation, and rotation about the origin (v = x θ₀, θ = θ₀).
         """
@@ -176,8 +178,8 @@ def assemble(section: BeamSection) -> BeamModel:
     return BeamModel(section=section, stiffness=k, mass=m, x=x)
 
 
-def deflection_curve(section: BeamSection, q: np.ndarray,
-                     points_per_element: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def deflection_curve(section: BeamSection, q: FloatArray,
+                     points_per_element: int = 8) -> tuple[FloatArray, FloatArray]:
     """Transverse deflection v(x) between the nodes from the cubic Hermite shape
     functions of each element; returns (x, v), both (elements · points_per_element + 1,).
     """

@@ -172,7 +172,7 @@ def factor_bytes(n: float, nnz: float) -> float:
     c = FACTOR_C by the entries per row.
     """
     c = FACTOR_C[nnz > FACTOR_DENSE_ROW * n]
-    return MUMPS_WORKSPACE * 8.0 * c * nnz * max(n, 1.0) ** (1.0 / 3.0)
+    return float(MUMPS_WORKSPACE * 8.0 * c * nnz * max(n, 1.0) ** (1.0 / 3.0))
 
 
 def factor_overflow(n: float, nnz: float, held: float) -> str | None:

@@ -12,12 +12,13 @@ indices only (ghost indices would enlarge submatrices).
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.errors import NumericalFailure
 from fxcb.vocabulary import ITERATIVE, SOLVERS
 
@@ -44,17 +45,17 @@ ITERATIVE_MAX_IT = 2000
 
 def comm_of(a: Any) -> MPI.Comm:
     """The mpi4py communicator of a PETSc object."""
-    return a.getComm().tompi4py()
+    return cast(MPI.Comm, a.getComm().tompi4py())
 
 
-def allsum(comm: MPI.Comm, x: np.ndarray) -> np.ndarray:
+def allsum(comm: MPI.Comm, x: FloatArray) -> FloatArray:
     """Σ over the processes of ``comm`` of the same-shaped arrays ``x`` (replicated)."""
     out = np.empty_like(x)
     comm.Allreduce(np.ascontiguousarray(x), out, op=MPI.SUM)
     return out
 
 
-def owned_is(a: Any, indices: np.ndarray, columns: bool = False) -> Any:
+def owned_is(a: Any, indices: IndexArray, columns: bool = False) -> Any:
     """IS of the global ``indices`` that lie in this process's row (or column) range."""
     lo, hi = a.getOwnershipRangeColumn() if columns else a.getOwnershipRange()
     idx = np.asarray(indices, dtype=PETSc.IntType)
@@ -80,7 +81,7 @@ def from_scipy(a: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> Any:
     return mat
 
 
-def dense(comm: Any, x: np.ndarray, rows: tuple[int, int]) -> Any:
+def dense(comm: Any, x: FloatArray, rows: tuple[int, int]) -> Any:
     """A dense PETSc matrix over the local rows ``x`` (rows = (local, global))."""
     arr = np.asfortranarray(x, dtype=float)
     d = PETSc.Mat().createDense((rows, (PETSc.DECIDE, arr.shape[1])), array=arr, comm=comm)
@@ -88,7 +89,7 @@ def dense(comm: Any, x: np.ndarray, rows: tuple[int, int]) -> Any:
     return d
 
 
-def matmul(a: Any, x: np.ndarray) -> np.ndarray:
+def matmul(a: Any, x: FloatArray) -> FloatArray:
     """A X for local rows X (n_local × m) → local rows of A X.  Several columns are one
     MatMatMult with a dense matrix (A is read once for all of them).
     """
@@ -111,7 +112,7 @@ def matmul(a: Any, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def matmul_transpose(a: Any, x: np.ndarray) -> np.ndarray:
+def matmul_transpose(a: Any, x: FloatArray) -> FloatArray:
     """Aᵀ X for local rows X of A's row layout (n_local_rows × m) → local rows of Aᵀ X
     (A's column layout), one MatMultTranspose per column.
     """
@@ -127,7 +128,7 @@ def matmul_transpose(a: Any, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def abs_product(a: Any, x: np.ndarray) -> tuple[np.ndarray, int]:
+def abs_product(a: Any, x: FloatArray) -> tuple[FloatArray, int]:
     """(|A| X for local rows X, the largest number of nonzeros in a local row of A);
     the |A| copy lives only for the product.
     """
@@ -142,7 +143,7 @@ def abs_product(a: Any, x: np.ndarray) -> tuple[np.ndarray, int]:
     return out, row_nnz
 
 
-def rigid_nullspace(a: Any, vectors: np.ndarray) -> Any:
+def rigid_nullspace(a: Any, vectors: FloatArray) -> Any:
     """Attach the near-nullspace spanned by the columns of ``vectors`` (local rows of
     ``a``, n_local × n_r: the rigid-body motions, 6 in 3D and 3 in 2D) to ``a``
     (MatSetNearNullSpace), orthonormalised as PETSc requires (Cholesky-QR, summed over
@@ -169,7 +170,7 @@ def rigid_nullspace(a: Any, vectors: np.ndarray) -> Any:
 
 
 def iterative_solver(a: Any, prefix: str = "fxcb_", rtol: float = ITERATIVE_RTOL,
-                     near_null: np.ndarray | None = None) -> Any:
+                     near_null: FloatArray | None = None) -> Any:
     """A KSP of conjugate gradients preconditioned by GAMG (smoothed aggregation) on
     the SPD ``a``, stopping at ‖r‖₂ ≤ ``rtol`` ‖b‖₂; ``near_null`` (local rows,
     n_local × n_r) are the rigid-body motions given to GAMG (:func:`rigid_nullspace`;
@@ -216,7 +217,7 @@ def require_converged(ksp: Any) -> None:
             "iterations)")
 
 
-def krylov_solve(ksp: Any, x: np.ndarray) -> np.ndarray:
+def krylov_solve(ksp: Any, x: FloatArray) -> FloatArray:
     """A⁻¹ X for local rows X (n_local × m) by the iterative ``ksp``, one column at a
     time, each from a zero initial guess.
 
@@ -261,7 +262,7 @@ def factorize(a: Any, solver: str = "mumps-cholesky", prefix: str = "fxcb_") -> 
     return ksp
 
 
-def factor_solve(solver: Any, x: np.ndarray) -> np.ndarray:
+def factor_solve(solver: Any, x: FloatArray) -> FloatArray:
     """A⁻¹ X for local rows X (n_local × m) with the factorisation held by ``solver``, a
     KSP of :func:`factorize` or its factor matrix: one blocked MatMatSolve for all m
     columns → local rows.
@@ -352,8 +353,8 @@ def solve_restricted(ksp: Any, t_mat: Any, iset: Any, b_full: Any) -> Any:
     return u_full
 
 
-def restricted_inverse_diagonal(a: Any, kept: np.ndarray, dofs: np.ndarray,
-                                solver: str = "mumps-cholesky") -> np.ndarray:
+def restricted_inverse_diagonal(a: Any, kept: IndexArray, dofs: IndexArray,
+                                solver: str = "mumps-cholesky") -> FloatArray:
     """Entries (A_kk⁻¹)_dd of the inverse of A restricted to the sorted global indices
     ``kept``, at the global indices ``dofs`` (each in ``kept``): one factorisation of
     A_kk and one solve per entry.  Collective; the result is replicated.

@@ -22,10 +22,11 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from importlib import resources
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.beam1d import BeamModel, assemble, dof, node_dofs, paper_beam
 from fxcb.constrain import Partition, ReferenceConditions, fixed_dofs
 from fxcb.reduce import (
@@ -48,7 +49,7 @@ LOAD_N = 600.0
 def reference_values() -> dict[str, Any]:
     """The paper's numbers (``fxcb/data/paper_beam.json``)."""
     text = resources.files("fxcb.data").joinpath("paper_beam.json").read_text()
-    return json.loads(text)
+    return cast(dict[str, Any], json.loads(text))
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class Configuration:
         return fixed_dofs(n, [dof(o, "u"), dof(o, "v"), dof(a, "v")],
                           [f"u{o}", f"v{o}", f"v{a}"], name="simply-supported")
 
-    def load(self, n: int) -> np.ndarray:
+    def load(self, n: int) -> FloatArray:
         """The configuration's static load vector (n,) [N]."""
         f = np.zeros(n)
         f[dof(self.load_node, "v")] = -LOAD_N
@@ -115,7 +116,7 @@ def _hz(model: ReducedModel, count: int) -> list[float]:
     return [float(f) for f in model.frequencies_hz[:count]]
 
 
-def statics(beam: BeamModel, config: Configuration, b: Bases) -> dict[str, np.ndarray]:
+def statics(beam: BeamModel, config: Configuration, b: Bases) -> dict[str, FloatArray]:
     """Displacement fields q (n,) [m, rad] under the configuration's load, per basis.
 
     The free-free CB basis has no static solution of its own (three rigid modes); two
@@ -160,7 +161,7 @@ class PaperRun:
     """Everything ``fxcb paper`` reports."""
 
     tables: dict[str, Any]
-    fields: dict[str, dict[str, np.ndarray]]
+    fields: dict[str, dict[str, FloatArray]]
     beam: BeamModel
 
 

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -32,7 +34,7 @@ def _figure(**kw: Any) -> Figure:
     return Figure(**kw)
 
 
-def deformed_beam(section: BeamSection, fields: dict[str, np.ndarray],
+def deformed_beam(section: BeamSection, fields: dict[str, FloatArray],
                   closed_form_nodes: dict[int, float], joints: tuple[int, ...],
                   title: str) -> Figure:
     """Deformed shape v(x) of the beam for each basis (cf. the paper's Fig. 10)."""

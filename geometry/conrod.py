@@ -14,6 +14,7 @@ the cylindrical surface in 3D), "big_end" (hole boundary at x = c) and one secti
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 import gmsh
 
@@ -103,7 +104,7 @@ def _profile(p: Mapping[str, float], z: float) -> list[tuple[int, int]]:
         (2, occ.addDisk(c, 0.0, z, p["big_hole_radius"], p["big_hole_radius"])),
     ]
     profile, _ = occ.cut(solid, holes)
-    return profile
+    return cast(list[tuple[int, int]], profile)
 
 
 def _build(

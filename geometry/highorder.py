@@ -6,6 +6,8 @@ from __future__ import annotations
 import gmsh
 import numpy as np
 
+from fxcb.arrays import IndexArray
+
 from .session import run_gmsh
 
 
@@ -68,7 +70,7 @@ def straighten_inverted(gdim: int, passes: int = 5) -> int:
     return straightened
 
 
-def _straighten(element_type: int, rows: np.ndarray) -> None:
+def _straighten(element_type: int, rows: IndexArray) -> None:
     """Set each non-vertex node of the given elements (rows of node tags) to the
     midpoint of its edge's two vertices.
     """
@@ -97,7 +99,7 @@ def _straighten(element_type: int, rows: np.ndarray) -> None:
             done.add(tag)
 
 
-def inverted_elements(gdim: int) -> dict[int, np.ndarray]:
+def inverted_elements(gdim: int) -> dict[int, IndexArray]:
     """Element type -> node-tag rows of the gdim-elements whose Jacobian is not
     positive at all their nodes and barycentre.
 
@@ -108,7 +110,7 @@ def inverted_elements(gdim: int) -> dict[int, np.ndarray]:
     node_tags, node_xyz, _ = gmsh.model.mesh.getNodes()
     xyz = np.zeros((int(np.max(node_tags)) + 1, 3))
     xyz[np.asarray(node_tags, dtype=np.int64)] = np.reshape(node_xyz, (-1, 3))
-    bad: dict[int, np.ndarray] = {}
+    bad: dict[int, IndexArray] = {}
     for element_type in gmsh.model.mesh.getElementTypes(gdim):
         _, _, _, num_nodes, local, _ = gmsh.model.mesh.getElementProperties(element_type)
         points = np.zeros((num_nodes + 1, 3))

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
+
 SUFFIXES = (".step", ".stp", ".geo", ".msh")
 """File types :func:`inspect_file` reads."""
 
@@ -117,9 +119,9 @@ class Shape:
     axis_point: tuple[float, float, float] | None = None
     fit_residual: float | None = None
     groups: tuple[str, ...] = ()
-    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), compare=False,
+    samples: FloatArray = field(default_factory=lambda: np.zeros((0, 3)), compare=False,
                                 repr=False)
-    facets: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64),
+    facets: IndexArray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64),
                                compare=False, repr=False)
 
     @property
@@ -432,7 +434,7 @@ def _has_occ(dimension: int) -> bool:
         return False
 
 
-def _surface_samples(dim: int, size: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def _surface_samples(dim: int, size: float) -> dict[int, tuple[FloatArray, IndexArray]]:
     """Mesh the model up to ``dim`` coarsely and return each entity's node coordinates
     (boundary included) and elements (:func:`_mesh_nodes`); the mesh is cleared
     afterwards.
@@ -449,7 +451,7 @@ def _surface_samples(dim: int, size: float) -> dict[int, tuple[np.ndarray, np.nd
     return out
 
 
-def _mesh_nodes(dim: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def _mesh_nodes(dim: int) -> dict[int, tuple[FloatArray, IndexArray]]:
     """Per entity of dimension ``dim``: its mesh nodes (n, 3) [m], boundary included,
     and its elements as rows of corner-node indices into them (m, dim + 1); a
     quadrangle is split into two triangles, higher-order nodes are left out.
@@ -461,7 +463,7 @@ def _mesh_nodes(dim: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         node_tags, xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
         tags = np.asarray(node_tags, dtype=np.int64)
         order = np.argsort(tags)
-        rows: list[np.ndarray] = []
+        rows: list[IndexArray] = []
         types, _, enodes = gmsh.model.mesh.getElements(dim, tag)
         for etype, nodes in zip(types, enodes, strict=True):
             props = gmsh.model.mesh.getElementProperties(int(etype))
@@ -493,7 +495,7 @@ def _bbox(dim: int, tag: int, from_mesh: bool) -> tuple[float, ...]:
 
 
 def _shape(dim: int, tag: int, cad: bool, groups: tuple[str, ...],
-           mesh: tuple[np.ndarray, np.ndarray], from_mesh: bool) -> Shape:
+           mesh: tuple[FloatArray, IndexArray], from_mesh: bool) -> Shape:
     import gmsh
 
     kind = gmsh.model.getType(dim, tag)
@@ -528,7 +530,7 @@ def _cell(dim: int, tag: int, cad: bool) -> Cell:
 
     measure: float | None
     centre: tuple[float, ...] | None
-    inertia: np.ndarray | None
+    inertia: FloatArray | None
     if cad:
         measure = float(gmsh.model.occ.getMass(dim, tag))
         centre = tuple(float(v) for v in gmsh.model.occ.getCenterOfMass(dim, tag))
@@ -541,7 +543,7 @@ def _cell(dim: int, tag: int, cad: bool) -> Cell:
                 inertia=rows)
 
 
-def _integrate_mesh(dim: int, tag: int) -> tuple[float | None, tuple[float, ...] | None, np.ndarray | None]:
+def _integrate_mesh(dim: int, tag: int) -> tuple[float | None, tuple[float, ...] | None, FloatArray | None]:
     """∫ 1, ∫ x / ∫ 1 and ∫ (|x|² I − x xᵀ) over the entity's elements (Gauss rule of
     order 4 on each element's own geometry); None if it has no elements.
     """
@@ -563,7 +565,7 @@ def _integrate_mesh(dim: int, tag: int) -> tuple[float | None, tuple[float, ...]
     return total, tuple(float(v) for v in first / total), inertia
 
 
-def _sign_free(a: np.ndarray) -> tuple[float, float, float]:
+def _sign_free(a: FloatArray) -> tuple[float, float, float]:
     """The unit vector with its largest-magnitude component made positive (exact zeros
     for components below 1e-14).
     """

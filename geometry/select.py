@@ -30,8 +30,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+
+from fxcb.arrays import FloatArray, IndexArray
 
 from .inspect import Shape
 
@@ -195,7 +198,7 @@ def _nearest(shapes: Sequence[Shape], q: NearestQuery, key: str, size: float) ->
     return (best.tag,)
 
 
-def facet_distance(nodes: np.ndarray, facets: np.ndarray, p: np.ndarray) -> float:
+def facet_distance(nodes: FloatArray, facets: IndexArray, p: FloatArray) -> float:
     """Distance [model length unit] from ``p`` (3,) to the union of mesh elements:
     segments (facets (m, 2)) or triangles (facets (m, 3)) with corners ``nodes`` (n, 3).
 
@@ -227,13 +230,13 @@ def facet_distance(nodes: np.ndarray, facets: np.ndarray, p: np.ndarray) -> floa
     return float(np.minimum(edges, inside).min())
 
 
-def _segment_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _segment_distance(a: FloatArray, b: FloatArray, p: FloatArray) -> FloatArray:
     """Distances (m,) from p (3,) to the segments a→b (m, 3 each)."""
     d = b - a
     dd = np.einsum("ij,ij->i", d, d)
     t = np.where(dd > 0, np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
     t = np.clip(t, 0.0, 1.0)
-    return np.linalg.norm(a + t[:, None] * d - p, axis=1)
+    return cast(FloatArray, np.linalg.norm(a + t[:, None] * d - p, axis=1))
 
 
 def _families(found: Sequence[Shape], tol: float, size: float) -> list[list[Shape]]:

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The layers bottom to top, and inside each its modules bottom to top.  A module may
 #: import only modules listed before it.  A new module gets its place here.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("shared", ("fxcb", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
+    ("shared", ("fxcb", "fxcb.arrays", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
                 "fxcb.timing", "fxcb.la_petsc", "fxcb.data")),
     # numpy/fatpack only, no other fxcb module but the shared ones
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.la_petsc import allsum, matmul
 
 
@@ -28,15 +29,15 @@ class Invariants:
     """
 
     mass: float
-    centre_of_mass: np.ndarray
-    inertia: np.ndarray
-    modal_translation: np.ndarray
-    modal_rotation: np.ndarray
-    modal_products: np.ndarray
-    position_modal: np.ndarray
+    centre_of_mass: FloatArray
+    inertia: FloatArray
+    modal_translation: FloatArray
+    modal_rotation: FloatArray
+    modal_products: FloatArray
+    position_modal: FloatArray
 
 
-def invariants(space: Any, mass: Any, modes_local: np.ndarray) -> Invariants:
+def invariants(space: Any, mass: Any, modes_local: FloatArray) -> Invariants:
     """The inertia invariants of :class:`Invariants` from the consistent mass matrix."""
     gdim = space.mesh.geometry.dim
     comm = space.mesh.comm
@@ -44,7 +45,7 @@ def invariants(space: Any, mass: Any, modes_local: np.ndarray) -> Invariants:
     n_own = imap.size_local
     x = space.tabulate_dof_coordinates()[:n_own, :gdim]          # node coordinates
     # Field vectors (owned DOFs, node-major): e_a (translation) and x_a e_b.
-    def field(a_comp: int, weight: np.ndarray | None = None) -> np.ndarray:
+    def field(a_comp: int, weight: FloatArray | None = None) -> FloatArray:
         v = np.zeros((n_own, gdim))
         v[:, a_comp] = 1.0 if weight is None else weight
         return v.reshape(-1)

@@ -20,12 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 __all__ = ["surface_load"]
 
 
 def surface_load(space: Any, facet_tags: Any, tag: int, thickness: float = 1.0,
-                 traction: np.ndarray | None = None,
-                 pressure: float | None = None) -> np.ndarray:
+                 traction: FloatArray | None = None,
+                 pressure: float | None = None) -> FloatArray:
     """The consistent load vector of a uniform traction and/or pressure on facet group
     ``tag``: f = h ∫_Γ (t − p n) · v dΓ.
 

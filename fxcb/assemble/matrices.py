@@ -38,10 +38,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import scipy.sparse as sp
+
+from fxcb.arrays import FloatArray, IndexArray
 
 SYMMETRY_RTOL = 1e-10
 """Largest accepted asymmetry max |A − Aᵀ| / max |A|: above the round-off of any
@@ -72,10 +74,10 @@ class MatrixModel:
 
     stiffness: sp.csr_matrix
     mass: sp.csr_matrix
-    grid_ids: np.ndarray
-    coordinates: np.ndarray
-    dof_grid: np.ndarray
-    dof_component: np.ndarray
+    grid_ids: IndexArray
+    coordinates: FloatArray
+    dof_grid: IndexArray
+    dof_component: IndexArray
     units: str = "SI"
     source: str = ""
 
@@ -84,7 +86,7 @@ class MatrixModel:
         """Number of matrix rows (DOFs)."""
         return int(self.stiffness.shape[0])
 
-    def grid_index(self, ids: Any, key: str = "grids") -> np.ndarray:
+    def grid_index(self, ids: Any, key: str = "grids") -> IndexArray:
         """Positions in ``grid_ids`` of the given ids; ValueError naming ``key`` for an
         unknown id.
         """
@@ -97,9 +99,9 @@ class MatrixModel:
         if bad.size:
             raise ValueError(f"{key}: grid {int(bad[0])} is not in {self.source or 'the model'}"
                              f" ({bad.size} unknown ids)")
-        return found
+        return cast(IndexArray, found)
 
-    def translation_rows(self) -> np.ndarray:
+    def translation_rows(self) -> IndexArray:
         """(g, 3) matrix rows of u_x, u_y, u_z of each grid; ValueError if a grid lacks
         one.
         """
@@ -115,7 +117,7 @@ class MatrixModel:
                                      f"{COMPONENTS[c + 1]} in the matrices") from None
         return rows
 
-    def rotation_rows(self) -> np.ndarray:
+    def rotation_rows(self) -> IndexArray:
         """(g, 3) rows of θ_x, θ_y, θ_z of each grid, −1 where the grid has none."""
         lookup = {(int(g), int(c)): i for i, (g, c) in
                   enumerate(zip(self.dof_grid, self.dof_component, strict=True))}
@@ -123,7 +125,7 @@ class MatrixModel:
                          for g in self.grid_ids], dtype=np.int64).reshape(-1, 3)
 
 
-def node_major_dofs(grid_ids: np.ndarray, dofs_per_node: int) -> tuple[np.ndarray, np.ndarray]:
+def node_major_dofs(grid_ids: IndexArray, dofs_per_node: int) -> tuple[IndexArray, IndexArray]:
     """DOF map of node-major rows: row = d · i + c → (grid_ids[i], c + 1)."""
     if dofs_per_node not in (3, 6):
         raise ValueError(f"dofs_per_node must be 3 or 6, got {dofs_per_node!r}")
@@ -264,7 +266,7 @@ def negative_eigenvalues(a: sp.csr_matrix) -> int:
 # --------------------------------------------------------------------------- nodes
 
 
-def read_nodes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+def read_nodes(path: str | Path) -> tuple[FloatArray, FloatArray]:
     """(grid ids (g,), coordinates (g, 3)) of a nodes file (module docstring).
 
     Raises:
@@ -407,7 +409,7 @@ def write_op4(path: str | Path, matrices: Mapping[str, Any]) -> Path:
 
 def _is_symmetric(a: Any) -> bool:
     a = sp.csr_matrix(a)
-    return a.shape[0] == a.shape[1] and abs(a - a.T).nnz == 0
+    return bool(a.shape[0] == a.shape[1] and abs(a - a.T).nnz == 0)
 
 
 def read_op4_matrices(path: str | Path) -> dict[str, sp.csr_matrix]:

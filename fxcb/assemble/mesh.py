@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 
 @dataclass(frozen=True)
 class MeshData:
@@ -80,7 +82,7 @@ def from_gmsh(build: Callable[[], Any], comm: Any) -> MeshData:
                     groups=dict(geo.groups), geometry=geo, geometry_order=order)
 
 
-def bounding_box(mesh: Any, comm: Any) -> tuple[np.ndarray, np.ndarray]:
+def bounding_box(mesh: Any, comm: Any) -> tuple[FloatArray, FloatArray]:
     """(lower, upper) corners of the mesh [its length unit], gdim each."""
     gdim = mesh.geometry.dim
     x = mesh.geometry.x[:, :gdim]

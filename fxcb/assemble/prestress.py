@@ -19,14 +19,15 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.assemble.elasticity import Material
 from fxcb.la_petsc import add_ghosts, allsum, factorize, matmul, owned_is, solve_restricted
 
 
 def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat: Any,
-                        t_mat: Any, kept: np.ndarray, modes: np.ndarray,
-                        loads: Sequence[tuple[str, np.ndarray, np.ndarray]],
-                        solver: str = "mumps-cholesky") -> dict[str, np.ndarray]:
+                        t_mat: Any, kept: IndexArray, modes: FloatArray,
+                        loads: Sequence[tuple[str, FloatArray, FloatArray]],
+                        solver: str = "mumps-cholesky") -> dict[str, FloatArray]:
     """K̄_G = Φᵀ K_G(σ⁰(u_b)) Φ for each unit body force of ``loads`` (collective under
     MPI; every process returns the same arrays).
 
@@ -75,7 +76,7 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
     w = ufl.TrialFunction(space)
     kg_form = fem.form(t * ufl.inner(ufl.dot(ufl.grad(w), sigma0), ufl.grad(v)) * ufl.dx)
 
-    out: dict[str, np.ndarray] = {}
+    out: dict[str, FloatArray] = {}
     for key, e, c in loads:
         e_c.value[...] = e
         c_c.value[...] = c

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.assemble.elasticity import Material
 from fxcb.durability.stress import compliance, components, strain_components
 from fxcb.la_petsc import destroy, factor_solve, factorize, matmul
@@ -66,9 +67,9 @@ class StressShapes:
     """
 
     components: tuple[str, ...]
-    stress: np.ndarray
-    strain: np.ndarray | None
-    coordinates: np.ndarray
+    stress: FloatArray
+    strain: FloatArray | None
+    coordinates: FloatArray
     degree: int
     method: str = "l2-projection"
 
@@ -77,7 +78,7 @@ class StressShapes:
         """Component names of ``strain`` (3D as ``components``; 2D xx, yy, zz, xy)."""
         return strain_components(3 if len(self.components) == 6 else 2)
 
-    def von_mises(self) -> np.ndarray:
+    def von_mises(self) -> FloatArray:
         """(n_own, r) von Mises stress of each vector on its own (viewing only: not
         linear, never combine these across vectors).
         """
@@ -146,7 +147,7 @@ class StressRecovery:
         ksp = factorize(m, "mumps-cholesky", prefix="fxcb_stress_")
         self._b, self._m, self._ksp = b, m, ksp
 
-    def recover(self, vectors: np.ndarray) -> StressShapes:
+    def recover(self, vectors: FloatArray) -> StressShapes:
         """Stress (and strain) of displacement vectors at the owned nodes.
 
         Args:
@@ -185,7 +186,7 @@ class StressRecovery:
         destroy(self._ksp, self._b, self._m)
 
 
-def recover(space: Any, material: Material, vectors: np.ndarray,
+def recover(space: Any, material: Material, vectors: FloatArray,
             strain: bool = True) -> StressShapes:
     """Stress (and strain) shapes of displacement vectors, in one call
     (:class:`StressRecovery` then :meth:`~StressRecovery.recover`).

@@ -3,16 +3,19 @@ its centroid, and point evaluation of displacement fields.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import NDArray
+
+from fxcb.arrays import FloatArray, IndexArray
 
 
-def _facets(facet_tags: Any, tag: int) -> np.ndarray:
-    return facet_tags.indices[facet_tags.values == tag]
+def _facets(facet_tags: Any, tag: int) -> NDArray[np.int32]:
+    return cast(NDArray[np.int32], facet_tags.indices[facet_tags.values == tag])
 
 
-def surface_nodes(space: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, np.ndarray]:
+def surface_nodes(space: Any, facet_tags: Any, tag: int) -> tuple[IndexArray, FloatArray]:
     """Global node (block) indices on the facets tagged ``tag`` and their
     coordinates [length unit of the mesh], gathered on every process and sorted by index.
 
@@ -36,7 +39,7 @@ def surface_nodes(space: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, np
     return all_nodes[order], all_xyz[order]
 
 
-def surface_weights(space: Any, facet_tags: Any, tag: int, nodes: np.ndarray) -> np.ndarray:
+def surface_weights(space: Any, facet_tags: Any, tag: int, nodes: IndexArray) -> FloatArray:
     """The consistent nodal weights of a facet group: w_s = ∫_Γ N_s dΓ / |Γ| for the
     mesh nodes ``nodes`` (global block indices, as :func:`surface_nodes` gives them),
     with N_s the Lagrange basis function of node s (boundary facets ∫ ds, interior
@@ -73,7 +76,7 @@ def surface_weights(space: Any, facet_tags: Any, tag: int, nodes: np.ndarray) ->
     return w / total
 
 
-def surface_centroid(mesh: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, float]:
+def surface_centroid(mesh: Any, facet_tags: Any, tag: int) -> tuple[FloatArray, float]:
     """Area-weighted centroid [length] and area [length²] (length in 2D) of a facet group,
     boundary or interior (∫ x ds + ∫ x dS over the tagged facets).
     """
@@ -98,14 +101,14 @@ def surface_centroid(mesh: Any, facet_tags: Any, tag: int) -> tuple[np.ndarray, 
     return np.array([integral(x[i]) / area for i in range(gdim)]), area
 
 
-def locate_points(space: Any, points: np.ndarray) -> list[tuple[int, int]]:
+def locate_points(space: Any, points: FloatArray) -> list[tuple[int, int]]:
     """For each point, (owning process, local cell) of a cell that contains it; the
     process is −1 for points outside the body.
     """
     return locate_in_mesh(space.mesh, points)
 
 
-def locate_in_mesh(mesh: Any, points: np.ndarray) -> list[tuple[int, int]]:
+def locate_in_mesh(mesh: Any, points: FloatArray) -> list[tuple[int, int]]:
     """:func:`locate_points` on a mesh (no function space needed): for each point
     (p, gdim) [length unit], (owning process, local cell), the process −1 for a point
     outside the body.  Collective.
@@ -134,8 +137,8 @@ def _min() -> Any:
     return MPI.MIN
 
 
-def point_values(space: Any, fields_local: np.ndarray, points: np.ndarray,
-                 located: list[tuple[int, int]]) -> np.ndarray:
+def point_values(space: Any, fields_local: FloatArray, points: FloatArray,
+                 located: list[tuple[int, int]]) -> FloatArray:
     """Values of displacement fields at points, replicated on every process.
 
     Args:
@@ -166,4 +169,4 @@ def point_values(space: Any, fields_local: np.ndarray, points: np.ndarray,
             if owner == comm.rank and cell >= 0:
                 value = u.eval(pts[i:i + 1], np.array([cell], dtype=np.int32))
                 out[i, :, j] = np.asarray(value).reshape(-1, gdim)[0]
-    return comm.allreduce(out, op=MPI.SUM)
+    return cast(FloatArray, comm.allreduce(out, op=MPI.SUM))

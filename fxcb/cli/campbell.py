@@ -9,13 +9,15 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 MAX_RATE = 1.0e6
 """Largest rotation rate accepted [rad/s] (about 10⁷ rpm, beyond any rotor)."""
 MAX_RATES = 10_000
 """Most rates in one diagram (each is an eigen solve)."""
 
 
-def parse_rates(text: str) -> np.ndarray:
+def parse_rates(text: str) -> FloatArray:
     """``START:STOP:N`` → N rates [rad/s], ends included.
 
     Raises:
@@ -39,7 +41,7 @@ def parse_rates(text: str) -> np.ndarray:
     return np.linspace(start, stop, int(count))
 
 
-def parse_axis(text: str) -> np.ndarray:
+def parse_axis(text: str) -> FloatArray:
     """``x``, ``y``, ``z`` or ``NX,NY,NZ`` → a unit vector (scaled by its largest
     component first, so that neither 1e200 nor 1e-200 over- or underflows).
 

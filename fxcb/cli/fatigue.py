@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
+
 
 def add_parser(sub: Any) -> None:
     """Register ``fxcb fatigue``."""
@@ -115,7 +117,7 @@ def _h5_dataset(f: Any, path: Path, name: str) -> Any:
     return ds
 
 
-def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np.ndarray]:
+def read_history(path: Path, r: int, dataset: str = "q") -> tuple[FloatArray, FloatArray]:
     """(time (n,), q (n, r)) from a CSV or HDF5 history (module docstring).
 
     A CSV may start with a UTF-8 byte-order mark; its first row is a header only when
@@ -287,7 +289,7 @@ def _text(d: float | str, fmt: str) -> str:
     return d if isinstance(d, str) else format(d, fmt)
 
 
-def _plot(body: Any, damage: np.ndarray, order: np.ndarray, curve: Any, correction: str,
+def _plot(body: Any, damage: FloatArray, order: IndexArray, curve: Any, correction: str,
           quantity: str) -> Any:
     import matplotlib
 

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 
 def add_parser(sub: Any) -> None:
     """Register ``fxcb static``."""
@@ -112,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         full = solve_full(cm, loads)
     diffs = [_difference(comm, r, f) for r, f in zip(reduced, full, strict=False)]
     progress("write")
-    local: dict[str, np.ndarray] = {}
+    local: dict[str, FloatArray] = {}
     for j, sol in enumerate(reduced):
         local[f"u{j}"], local[f"s{j}"], local[f"e{j}"] = sol.displacement, sol.stress, sol.strain
     for j, sol in enumerate(full):

@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 if TYPE_CHECKING:
     from fxcb.study.sweep_rows import SweepRow
 
@@ -38,7 +40,7 @@ DEFAULT_OUT = Path("results")
 N_REPORTED = 6          # curves drawn (fxcb.study.sweep.N_REPORTED: frequencies kept)
 
 
-def _range(text: str) -> tuple[str, np.ndarray]:
+def _range(text: str) -> tuple[str, FloatArray]:
     key, sep, rng = text.partition("=")
     parts = rng.split(":")
     if not sep or not key or len(parts) != 3:

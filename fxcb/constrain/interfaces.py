@@ -37,11 +37,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from fxcb.arrays import AnyArray, FloatArray, IndexArray
 from fxcb.constrain.reference import ReferenceConditions, fixed_dofs
 from fxcb.vocabulary import COUPLINGS, NODE_DOFS
 
@@ -50,7 +52,7 @@ from fxcb.vocabulary import COUPLINGS, NODE_DOFS
 SINGULAR_RTOL = 1e-10
 
 
-def rigid_map(d: np.ndarray) -> np.ndarray:
+def rigid_map(d: FloatArray) -> FloatArray:
     """R(d) for offsets d (n, gdim) → (n, gdim, nd): the displacement of points at
     x_n + d under a unit motion of each node DOF.
     """
@@ -92,10 +94,10 @@ class InterfaceSurface:
 
     name: str
     coupling: str
-    nodes: np.ndarray
-    coords: np.ndarray
-    position: np.ndarray
-    weights: np.ndarray | None = None
+    nodes: IndexArray
+    coords: FloatArray
+    position: FloatArray
+    weights: FloatArray | None = None
 
     def __post_init__(self) -> None:
         if self.coupling not in COUPLINGS:
@@ -128,7 +130,7 @@ class InterfaceSurface:
         """Spatial dimension of the surface nodes."""
         return int(self.coords.shape[1])
 
-    def node_weights(self) -> np.ndarray:
+    def node_weights(self) -> FloatArray:
         """The weights w (n_s,) of the coupling: ``weights`` centred on x_n
         (:func:`centred_weights`), or 1 / n_s each when none were given.
         """
@@ -136,12 +138,12 @@ class InterfaceSurface:
             return np.full(self.nodes.size, 1.0 / max(self.nodes.size, 1))
         return centred_weights(np.asarray(self.weights, float), self.coords, self.position)
 
-    def gram(self) -> np.ndarray:
+    def gram(self) -> FloatArray:
         """G = Σ_s w_s R_sᵀ R_s (nd × nd)."""
         r = rigid_map(self.coords - self.position)
-        return np.einsum("s,sij,sik->jk", self.node_weights(), r, r)
+        return cast(FloatArray, np.einsum("s,sij,sik->jk", self.node_weights(), r, r))
 
-    def averaging_operator(self) -> np.ndarray:
+    def averaging_operator(self) -> FloatArray:
         """A (nd × n_s·gdim) with q_n = A u_s = G⁻¹ Σ_s w_s R_sᵀ u_s, u_s node-major
         (s, component).
         """
@@ -150,7 +152,7 @@ class InterfaceSurface:
         return a
 
 
-def centred_weights(w: np.ndarray, coords: np.ndarray, position: np.ndarray) -> np.ndarray:
+def centred_weights(w: FloatArray, coords: FloatArray, position: FloatArray) -> FloatArray:
     """The weights nearest to ``w`` (in the metric diag(w)⁻¹, so a zero weight stays
     zero) with Σ w = 1 and Σ w_s x_s = ``position``: w' = w + diag(w) Cᵀ μ with
     C = [1ᵀ; Xᵀ] and (C diag(w) Cᵀ) μ = [1; x_n] − C w.  For w the consistent nodal
@@ -178,7 +180,7 @@ def centred_weights(w: np.ndarray, coords: np.ndarray, position: np.ndarray) -> 
     for _ in range(2):                # refine: the residual to round-off
         res = ts - cs @ out
         out = out + w * (cs.T @ np.linalg.lstsq(gram, res, rcond=1e-12)[0])
-    return out
+    return cast(FloatArray, out)
 
 
 @dataclass(frozen=True)
@@ -200,11 +202,11 @@ class Coupling:
 
     n_full: int
     gdim: int
-    kept: np.ndarray
-    dependent: np.ndarray
-    dep_rows: np.ndarray
-    dep_cols: np.ndarray
-    dep_vals: np.ndarray
+    kept: IndexArray
+    dependent: IndexArray
+    dep_rows: IndexArray
+    dep_cols: IndexArray
+    dep_vals: FloatArray
     interfaces: tuple[InterfaceSurface, ...]
 
     @property
@@ -222,7 +224,7 @@ class Coupling:
         """Index in q̂ of the first interface-node DOF."""
         return int(self.kept.size)
 
-    def interface_dofs(self) -> tuple[np.ndarray, tuple[str, ...]]:
+    def interface_dofs(self) -> tuple[IndexArray, tuple[str, ...]]:
         """q̂ indices of all interface-node DOFs and their labels ('O.ux', …)."""
         nd = self.node_dofs_per_interface
         idx = self.interface_offset + np.arange(nd * len(self.interfaces))
@@ -247,8 +249,8 @@ class Coupling:
 
 
 def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
-           translation_rows: np.ndarray | None = None,
-           rotation_rows: np.ndarray | None = None) -> Coupling:
+           translation_rows: IndexArray | None = None,
+           rotation_rows: IndexArray | None = None) -> Coupling:
     """Build T for the given surfaces (see the module docstring).
 
     Args:
@@ -269,12 +271,12 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
     nd = len(NODE_DOFS[gdim])
     comps = np.arange(gdim)
 
-    def trans_dofs(nodes: np.ndarray) -> np.ndarray:
+    def trans_dofs(nodes: IndexArray) -> IndexArray:
         if translation_rows is None:
             return np.asarray((nodes[:, None] * gdim + comps[None, :]).ravel(), dtype=np.int64)
         return np.asarray(translation_rows[nodes].ravel(), dtype=np.int64)
 
-    def rot_dofs(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def rot_dofs(nodes: IndexArray) -> tuple[IndexArray, IndexArray]:
         """Rotation rows of ``nodes`` and the node-DOF offset (gdim + k) of each."""
         if rotation_rows is None:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -293,8 +295,8 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
                 raise ValueError(
                     f"interfaces.{surfaces[b].name}: overlaps interface '{surfaces[i_a].name}' "
                     f"({shared.size} shared mesh nodes); interfaces must be disjoint")
-    dependent_parts: list[np.ndarray] = []
-    pivot_info: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = []
+    dependent_parts: list[IndexArray] = []
+    pivot_info: list[tuple[FloatArray, AnyArray, IndexArray] | None] = []
     for s in surfaces:
         if s.gdim != gdim:
             raise ValueError(f"interfaces.{s.name}: coordinates are {s.gdim}D, the mesh is {gdim}D")
@@ -312,7 +314,7 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
     dependent = np.sort(np.concatenate(dependent_parts)) if dependent_parts else np.zeros(0, np.int64)
     kept = np.setdiff1d(np.arange(n_full, dtype=np.int64), dependent)
 
-    def col_of(full: np.ndarray) -> np.ndarray:
+    def col_of(full: IndexArray) -> IndexArray:
         pos = np.searchsorted(kept, full)
         if np.any(kept[np.minimum(pos, kept.size - 1)] != full):
             raise ValueError("internal: a coupling refers to an eliminated DOF")
@@ -342,7 +344,7 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
                 cols.append(np.concatenate([node_cols, col_of(dofs[other])]))
                 vals.append(np.concatenate([coef_node[i_p], coef_other[i_p]]))
 
-    def cat(x: list[np.ndarray], dt: type) -> np.ndarray:
+    def cat(x: list[AnyArray], dt: type) -> AnyArray:
         return np.concatenate(x).astype(dt) if x else np.zeros(0, dt)
 
     dep_rows, dep_cols, dep_vals = cat(rows, np.int64), cat(cols, np.int64), cat(vals, float)
@@ -352,7 +354,7 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
                     interfaces=surfaces)
 
 
-def unconstrained_rigid_motions(positions: dict[str, np.ndarray], conditions: Sequence[str],
+def unconstrained_rigid_motions(positions: dict[str, FloatArray], conditions: Sequence[str],
                                 gdim: int) -> list[str]:
     """The rigid-body motions that the interface-node conditions leave free.
 
@@ -383,8 +385,8 @@ def unconstrained_rigid_motions(positions: dict[str, np.ndarray], conditions: Se
     return [_describe(v, gdim, scale) for v in null]
 
 
-def coupled_rigid_motions(coupling: Coupling, kept_coords: np.ndarray, kept_comps: np.ndarray,
-                          with_nodes: bool, origin: np.ndarray) -> np.ndarray:
+def coupled_rigid_motions(coupling: Coupling, kept_coords: FloatArray, kept_comps: FloatArray,
+                          with_nodes: bool, origin: FloatArray) -> FloatArray:
     """The body's rigid-body motions in coupled coordinates, R̂ with T R̂ = R.
 
     A rigid motion (translation t, rotation θ about ``origin``) moves a kept full DOF
@@ -414,7 +416,7 @@ def coupled_rigid_motions(coupling: Coupling, kept_coords: np.ndarray, kept_comp
     return np.vstack(rows) if rows else np.zeros((0, nd))
 
 
-def nodal_reference(coupling: Coupling, positions: dict[str, np.ndarray],
+def nodal_reference(coupling: Coupling, positions: dict[str, FloatArray],
                     conditions: Sequence[str]) -> ReferenceConditions:
     """Nodal reference conditions q̂[d] = 0 on the coupled coordinates, one per
     condition label ('<interface>.<dof>'), computed once per coupled model.
@@ -431,13 +433,13 @@ def nodal_reference(coupling: Coupling, positions: dict[str, np.ndarray],
                       name="reference")
 
 
-def _fmt(values: np.ndarray, scale: float) -> str:
+def _fmt(values: FloatArray, scale: float) -> str:
     """Coordinates with round-off (below 1e-9 of ``scale``) shown as 0."""
     clean = np.where(np.abs(values) < 1e-9 * scale, 0.0, values)
     return "(" + ", ".join(f"{x:.4g}" for x in clean) + ")"
 
 
-def _describe(v: np.ndarray, gdim: int, scale: float = 1.0) -> str:
+def _describe(v: FloatArray, gdim: int, scale: float = 1.0) -> str:
     ntr = gdim
     t, th = v[:ntr], v[ntr:]
     axes = "xyz"

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import IndexArray
+
 
 @dataclass(frozen=True)
 class Partition:
@@ -20,12 +22,12 @@ class Partition:
     """
 
     n: int
-    boundary: np.ndarray
-    interior: np.ndarray
+    boundary: IndexArray
+    interior: IndexArray
     boundary_labels: tuple[str, ...]
 
     @classmethod
-    def from_boundary(cls, n: int, boundary: Sequence[int] | np.ndarray,
+    def from_boundary(cls, n: int, boundary: Sequence[int] | IndexArray,
                       labels: Sequence[str] | None = None) -> Partition:
         """The partition with the given boundary indices (and labels); the rest is interior."""
         b = np.asarray(list(boundary), dtype=np.int64)

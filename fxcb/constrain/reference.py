@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.vocabulary import MEAN_AXIS
 
 # Pivots whose |R_jj| falls below this fraction of the largest one mark linearly
@@ -37,13 +38,13 @@ class ConstraintBasis:
     """
 
     matrix: sp.csr_matrix
-    kept: np.ndarray
-    removed: np.ndarray
+    kept: IndexArray
+    removed: IndexArray
 
     @property
     def is_selection(self) -> bool:
         """True when B_r is a column selection of the identity."""
-        return self.matrix.nnz == self.kept.size
+        return bool(self.matrix.nnz == self.kept.size)
 
     def project(self, a: sp.spmatrix) -> sp.csr_matrix:
         """B_rᵀ A B_r (Eq. 6), sparse; a plain index slice for selections."""
@@ -52,11 +53,11 @@ class ConstraintBasis:
         b = self.matrix
         return sp.csr_matrix(b.T @ a @ b)
 
-    def expand(self, q_r: np.ndarray) -> np.ndarray:
+    def expand(self, q_r: FloatArray) -> FloatArray:
         """Full coordinates q = B_r q_r for a vector (n_r,) or block (n_r, m)."""
         return np.asarray(self.matrix @ q_r)
 
-    def reduced_index(self, full: Sequence[int] | np.ndarray) -> np.ndarray:
+    def reduced_index(self, full: Sequence[int] | IndexArray) -> IndexArray:
         """Positions in q_r of the original coordinates ``full``; those eliminated are
         dropped.
         """
@@ -84,7 +85,7 @@ class ReferenceConditions:
         """Number of conditions c (rows of the constraint)."""
         return len(self.fixed) + (0 if self.rows is None else self.rows.shape[0])
 
-    def involved(self) -> np.ndarray:
+    def involved(self) -> IndexArray:
         """Sorted indices of every coordinate that some condition touches."""
         idx = set(self.fixed)
         if self.rows is not None:
@@ -99,7 +100,7 @@ class ReferenceConditions:
         )
         return sel if self.rows is None else sp.csr_matrix(sp.vstack([sel, self.rows]))
 
-    def basis(self, protect: Sequence[int] | np.ndarray = ()) -> ConstraintBasis:
+    def basis(self, protect: Sequence[int] | IndexArray = ()) -> ConstraintBasis:
         """B_r, a basis of null(C).
 
         Args:
@@ -163,7 +164,7 @@ def fixed_dofs(n: int, dofs: Sequence[int], labels: Sequence[str] | None = None,
     return ReferenceConditions(name=name, n=n, fixed=dofs_t, labels=labs)
 
 
-def linear_conditions(c: sp.spmatrix | np.ndarray, labels: Sequence[str] | None = None,
+def linear_conditions(c: sp.spmatrix | FloatArray, labels: Sequence[str] | None = None,
                       name: str = "linear", fixed: Sequence[int] = ()) -> ReferenceConditions:
     """General conditions C q = 0 (C: c × n), optionally with fixed DOFs as well."""
     c_sp = sp.csr_matrix(c)
@@ -175,7 +176,7 @@ def linear_conditions(c: sp.spmatrix | np.ndarray, labels: Sequence[str] | None 
     )
 
 
-def mean_axis(mass: sp.spmatrix, rigid_modes: np.ndarray,
+def mean_axis(mass: sp.spmatrix, rigid_modes: FloatArray,
               labels: Sequence[str] | None = None) -> ReferenceConditions:
     """Mean-axis (Tisserand) conditions Φ_rigidᵀ M q = 0: the elastic deformation has
     no momentum or angular momentum relative to the frame; the constrained modes are

@@ -24,10 +24,11 @@ its work arrays), so memory stays bounded for any number of nodes.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from fxcb.arrays import AnyArray, FloatArray, IndexArray
 from fxcb.durability.sn import SNCurve, equivalent_amplitude
 from fxcb.durability.stress import (
     DEFAULT_MAX_BYTES,
@@ -54,12 +55,12 @@ class Cycles:
         counts: (k,) 1 for a full cycle, 0.5 for a half cycle [-].
     """
 
-    ranges: np.ndarray
-    means: np.ndarray
-    counts: np.ndarray
+    ranges: FloatArray
+    means: FloatArray
+    counts: FloatArray
 
     @property
-    def amplitudes(self) -> np.ndarray:
+    def amplitudes(self) -> FloatArray:
         """(k,) S_a = Δσ/2 [stress]."""
         return 0.5 * self.ranges
 
@@ -80,23 +81,23 @@ class FieldDamage:
         n_steps: samples in the history.
     """
 
-    damage: np.ndarray
-    peak: np.ndarray
-    cycles: np.ndarray
-    nodes: np.ndarray
+    damage: FloatArray
+    peak: FloatArray
+    cycles: FloatArray
+    nodes: IndexArray
     quantity: str
     correction: str
     residue: str
     unit: str
     n_steps: int
 
-    def hot_spots(self, count: int = 10) -> np.ndarray:
+    def hot_spots(self, count: int = 10) -> IndexArray:
         """Indices (into the rows) of the ``count`` most damaged nodes, worst first."""
         order = np.argsort(-self.damage, kind="stable")
         return order[:count]
 
 
-def reversals(y: np.ndarray) -> np.ndarray:
+def reversals(y: FloatArray) -> FloatArray:
     """The exact reversals of a history: first sample, every turning point, last sample
     (repeated values collapse to one).  (n,) → (k,), k ≤ n; a constant history gives
     its one value.
@@ -107,13 +108,13 @@ def reversals(y: np.ndarray) -> np.ndarray:
     keep = np.flatnonzero(np.diff(y) != 0.0) + 1
     z = np.concatenate([y[:1], y[keep]])
     if z.size < 3:
-        return z
+        return cast(FloatArray, z)
     dz = np.diff(z)
     turn = np.flatnonzero(dz[:-1] * dz[1:] < 0.0) + 1
-    return z[np.concatenate([[0], turn, [z.size - 1]])]
+    return cast(FloatArray, z[np.concatenate([[0], turn, [z.size - 1]])])
 
 
-def join_reversals(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+def join_reversals(first: FloatArray, second: FloatArray) -> FloatArray:
     """The exact reversals of ``first`` followed by ``second`` (two reversal sequences).
 
     Used instead of ``fatpack.concatenate_reversals`` (0.7.8), which keeps the wrong
@@ -137,7 +138,7 @@ def join_reversals(first: np.ndarray, second: np.ndarray) -> np.ndarray:
                                      np.asarray(second, float).reshape(-1)]))
 
 
-def _cycles_of_reversals(rev: np.ndarray, residue: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _cycles_of_reversals(rev: FloatArray, residue: str) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(from, to, count) of the rainflow cycles of a reversal sequence."""
     import fatpack
 
@@ -167,15 +168,15 @@ def _check_residue(residue: str) -> None:
         raise ValueError(f"fatigue.residue must be one of {', '.join(RESIDUES)}, got {residue!r}")
 
 
-def rainflow(y: np.ndarray, residue: str = "repeat") -> Cycles:
+def rainflow(y: FloatArray, residue: str = "repeat") -> Cycles:
     """Rainflow cycles of a scalar history y (n,) [stress]."""
     _check_residue(residue)
     a, b, n = _cycles_of_reversals(reversals(y), residue)
     return Cycles(ranges=np.abs(b - a), means=0.5 * (a + b), counts=n)
 
 
-def _cycle_damage(ranges: np.ndarray, means: np.ndarray, counts: np.ndarray,
-                  curve: SNCurve, correction: str) -> np.ndarray:
+def _cycle_damage(ranges: FloatArray, means: FloatArray, counts: FloatArray,
+                  curve: SNCurve, correction: str) -> FloatArray:
     s_ar = equivalent_amplitude(0.5 * ranges, means, correction, curve)
     s = s_ar if curve.measure == "amplitude" else 2.0 * s_ar
     with np.errstate(divide="ignore"):
@@ -190,14 +191,14 @@ def damage(cycles: Cycles, curve: SNCurve, unit: str, correction: str = "none") 
     return float(np.sum(_cycle_damage(cycles.ranges, cycles.means, cycles.counts, c, correction)))
 
 
-def history_damage(y: np.ndarray, curve: SNCurve, unit: str, correction: str = "none",
+def history_damage(y: FloatArray, curve: SNCurve, unit: str, correction: str = "none",
                    residue: str = "repeat") -> float:
     """Miner damage of one scalar history y (n,) [unit]."""
     return damage(rainflow(y, residue), curve, unit, correction)
 
 
-def _block_damage(block: np.ndarray, curve: SNCurve, correction: str,
-                  residue: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _block_damage(block: FloatArray, curve: SNCurve, correction: str,
+                  residue: str) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(damage, peak, cycles) per column of a (n_steps, c) block (curve in its unit)."""
     c = block.shape[1]
     a_all, b_all, n_all, col = [], [], [], []
@@ -211,8 +212,8 @@ def _block_damage(block: np.ndarray, curve: SNCurve, correction: str,
     where = np.concatenate(col)
     d = _cycle_damage(np.abs(b - a), 0.5 * (a + b), n, curve, correction)
     peak = np.abs(block).max(axis=0) if block.shape[0] else np.zeros(c)
-    return (np.bincount(where, weights=d, minlength=c), peak,
-            np.bincount(where, weights=n, minlength=c))
+    return (np.bincount(where, weights=d, minlength=c).astype(np.float64), peak,
+            np.bincount(where, weights=n, minlength=c).astype(np.float64))
 
 
 def field_damage(history: Any, curve: SNCurve, unit: str, correction: str = "none",
@@ -244,9 +245,9 @@ def field_damage(history: Any, curve: SNCurve, unit: str, correction: str = "non
                        unit=unit, n_steps=n_steps)
 
 
-def modal_damage(shapes: np.ndarray, q: np.ndarray, curve: SNCurve, unit: str,
+def modal_damage(shapes: FloatArray, q: FloatArray, curve: SNCurve, unit: str,
                  quantity: str = DEFAULT_QUANTITY, correction: str = "none",
-                 residue: str = "repeat", nodes: np.ndarray | None = None,
+                 residue: str = "repeat", nodes: IndexArray | None = None,
                  max_bytes: int = DEFAULT_MAX_BYTES) -> FieldDamage:
     """Miner damage per node from stress shapes and a modal coordinate history.
 
@@ -282,7 +283,7 @@ def modal_damage(shapes: np.ndarray, q: np.ndarray, curve: SNCurve, unit: str,
         out_p.append(p)
         out_c.append(n)
         out_n.append(sel)
-    def cat(v: list[np.ndarray], dt: type = float) -> np.ndarray:
+    def cat(v: list[AnyArray], dt: type = float) -> AnyArray:
         return np.concatenate(v) if v else np.zeros(0, dt)
 
     return FieldDamage(damage=cat(out_d), peak=cat(out_p), cycles=cat(out_c),

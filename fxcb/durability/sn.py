@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 #: Stress units understood, with their factor to Pa.
 STRESS_UNITS: dict[str, float] = {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9}
 
@@ -102,7 +104,8 @@ class SNCurve:
         """S_k = S_ref (N_ref / N_k)^(1/m) [unit], or None without a knee."""
         if self.knee_cycles is None:
             return None
-        return self.reference_stress * (self.reference_cycles / self.knee_cycles) ** (1 / self.slope)
+        return float(self.reference_stress
+                     * (self.reference_cycles / self.knee_cycles) ** (1 / self.slope))
 
     def in_unit(self, unit: str) -> SNCurve:
         """The same curve with its stresses expressed in ``unit``."""
@@ -156,7 +159,7 @@ class SNCurve:
         curve.Nc, curve.m1, curve.m2, curve.Nd, curve.Nl = n_ref, m, m2, n_k, n_l
         return curve
 
-    def cycles_to_failure(self, stress: np.ndarray) -> np.ndarray:
+    def cycles_to_failure(self, stress: FloatArray) -> FloatArray:
         """N(S) [cycles] for stresses S (amplitude or range per ``measure``) [unit];
         ∞ where the curve gives no damage, 0 for S = ∞.
         """
@@ -170,8 +173,8 @@ class SNCurve:
         return out.reshape(s.shape)
 
 
-def equivalent_amplitude(amplitude: np.ndarray, mean: np.ndarray, correction: str,
-                         curve: SNCurve | None = None) -> np.ndarray:
+def equivalent_amplitude(amplitude: FloatArray, mean: FloatArray, correction: str,
+                         curve: SNCurve | None = None) -> FloatArray:
     """The equivalent fully reversed amplitude S_ar of cycles (amplitude S_a, mean S_m,
     same unit as ``curve``), by the module's correction formulas.
 

@@ -14,8 +14,11 @@ block of at most ``max_bytes``.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import cast
 
 import numpy as np
+
+from fxcb.arrays import FloatArray, IndexArray
 
 VOIGT_3D: tuple[str, ...] = ("xx", "yy", "zz", "yz", "xz", "xy")
 VOIGT_2D: tuple[str, ...] = ("xx", "yy", "xy")
@@ -58,8 +61,8 @@ def strain_components(gdim: int) -> tuple[str, ...]:
     raise ValueError(f"gdim must be 2 or 3, got {gdim!r}")
 
 
-def compliance(stress: np.ndarray, youngs_modulus: float, poissons_ratio: float,
-               axis: int = 1) -> np.ndarray:
+def compliance(stress: FloatArray, youngs_modulus: float, poissons_ratio: float,
+               axis: int = 1) -> FloatArray:
     """Strain of Voigt stresses by the isotropic compliance, ε = C⁻¹ σ.
 
     3D (6 components on ``axis``, order :data:`VOIGT_3D`):
@@ -109,7 +112,7 @@ def _gdim_of(nv: int) -> int:
     raise ValueError(f"a Voigt stress has 3 (2D) or 6 (3D) components, got {nv}")
 
 
-def combine(shapes: np.ndarray, q: np.ndarray) -> np.ndarray:
+def combine(shapes: FloatArray, q: FloatArray) -> FloatArray:
     """σ = Σ_j q_j σ_j for every time step.
 
     Args:
@@ -129,7 +132,7 @@ def combine(shapes: np.ndarray, q: np.ndarray) -> np.ndarray:
         raise ValueError(f"q has {qq.shape[1]} coordinates, the stress shapes {s.shape[2]}")
     n, nv, r = s.shape
     out = (qq @ s.reshape(n * nv, r).T).reshape(qq.shape[0], n, nv)
-    return out[0] if single else out
+    return cast(FloatArray, out[0] if single else out)
 
 
 def chunk_size(n_steps: int, n_v: int, max_bytes: int = DEFAULT_MAX_BYTES,
@@ -143,8 +146,8 @@ def chunk_size(n_steps: int, n_v: int, max_bytes: int = DEFAULT_MAX_BYTES,
     return max(1, int(max_bytes // per_node))
 
 
-def history_chunks(shapes: np.ndarray, q: np.ndarray, nodes: np.ndarray | None = None,
-                   max_bytes: int = DEFAULT_MAX_BYTES) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+def history_chunks(shapes: FloatArray, q: FloatArray, nodes: IndexArray | None = None,
+                   max_bytes: int = DEFAULT_MAX_BYTES) -> Iterator[tuple[IndexArray, FloatArray]]:
     """The stress history node block by node block.
 
     Args:
@@ -174,7 +177,7 @@ def history_chunks(shapes: np.ndarray, q: np.ndarray, nodes: np.ndarray | None =
         yield sel, np.moveaxis(out, 1, 2)
 
 
-def von_mises(s: np.ndarray) -> np.ndarray:
+def von_mises(s: FloatArray) -> FloatArray:
     """Von Mises equivalent stress of Voigt stresses.
 
     Last axis 6 in 3D, 3 in 2D plane stress (σ_zz = 0):
@@ -187,13 +190,13 @@ def von_mises(s: np.ndarray) -> np.ndarray:
     return _von_mises_c(gdim, c)
 
 
-def _split(s: np.ndarray) -> tuple[int, tuple[np.ndarray, ...]]:
+def _split(s: FloatArray) -> tuple[int, tuple[FloatArray, ...]]:
     s = np.asarray(s, float)
     gdim = _gdim_of(s.shape[-1])
     return gdim, tuple(s[..., k] for k in range(s.shape[-1]))
 
 
-def _extremes_3d(c: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _extremes_3d(c: tuple[FloatArray, ...]) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(σ₃, σ₂, σ₁) of 3D Voigt components, trigonometric solution of the deviator's
     characteristic cubic (θ ∈ [0, π/3] orders them).
     """
@@ -215,14 +218,14 @@ def _extremes_3d(c: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.
     return s3, s2, s1
 
 
-def _extremes_2d(c: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+def _extremes_2d(c: tuple[FloatArray, ...]) -> tuple[FloatArray, FloatArray]:
     xx, yy, xy = c
     m = 0.5 * (xx + yy)
     rad = np.hypot(0.5 * (xx - yy), xy)
     return m - rad, m + rad
 
 
-def principal(s: np.ndarray) -> np.ndarray:
+def principal(s: FloatArray) -> FloatArray:
     """Principal stresses, ascending, of Voigt stresses (…, 6) → (…, 3), or of 2D plane
     stress (…, 3) → (…, 2) in-plane values (the third, σ_zz = 0, is not included).
 
@@ -233,16 +236,16 @@ def principal(s: np.ndarray) -> np.ndarray:
     return np.stack(_extremes_3d(c) if gdim == 3 else _extremes_2d(c), axis=-1)
 
 
-def _von_mises_c(gdim: int, c: tuple[np.ndarray, ...]) -> np.ndarray:
+def _von_mises_c(gdim: int, c: tuple[FloatArray, ...]) -> FloatArray:
     if gdim == 2:
         xx, yy, xy = c
-        return np.sqrt(np.maximum(xx * xx - xx * yy + yy * yy + 3.0 * xy * xy, 0.0))
+        return cast(FloatArray, np.sqrt(np.maximum(xx * xx - xx * yy + yy * yy + 3.0 * xy * xy, 0.0)))
     xx, yy, zz, yz, xz, xy = c
     j2 = ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2) / 6.0 + yz * yz + xz * xz + xy * xy
-    return np.sqrt(np.maximum(3.0 * j2, 0.0, out=j2), out=j2)
+    return cast(FloatArray, np.sqrt(np.maximum(3.0 * j2, 0.0, out=j2), out=j2))
 
 
-def scalar_stress(s: np.ndarray, quantity: str = DEFAULT_QUANTITY) -> np.ndarray:
+def scalar_stress(s: FloatArray, quantity: str = DEFAULT_QUANTITY) -> FloatArray:
     """The scalar stress counted for fatigue, from Voigt stresses (…, n_v) → (…).
 
     Quantities (:data:`QUANTITIES`):

@@ -15,12 +15,16 @@ Numpy only; no other fxcb module.
 """
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+
+from fxcb.arrays import FloatArray
 
 __all__ = ["superpose"]
 
 
-def superpose(unit_cases: np.ndarray, history: np.ndarray) -> np.ndarray:
+def superpose(unit_cases: FloatArray, history: FloatArray) -> FloatArray:
     """σ(t) = Σ_i L_i(t) σ_i for every time step.
 
     Args:
@@ -55,4 +59,4 @@ def superpose(unit_cases: np.ndarray, history: np.ndarray) -> np.ndarray:
     n = cases.shape[0]
     width = int(np.prod(cases.shape[1:], dtype=np.int64))
     out = (hist @ cases.reshape(n, width)).reshape((hist.shape[0], *cases.shape[1:]))
-    return out[0] if single else out
+    return cast(FloatArray, out[0] if single else out)

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import AnyArray, FloatArray, IndexArray
 from fxcb.reduce.residual import Completeness
 from fxcb.vocabulary import UNITS
 
@@ -95,34 +96,34 @@ class FlexibleBody:
     method: str
     units: dict[str, str]
     gdim: int
-    stiffness: np.ndarray
-    mass: np.ndarray
-    frequencies_hz: np.ndarray
+    stiffness: FloatArray
+    mass: FloatArray
+    frequencies_hz: FloatArray
     coordinate_labels: tuple[str, ...]
     interface_names: tuple[str, ...]
-    interface_positions: np.ndarray
+    interface_positions: FloatArray
     interface_couplings: tuple[str, ...]
     interface_dof_labels: tuple[str, ...]
-    interface_basis: np.ndarray
+    interface_basis: FloatArray
     reference_conditions: tuple[str, ...]
-    output_points: np.ndarray
-    point_basis: np.ndarray
-    node_coordinates: np.ndarray
-    node_basis: np.ndarray
+    output_points: FloatArray
+    point_basis: FloatArray
+    node_coordinates: FloatArray
+    node_basis: FloatArray
     cell_type: str
-    cells: np.ndarray
+    cells: IndexArray
     inertia: dict[str, Any] = field(default_factory=dict)
     verification: tuple[dict[str, Any], ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
-    geometric_stiffness: dict[str, np.ndarray] = field(default_factory=dict)
-    interface_surfaces: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    geometric_stiffness: dict[str, FloatArray] = field(default_factory=dict)
+    interface_surfaces: dict[str, dict[str, AnyArray]] = field(default_factory=dict)
     damping: dict[str, Any] = field(default_factory=dict)
-    stress_shapes: np.ndarray | None = None
+    stress_shapes: FloatArray | None = None
     stress_components: tuple[str, ...] = ()
     static_completeness: Completeness | None = None
-    strain_shapes: np.ndarray | None = None
+    strain_shapes: FloatArray | None = None
     strain_components: tuple[str, ...] = ()
-    surface_groups: dict[str, np.ndarray] = field(default_factory=dict)
+    surface_groups: dict[str, IndexArray] = field(default_factory=dict)
     material: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -148,7 +149,7 @@ class FlexibleBody:
         """Unit of the stresses (that of the Young's modulus, e.g. Pa)."""
         return self.units.get("stress", "Pa")
 
-    def stress(self, q: np.ndarray, nodes: np.ndarray | None = None) -> np.ndarray:
+    def stress(self, q: FloatArray, nodes: IndexArray | None = None) -> FloatArray:
         """σ = Σ_j q_j σ_j at the nodes (linear in q; no DOLFINx needed).
 
         Args:
@@ -170,7 +171,7 @@ class FlexibleBody:
         shapes = self.stress_shapes if nodes is None else self.stress_shapes[np.asarray(nodes)]
         return combine(shapes, q)
 
-    def strain(self, q: np.ndarray, nodes: np.ndarray | None = None) -> np.ndarray:
+    def strain(self, q: FloatArray, nodes: IndexArray | None = None) -> FloatArray:
         """ε = Σ_j q_j ε_j at the nodes (linear in q; no DOLFINx needed).
 
         Args:
@@ -192,7 +193,7 @@ class FlexibleBody:
         shapes = self.strain_shapes if nodes is None else self.strain_shapes[np.asarray(nodes)]
         return combine(shapes, q)
 
-    def group_nodes(self, name: str) -> np.ndarray:
+    def group_nodes(self, name: str) -> IndexArray:
         """Indices into ``node_coordinates`` of the nodes of surface group ``name``.
 
         Raises:
@@ -211,7 +212,7 @@ class FlexibleBody:
                 return False
         return True
 
-    def interface_rows(self, name: str) -> np.ndarray:
+    def interface_rows(self, name: str) -> FloatArray:
         """Rows of Φ for one interface node (nd × r)."""
         if name not in self.interface_names:
             raise KeyError(f"no interface {name!r} (have {', '.join(self.interface_names)})")

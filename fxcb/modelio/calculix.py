@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 
 #: The executable; ``FXCB_CCX`` overrides the name found on PATH.
@@ -82,9 +83,9 @@ class TetMesh:
             digits or ``_``; ccx upper-cases them).
     """
 
-    nodes: np.ndarray
-    cells: np.ndarray
-    node_sets: Mapping[str, np.ndarray] = field(default_factory=dict)
+    nodes: FloatArray
+    cells: IndexArray
+    node_sets: Mapping[str, IndexArray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.nodes.ndim != 2 or self.nodes.shape[1] != 3:
@@ -158,10 +159,10 @@ class Static:
     """
 
     fixed: tuple[str, ...]
-    load_nodes: np.ndarray
-    loads: np.ndarray
-    print_nodes: np.ndarray
-    print_elements: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    load_nodes: IndexArray
+    loads: FloatArray
+    print_nodes: IndexArray
+    print_elements: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     nodal_stress: bool = False
     rigid: tuple[Rigid, ...] = ()
 
@@ -186,15 +187,15 @@ class CcxResult:
             time to other jobs on the machine).
     """
 
-    eigenvalues: np.ndarray
-    frequencies_hz: np.ndarray
-    displacements: np.ndarray
-    element_stress: np.ndarray
-    node_stress: np.ndarray | None
+    eigenvalues: FloatArray
+    frequencies_hz: FloatArray
+    displacements: FloatArray
+    element_stress: FloatArray
+    node_stress: FloatArray | None
     seconds: float
     peak_rss_mb: float
     cpu_seconds: float = 0.0
-    rigid_motion: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    rigid_motion: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
 
 
 def executable() -> str | None:
@@ -231,7 +232,7 @@ def mesh_from_body(body: FlexibleBody, sets: Mapping[str, str] | None = None) ->
                    node_sets)
 
 
-def mesh_from_space(space: Any, node_sets: Mapping[str, np.ndarray] | None = None) -> TetMesh:
+def mesh_from_space(space: Any, node_sets: Mapping[str, FloatArray] | None = None) -> TetMesh:
     """The mesh of a serial DOLFINx P2 vector space: node i is DOF block i (its DOF
     point), element e is cell e of the mesh, so that a field of the space and ccx's
     results index alike.
@@ -258,7 +259,7 @@ def mesh_from_space(space: Any, node_sets: Mapping[str, np.ndarray] | None = Non
                    {k: np.asarray(v, np.int64) for k, v in (node_sets or {}).items()})
 
 
-def positive_cells(nodes: np.ndarray, cells: np.ndarray) -> np.ndarray:
+def positive_cells(nodes: FloatArray, cells: IndexArray) -> IndexArray:
     """``cells`` with every negatively oriented vertex tetrahedron reflected (vertices
     2 ↔ 3 and their edges), so that det[x₂ − x₁, x₃ − x₁, x₄ − x₁] > 0 for all.
     """
@@ -270,7 +271,7 @@ def positive_cells(nodes: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return out
 
 
-def _id_lines(ids: np.ndarray) -> list[str]:
+def _id_lines(ids: IndexArray) -> list[str]:
     ids = np.asarray(ids, dtype=np.int64) + 1
     return [", ".join(map(str, ids[i:i + _NSET_PER_LINE]))
             for i in range(0, ids.size, _NSET_PER_LINE)]
@@ -426,7 +427,7 @@ def _run_ccx(exe: str, where: Path, timeout: float, threads: int) -> tuple[float
 _FLOAT = r"[-+]?\d*\.?\d+(?:[eE][-+]?\d+)?"
 
 
-def parse_eigenvalues(dat: str) -> tuple[np.ndarray, np.ndarray]:
+def parse_eigenvalues(dat: str) -> tuple[FloatArray, FloatArray]:
     """The eigenvalue table of a ccx ``.dat``: (ω² [1/s²], f [cycles/s]) per mode, in
     mode order (the table's first step only).
 
@@ -472,7 +473,7 @@ def _blocks(dat: str, header: str) -> list[list[list[str]]]:
     return out
 
 
-def _displacements(dat: str, nodes: np.ndarray) -> np.ndarray:
+def _displacements(dat: str, nodes: IndexArray) -> FloatArray:
     if not nodes.size:
         return np.zeros((0, 3))
     blocks = _blocks(dat, "displacements (vx,vy,vz)")
@@ -485,7 +486,7 @@ def _displacements(dat: str, nodes: np.ndarray) -> np.ndarray:
         raise CalculixError(f"ccx printed no displacement of node {exc}") from None
 
 
-def _element_stress(dat: str, elements: np.ndarray) -> np.ndarray:
+def _element_stress(dat: str, elements: FloatArray) -> FloatArray:
     if not elements.size:
         return np.zeros((0, 4, 6))
     blocks = _blocks(dat, "stresses (elem, integ.pnt.,sxx,syy,szz,sxy,sxz,syz)")
@@ -503,7 +504,7 @@ def _element_stress(dat: str, elements: np.ndarray) -> np.ndarray:
     return s[:, :, _CCX_TO_VOIGT]
 
 
-def parse_frd_stress(frd: str, n_nodes: int) -> np.ndarray:
+def parse_frd_stress(frd: str, n_nodes: int) -> FloatArray:
     """The last STRESS block of an ASCII ``.frd``: (n_nodes, 6) nodal σ, Voigt xx, yy,
     zz, yz, xz, xy (NaN where a node has none).
 

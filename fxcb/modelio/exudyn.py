@@ -39,10 +39,11 @@ contour plot show the stress Σ_j σ_j q_j at mesh node k, and the strain modes 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer, strict_json
 from fxcb.vocabulary import NODE_DOFS, point_name
@@ -55,7 +56,7 @@ EXUDYN_VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")   # Exudyn's stress/strain o
 AXES6 = NODE_DOFS[3]          # x y z rx ry rz: the joint-axes order of the manifest
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
+def _skew(v: FloatArray) -> FloatArray:
     x, y, z = v
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
@@ -149,7 +150,7 @@ def post_processing_modes(body: FlexibleBody, kind: str) -> dict[str, Any]:
     return {"matrix": matrix, "outputVariableType": f"OutputVariableType.{ovt}"}
 
 
-def surface_triangles(body: FlexibleBody) -> np.ndarray:
+def surface_triangles(body: FlexibleBody) -> FloatArray:
     """Boundary triangles (corner nodes) of a tetrahedral mesh, (n_t, 3)."""
     if body.cell_type != "tetrahedron" or body.cells.size == 0:
         return np.zeros((0, 3), dtype=np.int64)
@@ -157,10 +158,10 @@ def surface_triangles(body: FlexibleBody) -> np.ndarray:
     faces = np.vstack([c[:, [0, 2, 1]], c[:, [0, 1, 3]], c[:, [1, 2, 3]], c[:, [0, 3, 2]]])
     key = np.sort(faces, axis=1)
     _, idx, count = np.unique(key, axis=0, return_index=True, return_counts=True)
-    return faces[idx[count == 1]].astype(np.int64)
+    return cast(FloatArray, faces[idx[count == 1]].astype(np.int64))
 
 
-def interface_weights(body: FlexibleBody, name: str) -> tuple[np.ndarray, np.ndarray]:
+def interface_weights(body: FlexibleBody, name: str) -> tuple[IndexArray, FloatArray]:
     """Mesh nodes of an interface's surface and the weights that put a
     ``MarkerSuperElementRigid`` at the interface node: the coupling's own weights
     recorded in the model file (Σ w_i x_i = x_n), rigid or averaging.  A file written
@@ -181,7 +182,7 @@ def interface_weights(body: FlexibleBody, name: str) -> tuple[np.ndarray, np.nda
     return nodes, w + w * (c.T @ mu)
 
 
-def interface_nodes(body: FlexibleBody, name: str) -> np.ndarray:
+def interface_nodes(body: FlexibleBody, name: str) -> IndexArray:
     """Mesh nodes of an interface's surface (see the module docstring)."""
     j = body.interface_names.index(name)
     x_i = np.asarray(body.interface_positions[j], float)
@@ -249,7 +250,7 @@ def manifest(body: FlexibleBody, cms_name: str) -> dict[str, Any]:
     }
 
 
-def damping_matrix(body: FlexibleBody) -> np.ndarray | None:
+def damping_matrix(body: FlexibleBody) -> FloatArray | None:
     """C̄ (r × r) of the model's stored damping, None when it stores none.
 
     Rayleigh: C̄ = α M̄ + β K̄.  Modal ratios ζ_j: with the M̄-orthonormal eigenvectors

@@ -51,11 +51,12 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.modelio.body import READABLE_VERSIONS, Completeness, FlexibleBody
 from fxcb.modelio.files import atomic_write, bytes_writer, strict_json
 
 
-def _strings(values: tuple[str, ...]) -> np.ndarray:
+def _strings(values: tuple[str, ...]) -> FloatArray:
     import h5py
 
     return np.array(values, dtype=h5py.string_dtype())

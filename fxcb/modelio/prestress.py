@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 AXES = "xyz"
 
 
@@ -38,7 +40,7 @@ def keys(gdim: int) -> tuple[str, ...]:
     return tuple(rot) + tuple(f"acceleration_{AXES[d]}" for d in range(gdim))
 
 
-def unit_load(key: str, gdim: int) -> tuple[np.ndarray, np.ndarray]:
+def unit_load(key: str, gdim: int) -> tuple[FloatArray, FloatArray]:
     """(E, c) of the body force per unit mass b(x) = E x + c of a stored key."""
     e = np.zeros((gdim, gdim))
     c = np.zeros(gdim)
@@ -55,8 +57,8 @@ def unit_load(key: str, gdim: int) -> tuple[np.ndarray, np.ndarray]:
     return e, c
 
 
-def combine(geometric: dict[str, np.ndarray], gdim: int, omega: np.ndarray | None = None,
-            centre: np.ndarray | None = None, gravity: np.ndarray | None = None) -> np.ndarray:
+def combine(geometric: dict[str, FloatArray], gdim: int, omega: FloatArray | None = None,
+            centre: FloatArray | None = None, gravity: FloatArray | None = None) -> FloatArray:
     """K̄_G for a rotation ω about an axis through ``centre`` plus a uniform body
     force per unit mass ``gravity`` (both in the body frame).
 
@@ -99,13 +101,13 @@ def combine(geometric: dict[str, np.ndarray], gdim: int, omega: np.ndarray | Non
     return out
 
 
-def with_signs(geometric: dict[str, np.ndarray], sign: np.ndarray) -> dict[str, np.ndarray]:
+def with_signs(geometric: dict[str, FloatArray], sign: FloatArray) -> dict[str, FloatArray]:
     """The states for modes whose signs were flipped by ``sign`` (r,): S K̄_G S."""
     s = np.multiply.outer(sign, sign)
     return {k: v * s for k, v in geometric.items()}
 
 
-def unit_loads(gdim: int) -> tuple[tuple[str, np.ndarray, np.ndarray], ...]:
+def unit_loads(gdim: int) -> tuple[tuple[str, FloatArray, FloatArray], ...]:
     """(key, E, c) of every stored state of a ``gdim``-dimensional body, in
     :func:`keys` order.
     """

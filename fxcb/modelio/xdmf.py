@@ -23,10 +23,12 @@ import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 from xml.sax.saxutils import escape
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 from fxcb.modelio.files import atomic_write_set, bytes_writer
 from fxcb.modelio.hdf5 import Filters
@@ -48,7 +50,7 @@ _POINTER = "xpointer(/Xdmf/Domain/Grid[@Name='mesh']/*[self::Topology or self::G
 _INT8 = 'NumberType="Int" Precision="8"'
 
 
-def mode_shapes(body: FlexibleBody) -> tuple[np.ndarray, np.ndarray]:
+def mode_shapes(body: FlexibleBody) -> tuple[FloatArray, FloatArray]:
     """The body's natural modes at the mesh nodes and their frequencies.
 
     For the orthogonal methods the columns of ``node_basis`` are the modes.  For cb and
@@ -70,7 +72,7 @@ def mode_shapes(body: FlexibleBody) -> tuple[np.ndarray, np.ndarray]:
     return np.einsum("ngr,rk->ngk", body.node_basis, a), freqs
 
 
-def mode_coefficients(body: FlexibleBody) -> tuple[np.ndarray, np.ndarray]:
+def mode_coefficients(body: FlexibleBody) -> tuple[FloatArray, FloatArray]:
     """A (r × n_f): the natural modes in the body's coordinates (the identity for the
     orthogonal methods), and their (n_f,) frequencies [Hz]; see :func:`mode_shapes`.
     """
@@ -117,7 +119,7 @@ def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_
     n_nodes, gdim = body.node_coordinates.shape
     shapes, freqs = mode_shapes(body)
     coeff = mode_coefficients(body)[0]
-    def mode(j: int) -> np.ndarray:
+    def mode(j: int) -> FloatArray:
         field = np.zeros((n_nodes, 3))
         field[:, :gdim] = shapes[:, :, j]
         return field
@@ -175,10 +177,10 @@ class _Field:
     name: str
     kind: str                    # XDMF AttributeType: Vector, Tensor or Scalar
     dataset: str
-    values: Callable[[], np.ndarray]
+    values: Callable[[], FloatArray]
 
 
-def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Path, np.ndarray]:
+def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Path, FloatArray]:
     """The .xdmf and .h5 paths for ``path`` and the nodes as (N, 3) XYZ; ValueError
     for a body without cells or an .h5 that is a model file (``hint``: another name).
     """
@@ -195,7 +197,7 @@ def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Pat
     return target, h5_target, xyz
 
 
-def _h5_bytes(xyz: np.ndarray, cells: np.ndarray, fields: list[_Field],
+def _h5_bytes(xyz: FloatArray, cells: IndexArray, fields: list[_Field],
               filters: Filters = XDMF_FILTERS) -> bytes:
     """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset
     (with ``filters``).
@@ -271,10 +273,10 @@ def _is_model_file(path: Path) -> bool:
         return False
 
 
-def _stress_of_mode(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+def _stress_of_mode(body: FlexibleBody, coeff: FloatArray) -> FloatArray:
     """(N, n_v) Voigt stress of the mode Σ_r coeff_r σ_r."""
     assert body.stress_shapes is not None
-    return np.einsum("nvr,r->nv", body.stress_shapes, coeff)
+    return cast(FloatArray, np.einsum("nvr,r->nv", body.stress_shapes, coeff))
 
 
 #: Voigt position → (row, column) of the 3 × 3 tensor, by number of components:
@@ -285,7 +287,7 @@ _PAIRS = {6: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)],
           4: [(0, 0), (1, 1), (2, 2), (0, 1)]}
 
 
-def _tensor(s: np.ndarray) -> np.ndarray:
+def _tensor(s: FloatArray) -> FloatArray:
     """(N, 9) full symmetric tensors, row-major, of (N, n_c) Voigt components."""
     t = np.zeros((s.shape[0], 3, 3))
     for c, (a, b) in enumerate(_PAIRS[s.shape[1]]):
@@ -293,29 +295,29 @@ def _tensor(s: np.ndarray) -> np.ndarray:
     return t.reshape(-1, 9)
 
 
-def _stress_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+def _stress_tensor(body: FlexibleBody, coeff: FloatArray) -> FloatArray:
     """(N, 9) full symmetric tensor, row-major, of the mode Σ_r coeff_r σ_r."""
     return _tensor(_stress_of_mode(body, coeff))
 
 
-def _strain_tensor(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+def _strain_tensor(body: FlexibleBody, coeff: FloatArray) -> FloatArray:
     """(N, 9) full symmetric strain tensor, row-major, of the mode Σ_r coeff_r ε_r."""
     assert body.strain_shapes is not None
     return _tensor(np.einsum("nvr,r->nv", body.strain_shapes, coeff))
 
 
-def _stress_von_mises(body: FlexibleBody, coeff: np.ndarray) -> np.ndarray:
+def _stress_von_mises(body: FlexibleBody, coeff: FloatArray) -> FloatArray:
     """(N,) von Mises stress of the mode Σ_r coeff_r σ_r."""
     from fxcb.durability.stress import von_mises
 
     return von_mises(_stress_of_mode(body, coeff))
 
 
-def _scalar_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+def _scalar_field(values: FloatArray, n_nodes: int) -> FloatArray:
     return np.asarray(values, float).reshape(n_nodes)
 
 
-def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
+def write_node_fields(body: FlexibleBody, fields: dict[str, FloatArray],
                       path: str | Path, title: str = "fields") -> Path:
     """Write scalar nodal fields (N,) on ``body``'s mesh as ``path`` (.xdmf) + its .h5
     (e.g. the fatigue damage of ``fxcb fatigue``); both written atomically.
@@ -325,7 +327,7 @@ def write_node_fields(body: FlexibleBody, fields: dict[str, np.ndarray],
     return members[1][0]
 
 
-def node_fields_members(body: FlexibleBody, fields: dict[str, np.ndarray],
+def node_fields_members(body: FlexibleBody, fields: dict[str, FloatArray],
                         path: str | Path, title: str = "fields"
                         ) -> list[tuple[Path, Callable[[Path], None]]]:
     """The ``.h5`` and ``.xdmf`` of :func:`write_node_fields` as members of
@@ -353,21 +355,21 @@ def node_fields_members(body: FlexibleBody, fields: dict[str, np.ndarray],
             (target, bytes_writer(xml.encode("utf-8")))]
 
 
-def _vector_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+def _vector_field(values: FloatArray, n_nodes: int) -> FloatArray:
     v = np.asarray(values, float).reshape(n_nodes, -1)
     out = np.zeros((n_nodes, 3))
     out[:, :v.shape[1]] = v
     return out
 
 
-def _voigt_field(values: np.ndarray, n_nodes: int) -> np.ndarray:
+def _voigt_field(values: FloatArray, n_nodes: int) -> FloatArray:
     return _tensor(np.asarray(values, float).reshape(n_nodes, -1))
 
 
 _KINDS = {"Scalar": _scalar_field, "Vector": _vector_field, "Tensor": _voigt_field}
 
 
-def fields_members(body: FlexibleBody, steps: list[tuple[str, dict[str, tuple[str, np.ndarray]]]],
+def fields_members(body: FlexibleBody, steps: list[tuple[str, dict[str, tuple[str, FloatArray]]]],
                    path: str | Path, title: str = "fields"
                    ) -> list[tuple[Path, Callable[[Path], None]]]:
     """Nodal fields on ``body``'s mesh as a time series, one step per named state (e.g.

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.constrain import Partition
 from fxcb.pipeline.prechecks import residual_vectors_allowed
 from fxcb.reduce import ReducedModel
@@ -31,8 +32,8 @@ __all__ = ["COMPLIANCE_WARNING", "StaticLoads", "complete_component", "condensed
 COMPLIANCE_WARNING = 0.01
 
 
-def _point_load_nodes(coupled: Coupled, points: np.ndarray,
-                      comm: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _point_load_nodes(coupled: Coupled, points: FloatArray,
+                      comm: Any) -> tuple[IndexArray, IndexArray, FloatArray]:
     """For each output point, the mesh node (DOF point of V) nearest to it: (global
     node index (p,), owning rank (p,), node position (p, gdim)), replicated.
     """
@@ -56,9 +57,9 @@ def _point_load_nodes(coupled: Coupled, points: np.ndarray,
     return idx, owner, where
 
 
-def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.ndarray,
+def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[FloatArray,
                                                                           tuple[str, ...],
-                                                                          np.ndarray]:
+                                                                          FloatArray]:
     """The unit loads of the completeness check, local rows of the coupled space:
     one per free interface-node DOF, one per direction at the node nearest each
     output point (mapped through Tᵀ) and the inertia loads (:func:`inertia_loads`);
@@ -95,7 +96,7 @@ def _unit_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> tuple[np.nd
     return np.hstack([f, f_in]), (*labels, *in_labels), where
 
 
-def reference_point(coupled: Coupled) -> np.ndarray:
+def reference_point(coupled: Coupled) -> FloatArray:
     """The point the angular-acceleration loads turn about: the node of the first
     interface the reference conditions name (the body's reference frame origin), else
     that of the first interface, else the origin (gdim,) [length].
@@ -110,8 +111,8 @@ def reference_point(coupled: Coupled) -> np.ndarray:
     return np.zeros(gdim)
 
 
-def inertia_fields(xyz: np.ndarray, origin: np.ndarray,
-                   centrifugal: bool) -> tuple[np.ndarray, tuple[str, ...]]:
+def inertia_fields(xyz: FloatArray, origin: FloatArray,
+                   centrifugal: bool) -> tuple[FloatArray, tuple[str, ...]]:
     """The body-force fields per unit mass of the inertia loads at nodes ``xyz``.
 
     A rigid body accelerating with a (translation) and α (angular acceleration about
@@ -138,7 +139,7 @@ def inertia_fields(xyz: np.ndarray, origin: np.ndarray,
     n, gdim = xyz.shape
     rel = xyz - np.asarray(origin, float).reshape(gdim)
     names = NODE_DOFS[gdim]
-    fields: list[np.ndarray] = []
+    fields: list[FloatArray] = []
     labels: list[str] = []
     for d in range(gdim):
         e = np.zeros((n, gdim))
@@ -162,7 +163,7 @@ def inertia_fields(xyz: np.ndarray, origin: np.ndarray,
     return np.stack(fields, axis=-1), tuple(labels)
 
 
-def inertia_loads(coupled: Coupled, spec: ComponentSpec) -> tuple[np.ndarray, tuple[str, ...]]:
+def inertia_loads(coupled: Coupled, spec: ComponentSpec) -> tuple[FloatArray, tuple[str, ...]]:
     """The inertia loads of the completeness check in K̂'s layout: F̂ = Tᵀ M R with R
     the fields of :func:`inertia_fields` at the owned nodes (rigid-body accelerations
     about :func:`reference_point`; the centrifugal fields when the spec asks for the
@@ -192,9 +193,9 @@ class StaticLoads:
         where: (n_points, gdim) the mesh node each output point is loaded at [m].
     """
 
-    f: np.ndarray
+    f: FloatArray
     labels: tuple[str, ...]
-    where: np.ndarray
+    where: FloatArray
 
 
 def static_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> StaticLoads:
@@ -205,7 +206,7 @@ def static_loads(coupled: Coupled, spec: ComponentSpec, comm: Any) -> StaticLoad
 
 
 def condensed_responses(coupled: Coupled, loads: StaticLoads, comm: Any
-                        ) -> Callable[[StaticSolver], np.ndarray | None]:
+                        ) -> Callable[[StaticSolver], FloatArray | None]:
     """The :attr:`fxcb.reduce.petsc.PetscBackend.on_static` of an improved-cb-2
     reduction: given its K_ii solver (K, partition, factor or KSP, Φ_c), the static
     responses X = K̂_ff⁻¹ F to ``loads`` on the local kept rows (n_kept_local × p), by
@@ -221,10 +222,10 @@ def condensed_responses(coupled: Coupled, loads: StaticLoads, comm: Any
     lo, hi = k_hat.getOwnershipRange()
     rows = kept[(kept >= lo) & (kept < hi)] - lo
 
-    def gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def gram(a: FloatArray, b: FloatArray) -> FloatArray:
         return allsum(comm, np.ascontiguousarray(a.T @ b))
 
-    def respond(cb: StaticSolver) -> np.ndarray | None:
+    def respond(cb: StaticSolver) -> FloatArray | None:
         n_cb = cb[0].getSize()[0]
         if n_cb == kept.size:               # the reduction ran on K̂_ff
             return _refined_condensed_solve(cb, f[rows], gram, np.arange(rows.size))
@@ -234,14 +235,14 @@ def condensed_responses(coupled: Coupled, loads: StaticLoads, comm: Any
             # same condensation, with zero load (and response) on the constrained rows
             f_kept = np.zeros_like(f)
             f_kept[rows] = f[rows]
-            return _refined_condensed_solve(cb, f_kept, gram, rows)[rows]
+            return cast(FloatArray | None, _refined_condensed_solve(cb, f_kept, gram, rows)[rows])
         return None
 
     return respond
 
 
 def direct_responses(coupled: Coupled, loads: StaticLoads
-                     ) -> Callable[[tuple[Any, Any]], np.ndarray | None]:
+                     ) -> Callable[[tuple[Any, Any]], FloatArray | None]:
     """The :attr:`fxcb.reduce.petsc.PetscBackend.on_factor` of a normal-mode reduction:
     given (K, the KSP holding a factorisation of K) while the eigen solve's factor
     lives, the static responses X = K̂_ff⁻¹ F to ``loads`` on the local kept rows
@@ -256,7 +257,7 @@ def direct_responses(coupled: Coupled, loads: StaticLoads
     lo, hi = coupled.k_hat.getOwnershipRange()
     rows = kept[(kept >= lo) & (kept < hi)] - lo
 
-    def respond(held: tuple[Any, Any]) -> np.ndarray | None:
+    def respond(held: tuple[Any, Any]) -> FloatArray | None:
         k, ksp = held
         if k.getSize()[0] != kept.size:
             return None
@@ -314,13 +315,13 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     k_hat, m_hat = coupled.k_hat, coupled.m_hat
     mpicomm = comm
 
-    def gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def gram(a: FloatArray, b: FloatArray) -> FloatArray:
         return allsum(mpicomm, np.ascontiguousarray(a.T @ b))
 
-    def kmul(x: np.ndarray) -> np.ndarray:
+    def kmul(x: FloatArray) -> FloatArray:
         return matmul(k_hat, x)
 
-    def mmul(x: np.ndarray) -> np.ndarray:
+    def mmul(x: FloatArray) -> FloatArray:
         return matmul(m_hat, x)
 
     with clock.stage("residual"):
@@ -375,9 +376,9 @@ def _augmented_labels(r: int, n_res: int) -> tuple[str, ...]:
             + tuple(f"residual {k + 1}" for k in range(n_res)))
 
 
-def _refined_condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
-                             gram: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                             rows: np.ndarray) -> np.ndarray:
+def _refined_condensed_solve(cb: tuple[Any, Partition, Any, FloatArray], f: FloatArray,
+                             gram: Callable[[FloatArray, FloatArray], FloatArray],
+                             rows: IndexArray) -> FloatArray:
     """:func:`_condensed_solve` with one step of iterative refinement,
     x = x₀ + K⁻¹(f − K x₀) on the local ``rows`` of the unconstrained DOFs: the dense
     condensed system S amplifies round-off by its condition (~1e-9 relative seen on
@@ -391,8 +392,8 @@ def _refined_condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.n
     return x + _condensed_solve(cb, r, gram)
 
 
-def _condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
-                     gram: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+def _condensed_solve(cb: tuple[Any, Partition, Any, FloatArray], f: FloatArray,
+                     gram: Callable[[FloatArray, FloatArray], FloatArray]) -> FloatArray:
     """K⁻¹ F by static condensation on a CB factorisation (K, partition, KSP of K_ii,
     Φ_c): local rows of K in, local rows out (:func:`complete_component`).
     """
@@ -416,7 +417,7 @@ def _condensed_solve(cb: tuple[Any, Partition, Any, np.ndarray], f: np.ndarray,
 
 
 
-def interface_compliance(cm: ComponentModel) -> np.ndarray | None:
+def interface_compliance(cm: ComponentModel) -> FloatArray | None:
     """Static compliance of the coupled model at each interface-node DOF under the
     reference conditions: u_i / f_i for a unit load at DOF i, (K̂_kk⁻¹)_ii with the
     reference-held DOFs removed (0 at those).  Not the reduced model's: a truncated

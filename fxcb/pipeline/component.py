@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from fxcb import timing
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.assemble.inertia import Invariants
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import (
@@ -235,7 +236,7 @@ def couple_component(assembled: Assembled, spec: ComponentSpec,
 
 
 def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
-                   comm: Any) -> np.ndarray:
+                   comm: Any) -> FloatArray:
     """Local rows of R̂ (:func:`fxcb.constrain.interfaces.coupled_rigid_motions`) in
     the coupled operators' row layout: the kept full DOFs this process owns, ascending,
     then (last process) the interface-node DOFs; rotations about the centre of the
@@ -261,8 +262,8 @@ def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
 
 
 
-def _union(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def _union(parts: list[tuple[IndexArray, FloatArray, FloatArray, float]]
+           ) -> tuple[IndexArray, FloatArray, FloatArray, float]:
     """One surface of several facet groups: nodes (sorted, unique), their coordinates,
     the area-weighted centroid and the total area.
     """

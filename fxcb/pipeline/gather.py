@@ -3,10 +3,11 @@ replicated, in a partition-independent order, with the provenance of the run.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.durability.stress import compliance, components, strain_components
 from fxcb.modelio import SCHEMA_VERSION, UNITS, FlexibleBody
 from fxcb.modelio.prestress import with_signs
@@ -47,7 +48,7 @@ def software_versions() -> dict[str, str]:
     return out
 
 
-def stored_frequencies(cm: ComponentModel) -> np.ndarray:
+def stored_frequencies(cm: ComponentModel) -> FloatArray:
     """The frequencies stored and reported [Hz]: every one of the reduced problem, but
     for ``cb`` with ``reduction.modes`` given its rigid modes and the first ``modes``
     elastic ones (the CB basis keeps all its coordinates; ``modes`` says how many of
@@ -131,7 +132,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
         node_coordinates=xyz_all, node_basis=basis_all * sign,
         cell_type="triangle" if tdim == 2 else "tetrahedron", cells=cells,
         geometric_stiffness=with_signs(dict(cm.prestress), sign),
-        interface_surfaces={
+        interface_surfaces={  # nodes: indices, weights: floats
             surf.name: {"nodes": position[surf.nodes], "weights": surf.node_weights()}
             for surf in cm.coupling.interfaces},
         stress_shapes=(stress_all * sign).astype(precision) if stress_all is not None else None,
@@ -146,18 +147,18 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
     )
 
 
-def _node_order(xyz_all: np.ndarray) -> np.ndarray:
+def _node_order(xyz_all: FloatArray) -> FloatArray:
     """The stored node order of the gathered nodes (N, gdim): sorted by x, then y,
     then z.  Coordinates differ by round-off between partitions: sorted on a 1e-9 grid.
     """
     gdim = xyz_all.shape[1]
     extent = float(np.ptp(xyz_all, axis=0).max()) if xyz_all.size else 1.0
     keys = np.round(xyz_all / (1e-9 * (extent or 1.0))).astype(np.int64)
-    return np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim))))
+    return cast(FloatArray, np.lexsort(tuple(keys[:, d] for d in reversed(range(gdim)))))
 
 
-def node_fields(cm: ComponentModel, fields: dict[str, np.ndarray]
-                ) -> dict[str, np.ndarray] | None:
+def node_fields(cm: ComponentModel, fields: dict[str, FloatArray]
+                ) -> dict[str, FloatArray] | None:
     """Nodal fields given on this process's owned nodes (each (n_own, …), V's local
     node order, e.g. the rows of ``full_modes`` reshaped per node) gathered in the
     stored node order of :func:`to_body`: rank 0 returns them, (N, …) each, the
@@ -175,7 +176,7 @@ def node_fields(cm: ComponentModel, fields: dict[str, np.ndarray]
     return {k: np.concatenate([p[1][i] for p in parts])[order] for i, k in enumerate(names)}
 
 
-def facet_group_nodes(cm: ComponentModel) -> dict[str, np.ndarray]:
+def facet_group_nodes(cm: ComponentModel) -> dict[str, IndexArray]:
     """Every facet physical group of the mesh (dimension gdim − 1: surfaces in 3D,
     curves in 2D, the builders' cut sections included) → the global node (block)
     indices of the displacement space on its facets, the same on every process
@@ -218,7 +219,7 @@ def matrices_to_body(mc: MatrixComponent) -> FlexibleBody:
     )
 
 
-def _mode_signs(model: ReducedModel, basis: np.ndarray) -> np.ndarray:
+def _mode_signs(model: ReducedModel, basis: FloatArray) -> FloatArray:
     """(r,) ±1: each orthogonal mode signed so that its largest nodal component in
     ``basis`` (n, d, r) is positive; all 1 for a basis of physical coordinates.
     """
@@ -242,8 +243,8 @@ def eigensolver_note(spec: ComponentSpec) -> str:
             "shift-and-invert (-lambda_e/100 free-free)")
 
 
-def _common(cm: ComponentModel | MatrixComponent, sign: np.ndarray, gdim: int,
-            frequencies_hz: np.ndarray, processes: int,
+def _common(cm: ComponentModel | MatrixComponent, sign: FloatArray, gdim: int,
+            frequencies_hz: FloatArray, processes: int,
             where: dict[str, Any]) -> dict[str, Any]:
     """The fields of the stored form that a mesh model and a matrix model share: the
     reduced matrices, interfaces, inertia invariants and verification with the modes'

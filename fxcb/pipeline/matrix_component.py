@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from fxcb import timing
+from fxcb.arrays import FloatArray
 from fxcb.assemble.inertia import Invariants
 from fxcb.pipeline.prechecks import early_reference_check
 from fxcb.pipeline.types import InterfaceInfo, without_rigid_modes
@@ -42,16 +43,16 @@ class MatrixComponent:
     spec: ComponentSpec
     reduction: Any
     interfaces: tuple[InterfaceInfo, ...]
-    full_modes: np.ndarray
-    node_basis: np.ndarray
-    interface_modes: np.ndarray
+    full_modes: FloatArray
+    node_basis: FloatArray
+    interface_modes: FloatArray
     invariants: Invariants
     timings_s: Mapping[str, float]
     rigid_modes: int
     gdim: int = 3
     order: int | None = None
     completeness: Completeness | None = None   # not computed for matrix models
-    stress_shapes: np.ndarray | None = None    # no elements, no stress recovery
+    stress_shapes: FloatArray | None = None    # no elements, no stress recovery
 
     @property
     def reduced(self) -> ReducedModel:
@@ -60,7 +61,7 @@ class MatrixComponent:
         return model
 
     @property
-    def frequencies_hz(self) -> np.ndarray:
+    def frequencies_hz(self) -> FloatArray:
         """Natural frequencies of the reduced model (r,) [Hz]."""
         return self.reduced.frequencies_hz
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.constrain.interfaces import unconstrained_rigid_motions
 from fxcb.spec import ComponentSpec
 from fxcb.vocabulary import UNITS
@@ -215,7 +216,7 @@ def cuts_and_groups(spec: ComponentSpec) -> tuple[list[float], dict[str, str]]:
     return sorted(cuts), groups
 
 
-def check_at_inside(spec: ComponentSpec, lo: np.ndarray, hi: np.ndarray, gdim: int) -> None:
+def check_at_inside(spec: ComponentSpec, lo: FloatArray, hi: FloatArray, gdim: int) -> None:
     """Each interface's ``at`` and ``node`` has ``gdim`` coordinates inside the mesh's
     bounding box [lo, hi] (relative tolerance 1e-9 of its largest side).
     """

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.beam1d import BeamSection, assemble, dof
 from fxcb.constrain import fixed_dofs
 from fxcb.reduce import normal_modes
@@ -35,7 +36,7 @@ class BeamReference:
     section: BeamSection
     joints: dict[str, int]
     conditions: tuple[str, ...]
-    frequencies_hz: np.ndarray
+    frequencies_hz: FloatArray
 
 
 _END_GROUPS = ("end_x0", "end_xL")
@@ -108,12 +109,12 @@ class BeamComparison:
 
     applies: bool
     reason: str
-    in_plane: np.ndarray
-    reference_hz: np.ndarray
-    model_hz: np.ndarray
+    in_plane: IndexArray
+    reference_hz: FloatArray
+    model_hz: FloatArray
 
     @property
-    def relative_difference(self) -> np.ndarray:
+    def relative_difference(self) -> FloatArray:
         """(f − f_1D) / f_1D of the compared modes (min(m, c),)."""
         return self.model_hz / self.reference_hz[:self.model_hz.size] - 1.0
 
@@ -124,7 +125,7 @@ class BeamComparison:
         return float(np.max(np.abs(d))) if d.size else float("nan")
 
 
-def compare_to_beam(spec: ComponentSpec, frequencies_hz: np.ndarray, node_basis: np.ndarray,
+def compare_to_beam(spec: ComponentSpec, frequencies_hz: FloatArray, node_basis: FloatArray,
                     count: int | None = None) -> BeamComparison:
     """The model's in-plane modes (:func:`in_plane_modes`) against the first ``count``
     frequencies of the 1D beam (:func:`beam_reference`); ``count`` defaults to the
@@ -183,7 +184,7 @@ def beam_reference(spec: ComponentSpec, count: int) -> BeamReference:
     return BeamReference(section, joints, tuple(conds), model.frequencies_hz[:count])
 
 
-def in_plane_modes(frequencies_hz: np.ndarray, node_basis: np.ndarray) -> np.ndarray:
+def in_plane_modes(frequencies_hz: FloatArray, node_basis: FloatArray) -> IndexArray:
     """Indices of the modes that move in the x–y plane (bending in y and axial).
 
     ``node_basis`` is (N, gdim, r).  In 2D every mode is in-plane.  In 3D, a nearly

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.spec import ComponentSpec
 from fxcb.spec.loads import LoadCase, check_dimension
 from fxcb.tomlread import error
@@ -57,10 +58,10 @@ class StaticSolution:
     """
 
     name: str
-    q: np.ndarray
-    displacement: np.ndarray
-    stress: np.ndarray
-    strain: np.ndarray
+    q: FloatArray
+    displacement: FloatArray
+    stress: FloatArray
+    strain: FloatArray
 
 
 def static_spec(spec: ComponentSpec, cases: Sequence[LoadCase]) -> ComponentSpec:
@@ -75,7 +76,7 @@ def static_spec(spec: ComponentSpec, cases: Sequence[LoadCase]) -> ComponentSpec
                                         prestress=spec.output.prestress or spins))
 
 
-def body_force(case: LoadCase, xyz: np.ndarray) -> np.ndarray | None:
+def body_force(case: LoadCase, xyz: FloatArray) -> FloatArray | None:
     """The body force per unit mass of ``case`` at nodes ``xyz`` (n, gdim), or None
     when it has none: b = g − a + B (x − c), B = |ω|² I − ω ωᵀ [length/time²].
     """
@@ -96,7 +97,7 @@ def body_force(case: LoadCase, xyz: np.ndarray) -> np.ndarray | None:
     return b
 
 
-def load_vector(cm: ComponentModel, case: LoadCase, source: str = "<spec>") -> np.ndarray:
+def load_vector(cm: ComponentModel, case: LoadCase, source: str = "<spec>") -> FloatArray:
     """f̂ of ``case``: local rows of K̂'s layout (n_local,) [force, moment]; zero at
     the reference-held DOFs (collective).
 
@@ -154,7 +155,7 @@ def _recovery(cm: ComponentModel) -> Any:
     return StressRecovery(cm.space, material_of(cm.spec), strain=True)
 
 
-def solve_reduced(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
+def solve_reduced(cm: ComponentModel, loads: list[tuple[str, FloatArray]]
                   ) -> list[StaticSolution]:
     """The reduced solution of each (name, f̂): q = K̄⁻¹ Ψᵀ f̂, u = T Ψ q, σ = Σ q_j σ_j
     (the model's stress shapes; without them they are recovered here from T Ψ).
@@ -192,7 +193,7 @@ def solve_reduced(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
     return out
 
 
-def solve_full(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
+def solve_full(cm: ComponentModel, loads: list[tuple[str, FloatArray]]
                ) -> list[StaticSolution]:
     """The full FE solution of each (name, f̂): K̂_ff x = f̂_f with the reference
     conditions as supports (one factorisation, all cases in one blocked solve),
@@ -234,8 +235,8 @@ def solve_full(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
             for j, (name, _f) in enumerate(loads)]
 
 
-def group_maxima(stress: np.ndarray, displacement: np.ndarray, coordinates: np.ndarray,
-                 groups: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+def group_maxima(stress: FloatArray, displacement: FloatArray, coordinates: FloatArray,
+                 groups: dict[str, IndexArray]) -> list[dict[str, Any]]:
     """The maxima of one solution over the whole body and each face group: the
     largest von Mises stress (and where), the largest and smallest principal stress
     and the largest displacement magnitude.

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from fxcb.arrays import FloatArray
 from fxcb.assemble.inertia import Invariants
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import Coupling
@@ -27,7 +27,6 @@ if TYPE_CHECKING:
     from fxcb.assemble.elasticity import Material
     from fxcb.assemble.mesh import MeshData
 
-FloatArray = NDArray[np.float64]
 
 __all__ = ["Assembled", "ComponentModel", "Coupled", "InterfaceInfo", "Invariants",
            "material_of", "without_rigid_modes"]

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray
 from fxcb.reduce.verify import ModeCheck, norm1
 
 if TYPE_CHECKING:
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
 #: A sparse symmetric matrix of some backend (scipy.sparse, or a PETSc Mat).
 Matrix = Any
 #: gep(A, B, lo, hi) → eigenpairs lo..hi (ascending, 0-based) of A x = λ B x, B SPD.
-DenseGEP = Callable[[np.ndarray, np.ndarray, int, int], tuple[np.ndarray, np.ndarray]]
+DenseGEP = Callable[[FloatArray, FloatArray, int, int], tuple[FloatArray, FloatArray]]
 
 # Spectrum thresholds, relative to the eigenvalue scale ‖K‖₁/‖M‖₁ (≈ λ_max), so that
 # they do not depend on units.  Below RIGID_RTOL a standard-form eigenvalue is
@@ -55,7 +56,7 @@ CLUSTER_LOOKAHEAD = 4
 DEFLATED_SHIFT_RTOL = 1e-12
 
 
-def complete_cluster(omega2: np.ndarray, count: int, scale: float) -> int:
+def complete_cluster(omega2: FloatArray, count: int, scale: float) -> int:
     """The smallest n ≥ ``count`` such that pairs n−1 and n are not one repeated
     eigenvalue (|Δλ| > CLUSTER_RTOL · max(|λ|, RIGID_RTOL · scale)).
 
@@ -73,7 +74,7 @@ def complete_cluster(omega2: np.ndarray, count: int, scale: float) -> int:
     return n
 
 
-def kept_count(omega2: np.ndarray, accurate: int | None) -> int:
+def kept_count(omega2: FloatArray, accurate: int | None) -> int:
     """How many of the lowest computed pairs ``omega2`` a caller that wants
     ``accurate`` of them keeps: :func:`complete_cluster` from ``accurate`` (all of them
     when None).  The pairs beyond are a look-ahead wanted for their eigenvalues only.
@@ -87,7 +88,7 @@ def kept_count(omega2: np.ndarray, accurate: int | None) -> int:
 class Factor(Protocol):
     """A factorisation of a sparse symmetric matrix A."""
 
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
+    def solve(self, rhs: FloatArray) -> FloatArray:
         """A⁻¹ rhs for rhs of shape (n,) or (n, m)."""
 
 
@@ -97,8 +98,8 @@ class EigenPairs:
     ``vectors`` (n × m).
     """
 
-    omega2: np.ndarray
-    vectors: np.ndarray
+    omega2: FloatArray
+    vectors: FloatArray
     n_rigid: int = 0
 
 
@@ -116,7 +117,7 @@ class DenseModes:
     """
 
     pairs: EigenPairs
-    stiffness: np.ndarray
+    stiffness: FloatArray
     rigid_coupling: float | None = None
     mean_axis_error: float | None = None
 
@@ -127,7 +128,7 @@ class StaticAndFixed:
     verification, and the global row range [lo, hi) this process owns of K.
     """
 
-    static: np.ndarray
+    static: FloatArray
     pairs: EigenPairs
     check: ModeCheck
     row_range: tuple[int, int]
@@ -151,13 +152,13 @@ class Backend(Protocol):
     def project(self, a: Matrix, basis: ConstraintBasis) -> Matrix:
         """B_rᵀ A B_r (Eq. 6)."""
 
-    def expand(self, basis: ConstraintBasis, x: np.ndarray, full: Matrix) -> np.ndarray:
+    def expand(self, basis: ConstraintBasis, x: FloatArray, full: Matrix) -> FloatArray:
         """B_r x for local rows x (n_r_local × m) → local rows of the space of ``full``
         (the matrix B_r was applied to).
         """
 
     def static_and_fixed_modes(self, k: Matrix, m: Matrix, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None,
+                               n_fixed: int, rigid: FloatArray | None = None,
                                accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib (local interior rows × n_b) and the ``n_fixed`` lowest
         fixed-interface pairs of (K_ii, M_ii), from one factorisation of K_ii (or an
@@ -173,12 +174,12 @@ class Backend(Protocol):
         backend's own handle, e.g. a PETSc KSP).
         """
 
-    def galerkin(self, a: Matrix, phi: np.ndarray) -> np.ndarray:
+    def galerkin(self, a: Matrix, phi: FloatArray) -> FloatArray:
         """Φᵀ A Φ (replicated, symmetrised)."""
 
     def lowest_modes(self, k: Matrix, m: Matrix, count: int,
                      shift: float | None = 0.0, *,
-                     rigid: np.ndarray | None = None,
+                     rigid: FloatArray | None = None,
                      accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest eigenpairs by shift-invert about ``shift``;
         ``shift=None`` means K may be singular (free-free): the backend picks a small
@@ -190,17 +191,17 @@ class Backend(Protocol):
         others (a look-ahead) for their eigenvalues (a backend may converge them less).
         """
 
-    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int,
-                    rigid: np.ndarray | None = None) -> DenseModes:
+    def dense_modes(self, k: FloatArray, m: FloatArray, count: int,
+                    rigid: FloatArray | None = None) -> DenseModes:
         """The same for small replicated dense matrices (second stage), by
         :func:`dense_modes`: ``rigid`` (n × n_r) are the body's rigid-body motions in
         these coordinates when K is singular along them.
         """
 
-    def allsum(self, x: np.ndarray) -> np.ndarray:
+    def allsum(self, x: FloatArray) -> FloatArray:
         """The sum of ``x`` over the processes (the identity in serial)."""
 
-    def check(self, k: Matrix, m: Matrix, vectors: np.ndarray, omega2: np.ndarray,
+    def check(self, k: Matrix, m: Matrix, vectors: FloatArray, omega2: FloatArray,
               stage: str) -> ModeCheck:
         """Verify eigenpairs (see :mod:`fxcb.reduce.verify`)."""
 
@@ -211,12 +212,12 @@ class Backend(Protocol):
         """
 
 
-def eigen_scale(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray) -> float:
+def eigen_scale(k: sp.spmatrix | FloatArray, m: sp.spmatrix | FloatArray) -> float:
     """‖K‖₁/‖M‖₁ [rad²/s²], a unit-consistent proxy for λ_max."""
     return norm1(k) / norm1(m)
 
 
-def free_free_shift(omega2: np.ndarray, scale: float) -> float:
+def free_free_shift(omega2: FloatArray, scale: float) -> float:
     """σ = −SHIFT_FRACTION λ_e from estimated eigenvalues (λ_e the lowest above the
     rigid threshold); −COARSE_SHIFT_RTOL · scale when all of them are rigid.
     """
@@ -226,17 +227,17 @@ def free_free_shift(omega2: np.ndarray, scale: float) -> float:
     return -SHIFT_FRACTION * float(elastic.min())
 
 
-def _m_orthonormalize(vectors: np.ndarray, m: sp.spmatrix | np.ndarray) -> np.ndarray:
+def _m_orthonormalize(vectors: FloatArray, m: sp.spmatrix | FloatArray) -> FloatArray:
     """V L⁻ᵀ with L Lᵀ = Vᵀ M V: Gram–Schmidt in the M inner product, in eigenvalue
     order.  Shift-invert vectors are (K − σM)-orthogonal; when K − σM is ill-conditioned
     their M-orthogonality is only ~ε cond, and this restores it to ε.
     """
     gram = vectors.T @ np.asarray(m @ vectors)
     chol = np.linalg.cholesky(0.5 * (gram + gram.T))
-    return sla.solve_triangular(chol, vectors.T, lower=True).T
+    return cast(FloatArray, sla.solve_triangular(chol, vectors.T, lower=True).T)
 
 
-def hybrid_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP) -> EigenPairs:
+def hybrid_dense_modes(k: FloatArray, m: FloatArray, count: int, gep: DenseGEP) -> EigenPairs:
     """The ``count`` lowest pairs of a small dense pencil, K possibly singular.
 
     A dense generalized symmetric solver ``gep`` is used in two forms joined at
@@ -267,11 +268,11 @@ def hybrid_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP) 
     return EigenPairs(lam, _m_orthonormalize(vec, m))
 
 
-def _sym(a: np.ndarray) -> np.ndarray:
+def _sym(a: FloatArray) -> FloatArray:
     return 0.5 * (a + a.T)
 
 
-def _is_spd(a: np.ndarray) -> bool:
+def _is_spd(a: FloatArray) -> bool:
     try:
         np.linalg.cholesky(_sym(a))
     except np.linalg.LinAlgError:
@@ -279,7 +280,7 @@ def _is_spd(a: np.ndarray) -> bool:
     return True
 
 
-def spd_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP) -> EigenPairs:
+def spd_dense_modes(k: FloatArray, m: FloatArray, count: int, gep: DenseGEP) -> EigenPairs:
     """The ``count`` lowest pairs of a dense pencil with K and M SPD.
 
     ``gep`` is used in two forms joined at λ_split = √(λ_1 λ_max), both computed (no
@@ -309,8 +310,8 @@ def spd_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP) -> 
     return EigenPairs(lam, _m_orthonormalize(vec, m))
 
 
-def rigid_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP,
-                      rigid: np.ndarray) -> DenseModes:
+def rigid_dense_modes(k: FloatArray, m: FloatArray, count: int, gep: DenseGEP,
+                      rigid: FloatArray) -> DenseModes:
     """The lowest pairs of a free body's dense pencil whose rigid-body motions R
     (n × n_r) are known: no threshold decides which eigenvalue is rigid.
 
@@ -353,8 +354,8 @@ def rigid_dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP,
     return DenseModes(EigenPairs(omega2, vec, n_r), k_free, rho, mean_axis)
 
 
-def dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP,
-                rigid: np.ndarray | None = None) -> DenseModes:
+def dense_modes(k: FloatArray, m: FloatArray, count: int, gep: DenseGEP,
+                rigid: FloatArray | None = None) -> DenseModes:
     """The lowest pairs of a small dense pencil: with the body's rigid motions by
     :func:`rigid_dense_modes`; a positive-definite K by :func:`spd_dense_modes`; a
     singular K whose rigid motions were not given by :func:`hybrid_dense_modes`

@@ -31,15 +31,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from fxcb.arrays import FloatArray, IndexArray
+
 #: solve(R) → K⁻¹ R for local rows R (n_local × b).
-BlockSolve = Callable[[np.ndarray], np.ndarray]
+BlockSolve = Callable[[FloatArray], FloatArray]
 #: mult(X) → M X for local rows X (n_local × b).
-BlockMult = Callable[[np.ndarray], np.ndarray]
+BlockMult = Callable[[FloatArray], FloatArray]
 #: allsum(A) → Σ over the processes of the small replicated array A.
-AllSum = Callable[[np.ndarray], np.ndarray]
+AllSum = Callable[[FloatArray], FloatArray]
 #: accurate(λ) → how many of the lowest estimates λ (ascending) are wanted with their
 #: vectors; the rest only for their eigenvalues.
-Accurate = Callable[[np.ndarray], int]
+Accurate = Callable[[FloatArray], int]
 # A second Gram–Schmidt pass runs when a column kept less than this fraction of its
 # M-norm in the first (the DGKS criterion, η = 1/√2).
 DGKS_ETA = 2.0 ** -0.5
@@ -67,15 +69,15 @@ class BlockResult:
     restarts.
     """
 
-    omega2: np.ndarray
-    vectors: np.ndarray
+    omega2: FloatArray
+    vectors: FloatArray
     solves: int
     blocks: int
     products: int
     restarts: int
 
 
-def start_block(global_rows: np.ndarray, b: int) -> np.ndarray:
+def start_block(global_rows: IndexArray, b: int) -> FloatArray:
     """A deterministic start block of the given global row indices (n_local × b): a
     hash of (row, column), so it is the same for every partition into processes.
     """
@@ -88,8 +90,8 @@ def start_block(global_rows: np.ndarray, b: int) -> np.ndarray:
     return (z >> np.uint64(11)).astype(float) / 2.0**53 - 0.5
 
 
-def _m_cholqr(w: np.ndarray, mw: np.ndarray, allsum: AllSum) -> tuple[np.ndarray, np.ndarray,
-                                                                        np.ndarray]:
+def _m_cholqr(w: FloatArray, mw: FloatArray, allsum: AllSum) -> tuple[FloatArray, FloatArray,
+                                                                        FloatArray]:
     """W = Q R with Qᵀ M Q = I, from M W (no further M product): Cholesky-QR done twice
     (CholQR2), so that the M-orthonormality of Q is at round-off even for an
     ill-conditioned W; returns Q, M Q, R.
@@ -109,7 +111,7 @@ def _m_cholqr(w: np.ndarray, mw: np.ndarray, allsum: AllSum) -> tuple[np.ndarray
     return q, mq, r
 
 
-def _value_converged(theta: np.ndarray, res: np.ndarray, lo: int, hi: int) -> np.ndarray:
+def _value_converged(theta: FloatArray, res: FloatArray, lo: int, hi: int) -> FloatArray:
     """For the Ritz values θ (all of them, descending) with residuals ``res``: whether
     each of θ[lo:hi] is known to VALUE_RTOL relative by the Kato–Temple bound
     |θ − θ*| ≤ ‖r‖² / δ, δ = (distance to the nearest other Ritz value) − ‖r‖.
@@ -122,8 +124,8 @@ def _value_converged(theta: np.ndarray, res: np.ndarray, lo: int, hi: int) -> np
     return ok
 
 
-def _smooth(x: np.ndarray, solve: BlockSolve, mult: BlockMult,
-            allsum: AllSum) -> tuple[np.ndarray, np.ndarray]:
+def _smooth(x: FloatArray, solve: BlockSolve, mult: BlockMult,
+            allsum: AllSum) -> tuple[FloatArray, FloatArray]:
     """One step of subspace iteration on the converged Ritz vectors X, then
     Rayleigh–Ritz: X' = K⁻¹ M X, (X'ᵀ K X') z = λ (X'ᵀ M X') z with X'ᵀ K X' = X'ᵀ M X
     (no K product).  The Krylov residual block U of a nearly invariant subspace is
@@ -138,9 +140,9 @@ def _smooth(x: np.ndarray, solve: BlockSolve, mult: BlockMult,
     return lam, xs @ z
 
 
-def _new_block(w: np.ndarray, mw: np.ndarray, basis: np.ndarray, c: np.ndarray, scale: float,
+def _new_block(w: FloatArray, mw: FloatArray, basis: FloatArray, c: FloatArray, scale: float,
                mult: BlockMult, allsum: AllSum, fill: int
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+               ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """The next block from W (M-orthogonalised against ``basis``, T U = basis c + W):
     W = Q R with Qᵀ M Q = I and Q M-orthogonal to the basis; returns Q, M Q, R and the
     updated c, so that T U = basis c + Q R still holds.
@@ -182,7 +184,7 @@ def _new_block(w: np.ndarray, mw: np.ndarray, basis: np.ndarray, c: np.ndarray, 
     return q, mq, r, c
 
 
-def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: np.ndarray,
+def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: FloatArray,
                  count: int, tol: float = 1e-12, max_basis: int | None = None,
                  max_restarts: int = 200, keep_m: bool = False,
                  accurate: Accurate | None = None) -> BlockResult:

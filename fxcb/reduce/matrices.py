@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.assemble.inertia import Invariants
 from fxcb.assemble.matrices import MatrixModel
 from fxcb.constrain import Partition, fixed_dofs
 from fxcb.constrain.interfaces import (
-    COUPLINGS,
     Coupling,
     InterfaceSurface,
     couple,
@@ -34,9 +34,9 @@ from fxcb.constrain.interfaces import (
 )
 from fxcb.reduce.backend import Backend
 from fxcb.reduce.methods import reduce
-from fxcb.reduce.model import Method, ReducedModel
+from fxcb.reduce.model import ReducedModel
 from fxcb.reduce.scipy import SCIPY
-from fxcb.vocabulary import DEFAULT_METHOD, MEAN_AXIS
+from fxcb.vocabulary import COUPLINGS, DEFAULT_METHOD, MEAN_AXIS, Method
 
 
 @dataclass(frozen=True)
@@ -77,9 +77,9 @@ class CoupledMatrices:
     projection: sp.csr_matrix
     stiffness: sp.csr_matrix
     mass: sp.csr_matrix
-    interface_index: np.ndarray
+    interface_index: IndexArray
     interface_labels: tuple[str, ...]
-    positions: dict[str, np.ndarray]
+    positions: dict[str, FloatArray]
 
     def label_index(self, label: str) -> int:
         """q̂ index of an interface-node DOF named like "A.uy"."""
@@ -100,7 +100,7 @@ class MatrixReduction:
     reduced: ReducedModel
 
     @property
-    def frequencies_hz(self) -> np.ndarray:
+    def frequencies_hz(self) -> FloatArray:
         """Natural frequencies of the reduced model (r,) [Hz]."""
         return self.reduced.frequencies_hz
 
@@ -193,7 +193,7 @@ def reduce_matrices(model: MatrixModel, interfaces: Sequence[GridInterface],
     return MatrixReduction(coupled, reduced)
 
 
-def matrix_rigid_motions(coupled: CoupledMatrices) -> np.ndarray:
+def matrix_rigid_motions(coupled: CoupledMatrices) -> FloatArray:
     """The body's six rigid-body motions in the coupled coordinates q̂ (n̂ × 6), T R̂ = R:
     a kept translation row of grid x moves by row c of R(x − o) [t; θ], a kept rotation
     row by θ_c, an interface node by R(x_n − o) [t; θ] and θ, with o the centre of the
@@ -220,7 +220,7 @@ def matrix_rigid_motions(coupled: CoupledMatrices) -> np.ndarray:
     return np.vstack([rows, *node_rows])
 
 
-def matrix_invariants(model: MatrixModel, full_modes: np.ndarray) -> Invariants:
+def matrix_invariants(model: MatrixModel, full_modes: FloatArray) -> Invariants:
     """The floating-frame inertia invariants of a matrix model (about the origin of its
     coordinates), as :func:`fxcb.assemble.inertia.invariants` for a mesh.
 
@@ -249,12 +249,12 @@ def matrix_invariants(model: MatrixModel, full_modes: np.ndarray) -> Invariants:
     n, r = model.n, full_modes.shape[1]
     mass = model.mass
 
-    def field(values: np.ndarray) -> np.ndarray:         # (g, 3) → (n,) on the translations
+    def field(values: FloatArray) -> FloatArray:         # (g, 3) → (n,) on the translations
         v = np.zeros(n)
         v[trans.ravel()] = values.ravel()
         return v
 
-    def unit(a: int, weight: np.ndarray | None = None) -> np.ndarray:
+    def unit(a: int, weight: FloatArray | None = None) -> FloatArray:
         f = np.zeros_like(x)
         f[:, a] = 1.0 if weight is None else weight
         return field(f)

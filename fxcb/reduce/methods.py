@@ -14,6 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fxcb import timing
+from fxcb.arrays import FloatArray
 from fxcb.constrain import ConstraintBasis, Partition, ReferenceConditions
 from fxcb.reduce.backend import (
     CLUSTER_LOOKAHEAD,
@@ -51,9 +52,9 @@ class CBParts:
     """
 
     partition: Partition
-    static: np.ndarray
-    fixed: np.ndarray
-    fixed_omega2: np.ndarray
+    static: FloatArray
+    fixed: FloatArray
+    fixed_omega2: FloatArray
     check: ModeCheck
     row_range: tuple[int, int]
 
@@ -63,7 +64,7 @@ class CBParts:
         return self.partition.boundary_labels + tuple(f"fixed-interface {j + 1}" for j in range(k))
 
 
-def ritz(parts: CBParts) -> np.ndarray:
+def ritz(parts: CBParts) -> FloatArray:
     """Rows [lo, hi) of Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24) in the global order, from
     the locally owned interior rows of Φ_c and Φ_f.
     """
@@ -82,7 +83,7 @@ def ritz(parts: CBParts) -> np.ndarray:
 
 
 def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
-             backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> CBParts:
+             backend: Backend = SCIPY, rigid: FloatArray | None = None) -> CBParts:
     """Static constraint modes Φ_c = −K_ii⁻¹ K_ib (Eq. 20) and the ``n_fixed`` lowest
     fixed-interface modes (K_ii − ω² M_ii) φ = 0 (Eq. 22), with one factorisation of
     K_ii serving both (shift-invert about σ = 0), or, on the PETSc backend's iterative
@@ -120,15 +121,15 @@ def cb_parts(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 class _Stage2:
     """The kept solutions of the second stage and the stiffness they are exact for."""
 
-    omega2: np.ndarray
-    vectors: np.ndarray
+    omega2: FloatArray
+    vectors: FloatArray
     check: ModeCheck
-    stiffness: np.ndarray
+    stiffness: FloatArray
     n_rigid: int
 
 
-def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
-                  backend: Backend, rigid: np.ndarray | None = None) -> _Stage2:
+def _second_stage(k_hat: FloatArray, m_hat: FloatArray, count: int | None,
+                  backend: Backend, rigid: FloatArray | None = None) -> _Stage2:
     """[K̂ − ω² M̂] A = 0 (Eq. 27) → N (Eq. 28), M̂-orthonormal.
 
     ``rigid`` (n̂ × n_r): the body's rigid-body motions in the reduced coordinates
@@ -157,8 +158,8 @@ def _second_stage(k_hat: np.ndarray, m_hat: np.ndarray, count: int | None,
     return _Stage2(pairs.omega2[:keep], pairs.vectors[:, :keep], check, k_used, n_rigid)
 
 
-def boundary_rigid(rigid: np.ndarray, partition: Partition, row_range: tuple[int, int],
-                   n_fixed: int, backend: Backend) -> np.ndarray:
+def boundary_rigid(rigid: FloatArray, partition: Partition, row_range: tuple[int, int],
+                   n_fixed: int, backend: Backend) -> FloatArray:
     """The rigid motions R (local rows of K's coordinates) in CB coordinates,
     [R_b; 0]: Φ_CB [R_b; 0] = [R_b; Φ_c R_b] = R, since K R = 0 gives
     R_i = −K_ii⁻¹ K_ib R_b = Φ_c R_b (Eq. 20); replicated on every process.
@@ -174,7 +175,7 @@ def boundary_rigid(rigid: np.ndarray, partition: Partition, row_range: tuple[int
 
 def normal_modes(k: Matrix, m: Matrix, n_modes: int,
                  reference: ReferenceConditions | None = None,
-                 backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
+                 backend: Backend = SCIPY, rigid: FloatArray | None = None) -> ReducedModel:
     """The normal-mode approach (Eqs. 10–15): the ``n_modes`` lowest mass-normalised
     modes of (B_rᵀ K B_r, B_rᵀ M B_r) (Eqs. 6, 11), expressed in full coordinates
     Φ = B_r A (n × n_modes).  Without ``reference`` the modes are free-free and
@@ -224,7 +225,7 @@ def normal_modes(k: Matrix, m: Matrix, n_modes: int,
 
 
 def craig_bampton(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
-                  backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
+                  backend: Backend = SCIPY, rigid: FloatArray | None = None) -> ReducedModel:
     """Original (non-orthogonal) CB: Φ_CB = [[I, 0], [Φ_c, Φ_f]] (Eq. 24), with
     K̂ = Φ_CBᵀ K Φ_CB and M̂ = Φ_CBᵀ M Φ_CB (Eq. 26).  ``modes``/``omega2`` hold the
     solution of the reduced problem (Eq. 27), free-free (rigid modes included).
@@ -250,7 +251,7 @@ def craig_bampton(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 
 def cb_orthogonal(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   n_modes: int | None = None, backend: Backend = SCIPY,
-                  rigid: np.ndarray | None = None) -> ReducedModel:
+                  rigid: FloatArray | None = None) -> ReducedModel:
     """Orthogonal CB: Φ̄_CB = Φ_CB N (Eq. 31), N the ``n_modes`` lowest solutions of
     [K̂ − ω² M̂] A = 0 (Eqs. 27–28); all n_b + k of them by default.  ``rigid`` as in
     :func:`craig_bampton`: the first n_r modes are then the rigid-body modes.
@@ -267,7 +268,7 @@ def cb_orthogonal(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 
 def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
-                  backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
+                  backend: Backend = SCIPY, rigid: FloatArray | None = None) -> ReducedModel:
     """Improved CB, method 1 (Eqs. 32–37): the reference conditions act on the identity
     block of Φ_CB, I_CB^r = B_CB^r I (Eq. 33).
 
@@ -310,7 +311,7 @@ def improved_cb_1(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
 
 def improved_cb_2(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                   reference: ReferenceConditions, n_modes: int | None = None,
-                  backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
+                  backend: Backend = SCIPY, rigid: FloatArray | None = None) -> ReducedModel:
     """Improved CB, method 2 (Eqs. 38–43): the conditions act on K and M first,
     K^N = B_rᵀ K B_r, M^N = B_rᵀ M B_r (Eq. 38); then CB on the constrained pair
     (Eqs. 39–42) and orthogonalisation, Φ̄_CB^N = Φ_CB^N N^N (Eq. 43), returned in full
@@ -350,7 +351,7 @@ def improved_cb_2(k: Matrix, m: Matrix, partition: Partition, n_fixed: int,
                              parts, (parts.check, check))
 
 
-def _orthogonal_model(method: Method, modes: np.ndarray, omega2: np.ndarray,
+def _orthogonal_model(method: Method, modes: FloatArray, omega2: FloatArray,
                       partition: Partition, reference: ReferenceConditions | None,
                       parts: CBParts, checks: tuple[ModeCheck, ...],
                       n_rigid: int = 0) -> ReducedModel:
@@ -399,7 +400,7 @@ class MethodCall:
     n_fixed: int
     n_modes: int | None
     backend: Backend
-    rigid: np.ndarray | None
+    rigid: FloatArray | None
 
     @property
     def cb_partition(self) -> Partition:
@@ -505,7 +506,7 @@ METHODS: MappingProxyType[Method, MethodEntry] = check_methods((
 def reduce(k: Matrix, m: Matrix, method: Method | str, *,
            partition: Partition | None = None, reference: ReferenceConditions | None = None,
            n_fixed: int = 0, n_modes: int | None = None,
-           backend: Backend = SCIPY, rigid: np.ndarray | None = None) -> ReducedModel:
+           backend: Backend = SCIPY, rigid: FloatArray | None = None) -> ReducedModel:
     """Dispatch to one method of :data:`METHODS` by name; see the individual functions
     for the equations.
 

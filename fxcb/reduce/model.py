@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.reduce.verify import ModeCheck
 from fxcb.vocabulary import Method
@@ -34,20 +35,20 @@ class ReducedModel:
     """
 
     method: Method
-    transform: np.ndarray
-    stiffness: np.ndarray
-    mass: np.ndarray
-    modes: np.ndarray
-    omega2: np.ndarray
+    transform: FloatArray
+    stiffness: FloatArray
+    mass: FloatArray
+    modes: FloatArray
+    omega2: FloatArray
     coordinate_labels: tuple[str, ...]
     partition: Partition | None
     reference: ReferenceConditions | None
-    fixed_interface_omega2: np.ndarray
+    fixed_interface_omega2: FloatArray
     checks: tuple[ModeCheck, ...]
     rigid_modes: int = 0
 
     @property
-    def frequencies_hz(self) -> np.ndarray:
+    def frequencies_hz(self) -> FloatArray:
         """F = √max(ω², 0) / 2π [Hz]; the verification has already rejected any ω²
         below −round-off, so the clip only removes round-off of rigid modes.
         """

@@ -31,11 +31,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from fxcb.arrays import FloatArray, IndexArray
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,8 @@ class ResidualVectors:
         k_coupling: max |ΦᵀK R| relative to max(ΦᵀKΦ, RᵀKR) (0 for eigenvector Φ).
     """
 
-    vectors: np.ndarray
-    omega2: np.ndarray
+    vectors: FloatArray
+    omega2: FloatArray
     dropped: int
     m_coupling: float
     k_coupling: float
@@ -73,19 +76,19 @@ class Completeness:
     """
 
     labels: tuple[str, ...]
-    full: np.ndarray
-    reduced: np.ndarray
-    before: np.ndarray
+    full: IndexArray
+    reduced: FloatArray
+    before: FloatArray
     residual_vectors: int
-    point_nodes: np.ndarray
+    point_nodes: FloatArray
 
     @property
-    def ratio(self) -> np.ndarray:
+    def ratio(self) -> FloatArray:
         """C̄ / C per load (p,); 1 for a statically complete basis."""
         return _ratio(self.reduced, self.full)
 
     @property
-    def ratio_before(self) -> np.ndarray:
+    def ratio_before(self) -> FloatArray:
         """C̄ / C per load without the residual vectors (p,)."""
         return _ratio(self.before, self.full)
 
@@ -98,20 +101,20 @@ class Completeness:
         return self.labels[j], float(deficit[j])
 
 
-def _ratio(reduced: np.ndarray, full: np.ndarray) -> np.ndarray:
+def _ratio(reduced: FloatArray, full: IndexArray) -> FloatArray:
     full = np.asarray(full, float)
     return np.divide(reduced, full, out=np.ones_like(full), where=full > 0)
 
 
-Apply = Callable[[np.ndarray], np.ndarray]
-Gram = Callable[[np.ndarray, np.ndarray], np.ndarray]
+Apply = Callable[[FloatArray], FloatArray]
+Gram = Callable[[FloatArray, FloatArray], FloatArray]
 
 
-def _serial_gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _serial_gram(a: FloatArray, b: FloatArray) -> FloatArray:
     return a.T @ b
 
 
-def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
+def from_responses(x: FloatArray, phi: FloatArray, kmul: Apply, mmul: Apply,
                    gram: Gram = _serial_gram, rtol: float = 1e-10) -> ResidualVectors:
     """Steps 2–4 of the module docstring on given static responses X = K_ff⁻¹ F.
 
@@ -131,7 +134,7 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
     mphi = mmul(phi) if phi.shape[1] else phi
     g_phi = gram(phi, mphi) if phi.shape[1] else np.zeros((0, 0))
 
-    def project_out(v: np.ndarray) -> np.ndarray:
+    def project_out(v: FloatArray) -> FloatArray:
         if phi.shape[1] == 0:
             return v
         for _ in range(2):
@@ -172,9 +175,9 @@ def from_responses(x: np.ndarray, phi: np.ndarray, kmul: Apply, mmul: Apply,
                            m_coupling=mc, k_coupling=kc)
 
 
-def rayleigh_ritz(b: np.ndarray, kmul: Apply, mmul: Apply,
-                  gram: Gram = _serial_gram) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                      np.ndarray]:
+def rayleigh_ritz(b: FloatArray, kmul: Apply, mmul: Apply,
+                  gram: Gram = _serial_gram) -> tuple[FloatArray, FloatArray, FloatArray,
+                                                      FloatArray]:
     """Re-diagonalise a basis B (n_local × s): (Y, ω², K_B, M_B) with
     (K_B − ω² M_B) Y = 0, K_B = BᵀKB, M_B = BᵀMB (s × s), YᵀM_B Y = I, ω² ascending;
     the new basis is Ψ = B Y (ΨᵀMΨ = I, ΨᵀKΨ = diag ω²).
@@ -186,8 +189,8 @@ def rayleigh_ritz(b: np.ndarray, kmul: Apply, mmul: Apply,
     return y, lam, kb, mb
 
 
-def reduced_compliance(psi: np.ndarray, kmul: Apply, loads: np.ndarray,
-                       gram: Gram = _serial_gram) -> np.ndarray:
+def reduced_compliance(psi: FloatArray, kmul: Apply, loads: FloatArray,
+                       gram: Gram = _serial_gram) -> FloatArray:
     """The reduced compliance diag C̄ = diag (ΨᵀF)ᵀ (ΨᵀKΨ)⁻¹ (ΨᵀF) (p,) of a basis Ψ
     for loads F (same rows).
     """
@@ -196,10 +199,10 @@ def reduced_compliance(psi: np.ndarray, kmul: Apply, loads: np.ndarray,
     if fr.size == 0:
         return np.zeros(loads.shape[1])
     sol = np.linalg.lstsq(0.5 * (kr + kr.T), fr, rcond=None)[0]
-    return np.einsum("ij,ij->j", fr, sol)
+    return cast(FloatArray, np.einsum("ij,ij->j", fr, sol))
 
 
-def unit_loads(n: int, dofs: list[int] | np.ndarray) -> np.ndarray:
+def unit_loads(n: int, dofs: list[int] | IndexArray) -> FloatArray:
     """F (n × p): a unit load at each of the DOF indices ``dofs``."""
     idx = np.asarray(dofs, dtype=np.int64)
     if idx.size and (idx.min() < 0 or idx.max() >= n):
@@ -209,8 +212,8 @@ def unit_loads(n: int, dofs: list[int] | np.ndarray) -> np.ndarray:
     return f
 
 
-def residual_vectors(k: sp.spmatrix, m: sp.spmatrix, modes: np.ndarray, loads: np.ndarray,
-                     fixed: Sequence[int] | np.ndarray = (), rtol: float = 1e-10) -> ResidualVectors:
+def residual_vectors(k: sp.spmatrix, m: sp.spmatrix, modes: FloatArray, loads: FloatArray,
+                     fixed: Sequence[int] | FloatArray = (), rtol: float = 1e-10) -> ResidualVectors:
     """Residual vectors of the retained ``modes`` for the static ``loads``.
 
     Args:
@@ -247,8 +250,8 @@ def residual_vectors(k: sp.spmatrix, m: sp.spmatrix, modes: np.ndarray, loads: n
     return from_responses(x, phi, lambda v: k @ v, lambda v: m @ v, rtol=rtol)
 
 
-def augment(k: sp.spmatrix, m: sp.spmatrix, modes: np.ndarray,
-            residual: ResidualVectors) -> tuple[np.ndarray, np.ndarray]:
+def augment(k: sp.spmatrix, m: sp.spmatrix, modes: FloatArray,
+            residual: ResidualVectors) -> tuple[FloatArray, FloatArray]:
     """The augmented basis [Φ R] re-diagonalised by a Rayleigh–Ritz step: (Ψ, ω²) with
     ΨᵀMΨ = I, ΨᵀKΨ = diag ω² (ascending).  For eigenvector Φ the retained modes come
     back unchanged (up to sign).
@@ -260,8 +263,8 @@ def augment(k: sp.spmatrix, m: sp.spmatrix, modes: np.ndarray,
     return b @ y, lam
 
 
-def static_compliance(k: sp.spmatrix, loads: np.ndarray, basis: np.ndarray | None = None,
-                      fixed: Sequence[int] | np.ndarray = ()) -> np.ndarray:
+def static_compliance(k: sp.spmatrix, loads: FloatArray, basis: FloatArray | None = None,
+                      fixed: Sequence[int] | FloatArray = ()) -> FloatArray:
     """The static compliance C = Fᵀ K⁻¹ F (p × p) at the loads, full (``basis`` None,
     K_ff solved directly) or reduced, C̄ = (ΨᵀF)ᵀ (ΨᵀKΨ)⁻¹ (ΨᵀF).
     """
@@ -270,15 +273,15 @@ def static_compliance(k: sp.spmatrix, loads: np.ndarray, basis: np.ndarray | Non
     if basis is None:
         free = np.setdiff1d(np.arange(k.shape[0]), np.asarray(fixed, dtype=np.int64))
         x = spla.splu(sp.csc_matrix(k[free][:, free])).solve(f[free])
-        return f[free].T @ x
+        return cast(FloatArray, f[free].T @ x)
     psi = np.asarray(basis, float)
     kr = psi.T @ (k @ psi)
     fr = psi.T @ f
-    return fr.T @ np.linalg.solve(0.5 * (kr + kr.T), fr)
+    return cast(FloatArray, fr.T @ np.linalg.solve(0.5 * (kr + kr.T), fr))
 
 
-def compliance_ratio(k: sp.spmatrix, basis: np.ndarray, loads: np.ndarray,
-                     fixed: Sequence[int] | np.ndarray = ()) -> np.ndarray:
+def compliance_ratio(k: sp.spmatrix, basis: FloatArray, loads: FloatArray,
+                     fixed: Sequence[int] | FloatArray = ()) -> FloatArray:
     """Reduced over full static compliance at each load, diag(C̄) / diag(C) (p,): 1 for
     a statically complete basis, below 1 where the truncation stiffens the body
     (a Galerkin basis never makes it more flexible).

@@ -3,12 +3,15 @@ and LAPACK (serial; small problems, tests and the 1D beam).
 """
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from fxcb import timing
+from fxcb.arrays import FloatArray
 from fxcb.constrain import ConstraintBasis, Partition
 from fxcb.reduce.backend import (
     COARSE_SHIFT_RTOL,
@@ -27,16 +30,16 @@ from fxcb.reduce.backend import (
 from fxcb.reduce.verify import ModeCheck, check_modes, dense_count_below
 
 
-def _lapack_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
-    return sla.eigh(a, b, subset_by_index=[lo, hi])
+def _lapack_gep(a: FloatArray, b: FloatArray, lo: int, hi: int) -> tuple[FloatArray, FloatArray]:
+    return cast(tuple[FloatArray, FloatArray], sla.eigh(a, b, subset_by_index=[lo, hi]))
 
 
 class _SuperLU:
     def __init__(self, a: sp.spmatrix) -> None:
         self._lu = spla.splu(sp.csc_matrix(a))
 
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        return self._lu.solve(np.asarray(rhs, dtype=float))
+    def solve(self, rhs: FloatArray) -> FloatArray:
+        return cast(FloatArray, self._lu.solve(np.asarray(rhs, dtype=float)))
 
 
 class ScipyBackend:
@@ -63,12 +66,12 @@ class ScipyBackend:
         """B_rᵀ A B_r (Eq. 6)."""
         return basis.project(a)
 
-    def expand(self, basis: ConstraintBasis, x: np.ndarray, full: sp.spmatrix) -> np.ndarray:
+    def expand(self, basis: ConstraintBasis, x: FloatArray, full: sp.spmatrix) -> FloatArray:
         """B_r x."""
         return basis.expand(x)
 
     def static_and_fixed_modes(self, k: sp.spmatrix, m: sp.spmatrix, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None,
+                               n_fixed: int, rigid: FloatArray | None = None,
                                accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib and the fixed-interface pairs from one SuperLU factorisation
         (``rigid`` is not needed by a factorisation and is ignored); every pair is
@@ -91,23 +94,23 @@ class ScipyBackend:
         return StaticAndFixed(static.reshape(i.size, b.size), pairs, check, (0, partition.n),
                               k_ii, m_ii)
 
-    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int,
-                    rigid: np.ndarray | None = None) -> DenseModes:
+    def dense_modes(self, k: FloatArray, m: FloatArray, count: int,
+                    rigid: FloatArray | None = None) -> DenseModes:
         """The lowest pairs of a small dense pencil (LAPACK; see
         :func:`fxcb.reduce.backend.dense_modes`).
         """
         return dense_modes(np.asarray(k), np.asarray(m), count, _lapack_gep, rigid)
 
-    def allsum(self, x: np.ndarray) -> np.ndarray:
+    def allsum(self, x: FloatArray) -> FloatArray:
         """``x`` itself (one process)."""
         return x
 
-    def galerkin(self, a: sp.spmatrix, phi: np.ndarray) -> np.ndarray:
+    def galerkin(self, a: sp.spmatrix, phi: FloatArray) -> FloatArray:
         """Φᵀ A Φ, symmetrised."""
         r = phi.T @ np.asarray(a @ phi)
-        return 0.5 * (r + r.T)
+        return cast(FloatArray, 0.5 * (r + r.T))
 
-    def check(self, k: sp.spmatrix, m: sp.spmatrix, vectors: np.ndarray, omega2: np.ndarray,
+    def check(self, k: sp.spmatrix, m: sp.spmatrix, vectors: FloatArray, omega2: FloatArray,
               stage: str) -> ModeCheck:
         """Verify eigenpairs (see :mod:`fxcb.reduce.verify`)."""
         with timing.stage("verification"):
@@ -136,7 +139,7 @@ class ScipyBackend:
 
     def lowest_modes(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
                      shift: float | None = 0.0, factor: Factor | None = None, *,
-                     rigid: np.ndarray | None = None,
+                     rigid: FloatArray | None = None,
                      accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest pairs: LAPACK when small, else ARPACK shift-invert;
         with ``rigid`` (a free body's rigid motions) those come first, ω² = 0, and the
@@ -157,7 +160,7 @@ class ScipyBackend:
         return self._arpack(k, m, count, shift, factor, tol=1e-13)
 
     def _deflated(self, k: sp.spmatrix, m: sp.spmatrix, count: int,
-                  rigid: np.ndarray) -> EigenPairs:
+                  rigid: FloatArray) -> EigenPairs:
         """Rigid motions P (M-orthonormal) first, then ARPACK on the deflated
         operator (I − P Pᵀ M)(K − σM)⁻¹ about σ = −DEFLATED_SHIFT_RTOL λ̂_max.
         """
@@ -171,7 +174,7 @@ class ScipyBackend:
 
     def _arpack(self, k: sp.spmatrix, m: sp.spmatrix, count: int, shift: float,
                 factor: Factor | None, tol: float,
-                deflate: np.ndarray | None = None) -> EigenPairs:
+                deflate: FloatArray | None = None) -> EigenPairs:
         n = k.shape[0]
         if count == 0:
             return EigenPairs(np.zeros(0), np.zeros((n, 0)))
@@ -179,7 +182,7 @@ class ScipyBackend:
             factor = self.factorize(sp.csr_matrix(k - shift * m))
         mp = None if deflate is None else np.asarray(m @ deflate)
 
-        def apply(x: np.ndarray, _f: Factor = factor) -> np.ndarray:
+        def apply(x: FloatArray, _f: Factor = factor) -> FloatArray:
             y = _f.solve(x)
             if deflate is None or mp is None:
                 return y

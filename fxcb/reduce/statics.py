@@ -1,9 +1,12 @@
 """Static response of a reduced model, K̄ p = Φᵀ f, q = Φ p."""
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import scipy.sparse as sp
 
+from fxcb.arrays import BoolArray, FloatArray
 from fxcb.constrain import ReferenceConditions
 from fxcb.reduce.model import ReducedModel
 
@@ -12,7 +15,7 @@ from fxcb.reduce.model import ReducedModel
 RIGID_RTOL = 1e-9
 
 
-def rigid_mask(model: ReducedModel) -> np.ndarray:
+def rigid_mask(model: ReducedModel) -> BoolArray:
     """True for the rigid-body modes of ``model``: its first ``rigid_modes`` when the
     method was given the body's rigid motions (identified from the geometry); for a
     model reduced without them, the modes whose ω² is round-off (|ω²| below RIGID_RTOL
@@ -21,10 +24,10 @@ def rigid_mask(model: ReducedModel) -> np.ndarray:
     lam = model.omega2
     if model.rigid_modes:
         return np.arange(lam.size) < model.rigid_modes
-    return np.abs(lam) <= RIGID_RTOL * np.max(np.abs(lam))
+    return cast(BoolArray, np.abs(lam) <= RIGID_RTOL * np.max(np.abs(lam)))
 
 
-def static_response(model: ReducedModel, load: np.ndarray) -> np.ndarray:
+def static_response(model: ReducedModel, load: FloatArray) -> FloatArray:
     """Q = Φ K̄⁻¹ Φᵀ f for a model whose reference conditions remove all rigid motion.
 
     Args:
@@ -47,7 +50,7 @@ def static_response(model: ReducedModel, load: np.ndarray) -> np.ndarray:
 
 
 def constrained_static_response(model: ReducedModel, joints: ReferenceConditions,
-                                load: np.ndarray) -> np.ndarray:
+                                load: FloatArray) -> FloatArray:
     """Joints imposed on the generalized coordinates: C Φ p = 0 with C from ``joints``.
 
     p = Z p', Z spanning null(C Φ); (Zᵀ K̄ Z) p' = Zᵀ Φᵀ f; q = Φ Z p'.  With a
@@ -61,10 +64,10 @@ def constrained_static_response(model: ReducedModel, joints: ReferenceConditions
     z = vt[rank:].T
     k_z = z.T @ model.stiffness @ z
     p = z @ np.linalg.solve(k_z, z.T @ (model.transform.T @ load))
-    return model.transform @ p
+    return cast(FloatArray, model.transform @ p)
 
 
-def floating_frame_static_response(model: ReducedModel, load: np.ndarray) -> np.ndarray:
+def floating_frame_static_response(model: ReducedModel, load: FloatArray) -> FloatArray:
     """Joints that fix only the reference frame: the rigid-mode coordinates are held at
     zero and the elastic modes respond freely, p_j = φ_jᵀ f / ω_j² (the deformation
     at the joints is left unconstrained).

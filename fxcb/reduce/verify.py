@@ -27,6 +27,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray
+
 # 1e-8: a converged Krylov–Schur / LAPACK pair reaches 1e-12 … 1e-15 here; 1e-8 leaves
 # room for ill-conditioned shifts while still rejecting an unconverged vector.
 RESIDUAL_RTOL = 1e-8
@@ -151,14 +153,14 @@ class ModeCheck:
         return not self.failures
 
 
-def norm1(a: sp.spmatrix | np.ndarray) -> float:
+def norm1(a: sp.spmatrix | FloatArray) -> float:
     """‖A‖₁, the maximum absolute column sum."""
     if sp.issparse(a):
         return float(abs(a).sum(axis=0).max()) if a.shape[0] else 0.0
     return float(np.abs(a).sum(axis=0).max()) if a.size else 0.0
 
 
-def _row_nnz(a: sp.spmatrix | np.ndarray) -> int:
+def _row_nnz(a: sp.spmatrix | FloatArray) -> int:
     if sp.issparse(a):
         return int(np.diff(sp.csr_matrix(a).indptr).max()) if a.shape[0] else 1
     return int(a.shape[1])
@@ -178,12 +180,12 @@ class PairMeasures:
         k_norm, m_norm: ‖K‖₁, ‖M‖₁.
     """
 
-    omega2: np.ndarray
-    residual: np.ndarray
-    phi_norm: np.ndarray
-    m_phi_norm: np.ndarray
-    rounding: np.ndarray
-    gram: np.ndarray
+    omega2: FloatArray
+    residual: FloatArray
+    phi_norm: FloatArray
+    m_phi_norm: FloatArray
+    rounding: FloatArray
+    gram: FloatArray
     k_norm: float
     m_norm: float
 
@@ -224,7 +226,7 @@ def judge(stage: str, q: PairMeasures) -> ModeCheck:
     return replace(check, failures=tuple(failures))
 
 
-def sturm_shift(omega2: np.ndarray, keep: int) -> float:
+def sturm_shift(omega2: FloatArray, keep: int) -> float:
     """σ for the Sturm check of the ``keep`` lowest of the computed ``omega2``: half way
     to the next computed eigenvalue, or 1e-3 above the last one.  Rigid modes (ω² ≈ 0,
     possibly −round-off) stay below any σ > 0.
@@ -272,14 +274,14 @@ def with_rigid(check: ModeCheck, n_rigid: int, mean_axis_error: float,
                    mean_axis_error=float(mean_axis_error), failures=tuple(failures))
 
 
-def dense_count_below(k: np.ndarray, m: np.ndarray, shift: float) -> int:
+def dense_count_below(k: FloatArray, m: FloatArray, shift: float) -> int:
     """Eigenvalues of (K, M) below σ: negative eigenvalues of K − σM (Sylvester)."""
     a = np.asarray(k) - shift * np.asarray(m)
     return int(np.count_nonzero(np.linalg.eigvalsh(0.5 * (a + a.T)) < 0.0))
 
 
-def check_modes(k: sp.spmatrix | np.ndarray, m: sp.spmatrix | np.ndarray,
-                vectors: np.ndarray, omega2: np.ndarray, stage: str) -> ModeCheck:
+def check_modes(k: sp.spmatrix | FloatArray, m: sp.spmatrix | FloatArray,
+                vectors: FloatArray, omega2: FloatArray, stage: str) -> ModeCheck:
     """Verify eigenpairs of scipy/numpy matrices; raise :class:`EigenCheckError` naming
     the stage on failure.
     """

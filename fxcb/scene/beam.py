@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import scipy.sparse as sp
 
+from fxcb.arrays import FloatArray
 from fxcb.beam1d import BeamModel, BeamSection, assemble, dof, paper_beam
 from fxcb.reduce import ReducedModel
 from fxcb.vocabulary import DOFS_2D, Method
@@ -34,14 +35,14 @@ if TYPE_CHECKING:
     from fxcb.modelio import FlexibleBody
 
 # 4-point Gauss–Legendre on [0, 1]: exact to degree 7 (N quadratic × H'H' quartic).
-_GP, _GW = np.polynomial.legendre.leggauss(4)
+_GP, _GW = np.polynomial.legendre.leggauss(4)  # type: ignore[no-untyped-call]
 _GP = 0.5 * (_GP + 1.0)
 _GW = 0.5 * _GW
 
 CONFIGURATIONS = ("simply_supported", "extended", "cantilever")
 
 
-def _hermite(xi: np.ndarray, l: float) -> tuple[np.ndarray, np.ndarray]:
+def _hermite(xi: FloatArray, l: float) -> tuple[FloatArray, FloatArray]:
     """Cubic Hermite shape functions (v1, θ1, v2, θ2) and their x-derivatives at ξ."""
     n = np.stack([1 - 3 * xi**2 + 2 * xi**3, l * (xi - 2 * xi**2 + xi**3),
                   3 * xi**2 - 2 * xi**3, l * (-(xi**2) + xi**3)], axis=-1)
@@ -50,7 +51,7 @@ def _hermite(xi: np.ndarray, l: float) -> tuple[np.ndarray, np.ndarray]:
     return n, dn
 
 
-def _fields_at_gauss(section: BeamSection, basis: np.ndarray) -> tuple[np.ndarray, ...]:
+def _fields_at_gauss(section: BeamSection, basis: FloatArray) -> tuple[FloatArray, ...]:
     """x, weights and the (u, v) values of each column of ``basis`` (n × r) at every
     Gauss point: x (g,), w (g,) [m], comp (g, 2, r).
     """
@@ -67,7 +68,7 @@ def _fields_at_gauss(section: BeamSection, basis: np.ndarray) -> tuple[np.ndarra
     return np.concatenate(xs), np.concatenate(ws), np.concatenate(comps)
 
 
-def invariants(section: BeamSection, basis: np.ndarray) -> dict[str, np.ndarray | float]:
+def invariants(section: BeamSection, basis: FloatArray) -> dict[str, FloatArray | float]:
     """The floating-frame invariants of :class:`fxcb.pipeline.component.Invariants` for a basis
     (n × r) of the beam, body frame at node 1 with x along the axis (y = 0).
     """
@@ -90,7 +91,7 @@ def invariants(section: BeamSection, basis: np.ndarray) -> dict[str, np.ndarray 
 
 
 def geometric_stiffness_1d(section: BeamSection,
-                           axial_force: Callable[[np.ndarray], np.ndarray]) -> sp.csr_matrix:
+                           axial_force: Callable[[FloatArray], FloatArray]) -> sp.csr_matrix:
     """k_G = ∫ N(x) H'ᵀ H' dx on the (v, θ) DOFs, n × n sparse, for an axial force
     N(x) [N] (positive in tension; exact for N up to quadratic).
     """
@@ -110,23 +111,24 @@ def geometric_stiffness_1d(section: BeamSection,
                          shape=(n, n))
 
 
-def axial_force(section: BeamSection, e_xx: float, c_x: float, support: float) -> Callable:
+def axial_force(section: BeamSection, e_xx: float, c_x: float, support: float
+                ) -> Callable[[FloatArray], FloatArray]:
     """N(x) of the bar under the axial body force per unit mass b_x = e_xx x + c_x,
     held axially at x = ``support`` only (statically determinate).
     """
     rho_a, length = section.density * section.area, section.length
 
-    def integral(a: np.ndarray, b: float | np.ndarray) -> np.ndarray:   # ∫_a^b ρA b_x ds
+    def integral(a: FloatArray, b: float | FloatArray) -> FloatArray:   # ∫_a^b ρA b_x ds
         return rho_a * (e_xx * (b**2 - a**2) / 2.0 + c_x * (b - a))
 
-    def n_of_x(x: np.ndarray) -> np.ndarray:
+    def n_of_x(x: FloatArray) -> FloatArray:
         x = np.asarray(x, float)
         return np.where(x >= support, integral(x, length), -integral(np.zeros_like(x), x))
 
     return n_of_x
 
 
-def centrifugal_axial_force(section: BeamSection, rate: float = 1.0) -> Callable:
+def centrifugal_axial_force(section: BeamSection, rate: float = 1.0) -> Callable[[FloatArray], FloatArray]:
     """N(x) = ρAΩ²(L² − x²)/2 of a beam spinning at Ω about its end x = 0."""
     rho_a, length = section.density * section.area, section.length
     return lambda x: rho_a * rate**2 * (length**2 - np.asarray(x, float) ** 2) / 2.0
@@ -234,7 +236,7 @@ def beam_body(config_name: str, method: str, modes: int = 6, fixed_interface_mod
         ref_labels = tuple(
             f"{names[i // 3 + 1]}.{labels[('u', 'v', 'theta')[i % 3]]}"
             for i in model.reference.fixed)
-    geo: dict[str, np.ndarray] = {}
+    geo: dict[str, FloatArray] = {}
     if model.reference is not None and any(i % 3 == 0 for i in model.reference.fixed):
         support = _axial_support(model, beam)
         zero = np.zeros((r, r))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.modelio import FlexibleBody
 from fxcb.scene.system import ModalSystem
 
@@ -44,20 +45,20 @@ class Campbell:
             "Coriolis").
     """
 
-    rates: np.ndarray
-    frequencies_hz: np.ndarray
-    axis: np.ndarray
+    rates: FloatArray
+    frequencies_hz: FloatArray
+    axis: FloatArray
     joint: str
     terms: tuple[str, ...]
 
 
-def _mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _mac(a: FloatArray, b: FloatArray) -> FloatArray:
     num = np.abs(a.conj().T @ b) ** 2
     den = np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
     return np.asarray(num / np.where(den > 0, den, 1.0))
 
 
-def campbell(body: FlexibleBody, rates: np.ndarray, axis: np.ndarray | None = None,
+def campbell(body: FlexibleBody, rates: FloatArray, axis: FloatArray | None = None,
              joint: str | None = None, stiffening: bool = True, softening: bool = True,
              coriolis: bool = True, system: ModalSystem | None = None) -> Campbell:
     """The frequencies of ``body`` rotating at each of ``rates`` (module docstring).
@@ -106,7 +107,7 @@ def campbell(body: FlexibleBody, rates: np.ndarray, axis: np.ndarray | None = No
     g = terms.coriolis if coriolis else np.zeros((r, r))
     rates = np.asarray(rates, float)
     freqs = np.zeros((rates.size, r))
-    prev: np.ndarray | None = None
+    prev: FloatArray | None = None
     for i, w in enumerate(rates):
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-(k0 + w**2 * k2), -w * g]])
         lam, vec = np.linalg.eig(a)

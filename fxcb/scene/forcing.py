@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.scene import system as sysmod
 from fxcb.scene.effects import Effect
 from fxcb.scene.spec import Scene
@@ -29,12 +30,12 @@ class Forcing:
             it).
     """
 
-    modal: np.ndarray
-    rigid: np.ndarray
-    gravity: np.ndarray | None
+    modal: FloatArray
+    rigid: FloatArray
+    gravity: FloatArray | None
 
 
-def forcing(scene: Scene, system: sysmod.ModalSystem, t: np.ndarray,
+def forcing(scene: Scene, system: sysmod.ModalSystem, t: FloatArray,
             effects: list[Effect]) -> Forcing:
     """The point loads, the gravity (fixed frames: the constant body force S_tᵀ g) and
     the base acceleration a₀(t) (the inertial load −S_tᵀ a₀(t)) of ``scene``; appends

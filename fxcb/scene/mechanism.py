@@ -31,10 +31,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 
 __all__ = ["SliderCrank", "SliderCrankRun", "crank_angle", "cut_loads", "history_csv",
@@ -100,11 +101,11 @@ class SliderCrankRun:
 
     setup: SliderCrank
     length: float
-    t: np.ndarray
-    theta: np.ndarray
-    x_piston: np.ndarray
-    force: np.ndarray
-    q: np.ndarray
+    t: FloatArray
+    theta: FloatArray
+    x_piston: FloatArray
+    force: FloatArray
+    q: FloatArray
     wall_s: float
 
 
@@ -144,11 +145,11 @@ def check_setup(body: FlexibleBody, setup: SliderCrank) -> float:
     return length
 
 
-def _position(body: FlexibleBody, name: str) -> np.ndarray:
+def _position(body: FlexibleBody, name: str) -> FloatArray:
     return np.asarray(body.interface_positions[body.interface_names.index(name)], float)
 
 
-def rod_frame(body: FlexibleBody, setup: SliderCrank) -> np.ndarray | None:
+def rod_frame(body: FlexibleBody, setup: SliderCrank) -> FloatArray | None:
     """(3, 3) rows e₁, e₂, e₃ in the body frame: e₁ = u from piston to crank, e₃ the
     crank axis orthogonal to u, e₂ = e₃ × e₁ (the rod's transverse direction in the
     plane of motion); None when ``axis`` is parallel to u.
@@ -340,7 +341,7 @@ def history_csv(run: SliderCrankRun) -> str:
     return "\n".join(lines) + "\n"
 
 
-def tdc_indices(run: SliderCrankRun) -> np.ndarray:
+def tdc_indices(run: SliderCrankRun) -> IndexArray:
     """Samples nearest each top dead centre θ = 2πk after the ramp (the initial state,
     t = 0, at rest, is never one), as indices into ``run``; (0,) when there is none.
     """
@@ -360,9 +361,9 @@ def tdc_force_reference(setup: SliderCrank, length: float) -> float:
     return setup.piston_mass * setup.radius * setup.omega**2 * (1 + setup.radius / length)
 
 
-def rigid_piston(theta: np.ndarray, radius: float, length: float) -> np.ndarray:
+def rigid_piston(theta: FloatArray, radius: float, length: float) -> FloatArray:
     """Piston position of the rigid slider-crank, x_p = r cos θ + √(l² − r² sin² θ)."""
-    return radius * np.cos(theta) + np.sqrt(length**2 - (radius * np.sin(theta)) ** 2)
+    return cast(FloatArray, radius * np.cos(theta) + np.sqrt(length**2 - (radius * np.sin(theta)) ** 2))
 
 
 def piston_error(run: SliderCrankRun) -> float:
@@ -372,8 +373,8 @@ def piston_error(run: SliderCrankRun) -> float:
                                - rigid_piston(run.theta[late], run.setup.radius, run.length))))
 
 
-def rigid_kinematics(theta: np.ndarray, omega: float, radius: float, length: float
-                     ) -> dict[str, np.ndarray]:
+def rigid_kinematics(theta: FloatArray, omega: float, radius: float, length: float
+                     ) -> dict[str, FloatArray]:
     """The rigid slider-crank at constant ω, per crank angle θ (n,), with the rod's
     frame e_x from the small end S to the crank pin B, e_y = e_z × e_x.
 
@@ -408,22 +409,22 @@ def rigid_kinematics(theta: np.ndarray, omega: float, radius: float, length: flo
                                     np.einsum("ij,ij->i", a_s, e_y)])}
 
 
-def _rod_coordinates(body: FlexibleBody, setup: SliderCrank) -> np.ndarray:
+def _rod_coordinates(body: FlexibleBody, setup: SliderCrank) -> FloatArray:
     """(N, 3) node coordinates (ξ, η, ζ) in the rod frame, ξ from the piston end."""
     frame = rod_frame(body, setup)
     assert frame is not None
     return (body.node_coordinates - _position(body, setup.piston)) @ frame.T
 
 
-def _tets(body: FlexibleBody) -> np.ndarray:
+def _tets(body: FlexibleBody) -> FloatArray:
     if body.cells is None or body.cells.ndim != 2 or body.cells.shape[1] < 4:
         raise ValueError(f"{body.name}: the model holds no tetrahedral cells for the "
                          "section check")
     return np.asarray(body.cells[:, :4])
 
 
-def cut_loads(body: FlexibleBody, setup: SliderCrank, rho: float, theta: np.ndarray,
-              length: float, cut: float) -> tuple[np.ndarray, np.ndarray]:
+def cut_loads(body: FlexibleBody, setup: SliderCrank, rho: float, theta: FloatArray,
+              length: float, cut: float) -> tuple[FloatArray, FloatArray]:
     """Axial force N (tension +) and bending moment M (about e₃, on the piston-end part)
     at ξ = ``cut`` of the rod, per crank angle (d'Alembert, rigid kinematics of
     :func:`rigid_kinematics` at constant ω, rod frame, ξ from the piston end).
@@ -459,7 +460,7 @@ def cut_loads(body: FlexibleBody, setup: SliderCrank, rho: float, theta: np.ndar
     return normal, moment
 
 
-def mesh_section(xyz: np.ndarray, tets: np.ndarray, x: float) -> dict[str, float]:
+def mesh_section(xyz: FloatArray, tets: FloatArray, x: float) -> dict[str, float]:
     """The section of a tetrahedral mesh by the plane ξ = ``x``: area A, centroid ȳ and
     second moment I_z = ∫ (y − ȳ)² dA [length⁴] (bending in the x–y plane), and the y
     extent, integrated exactly over the polygons where the plane cuts each
@@ -505,12 +506,13 @@ def mesh_section(xyz: np.ndarray, tets: np.ndarray, x: float) -> dict[str, float
             "y_min": y_lo, "y_max": y_hi, "x": x}
 
 
-def _axial_stress(body: FlexibleBody, q: np.ndarray, nodes: np.ndarray, u: np.ndarray
-                  ) -> np.ndarray:
+def _axial_stress(body: FlexibleBody, q: FloatArray, nodes: IndexArray, u: FloatArray
+                  ) -> FloatArray:
     """σ_uu = uᵀ σ u at ``nodes`` per sample, (n, len(nodes)) (Voigt xx yy zz yz xz xy)."""
     s = body.stress(q, nodes=nodes)
-    return (u[0] ** 2 * s[..., 0] + u[1] ** 2 * s[..., 1] + u[2] ** 2 * s[..., 2]
+    out: FloatArray = (u[0] ** 2 * s[..., 0] + u[1] ** 2 * s[..., 1] + u[2] ** 2 * s[..., 2]
             + 2 * (u[1] * u[2] * s[..., 3] + u[0] * u[2] * s[..., 4] + u[0] * u[1] * s[..., 5]))
+    return out
 
 
 def shank_check(body: FlexibleBody, run: SliderCrankRun, density: float | None = None

@@ -28,17 +28,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 
 @dataclass(frozen=True)
 class StepMatrices:
     """Exact one-step matrices of every mode: A (r, 2, 2), Γ₀, Γ₁ (r, 2)."""
 
-    a: np.ndarray
-    g0: np.ndarray
-    g1: np.ndarray
+    a: FloatArray
+    g0: FloatArray
+    g1: FloatArray
 
 
-def step_matrices(omega2: np.ndarray, damping: np.ndarray, h: float) -> StepMatrices:
+def step_matrices(omega2: FloatArray, damping: FloatArray, h: float) -> StepMatrices:
     """A, Γ₀, Γ₁ for modes with ω² (r,) [rad²/s²], damping c (r,) [1/s], step h [s]."""
     from scipy.linalg import expm
 
@@ -58,9 +60,9 @@ def step_matrices(omega2: np.ndarray, damping: np.ndarray, h: float) -> StepMatr
     return StepMatrices(a, g0, g1)
 
 
-def integrate(omega2: np.ndarray, damping: np.ndarray, h: float, forcing: np.ndarray,
-              eta0: np.ndarray | None = None, eta_dot0: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+def integrate(omega2: FloatArray, damping: FloatArray, h: float, forcing: FloatArray,
+              eta0: FloatArray | None = None, eta_dot0: FloatArray | None = None
+              ) -> tuple[FloatArray, FloatArray]:
     """Exact response of decoupled modes to forcing sampled on the time grid.
 
     Args:

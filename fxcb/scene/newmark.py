@@ -15,16 +15,18 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
+
 BETA, GAMMA = 0.25, 0.5
 
 
-def integrate(mass: np.ndarray, c0: np.ndarray, k0: np.ndarray,
-              c_terms: Sequence[tuple[np.ndarray, np.ndarray]],
-              k_terms: Sequence[tuple[np.ndarray, np.ndarray]],
-              forcing: np.ndarray, h: float,
-              eta0: np.ndarray | None = None, eta_dot0: np.ndarray | None = None,
+def integrate(mass: FloatArray, c0: FloatArray, k0: FloatArray,
+              c_terms: Sequence[tuple[FloatArray, FloatArray]],
+              k_terms: Sequence[tuple[FloatArray, FloatArray]],
+              forcing: FloatArray, h: float,
+              eta0: FloatArray | None = None, eta_dot0: FloatArray | None = None,
               progress: Callable[[float], None] | None = None
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Integrate on the grid t_k = k h.
 
     Args:
@@ -47,14 +49,14 @@ def integrate(mass: np.ndarray, c0: np.ndarray, k0: np.ndarray,
     vel = np.empty((n1, r))
     acc = np.empty((n1, r))
 
-    def c_at(k: int) -> np.ndarray:
+    def c_at(k: int) -> FloatArray:
         c = c0.copy()
         for hist, mat in c_terms:
             if hist[k] != 0.0:
                 c += hist[k] * mat
         return c
 
-    def k_at(k: int) -> np.ndarray:
+    def k_at(k: int) -> FloatArray:
         km = k0.copy()
         for hist, mat in k_terms:
             if hist[k] != 0.0:

@@ -7,13 +7,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from fxcb.arrays import FloatArray
 from fxcb.scene.quantities import QUANTITIES, Record, reaction_conditions
 from fxcb.scene.spec import Scene
 from fxcb.scene.stress import point_stresses as stress_outputs
-
-FloatArray = NDArray[np.float64]
 
 __all__ = ["outputs", "reaction_conditions", "stress_outputs"]
 

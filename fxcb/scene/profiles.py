@@ -23,8 +23,11 @@ The rotation rate Ω(t) [rad/s] (:class:`RateProfile`):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+
+from fxcb.arrays import FloatArray
 
 LOAD_KINDS = ("step", "ramp", "harmonic", "table")
 RATE_KINDS = ("constant", "ramp", "spin-up", "table")
@@ -50,7 +53,7 @@ class Profile:
     phase_deg: float = 0.0
     table: tuple[tuple[float, float], ...] = ()
 
-    def __call__(self, t: np.ndarray) -> np.ndarray:
+    def __call__(self, t: FloatArray) -> FloatArray:
         """The load factor s(t) at the times ``t``."""
         t = np.asarray(t, float)
         if self.kind == "step":
@@ -85,7 +88,7 @@ class RateProfile:
     ramp_time: float = 0.0
     table: tuple[tuple[float, float], ...] = ()
 
-    def omega(self, t: np.ndarray) -> np.ndarray:
+    def omega(self, t: FloatArray) -> FloatArray:
         """The rotation rate Ω(t) [rad/s]."""
         t = np.asarray(t, float)
         big_t = self.ramp_time
@@ -100,7 +103,7 @@ class RateProfile:
         tt, ww = np.array(self.table, float).T
         return np.interp(t, tt, ww)
 
-    def omega_dot(self, t: np.ndarray) -> np.ndarray:
+    def omega_dot(self, t: FloatArray) -> FloatArray:
         """The angular acceleration dΩ/dt [rad/s²]."""
         t = np.asarray(t, float)
         big_t = self.ramp_time
@@ -118,7 +121,7 @@ class RateProfile:
         inside = (idx >= 0) & (idx < slopes.size)
         return np.where(inside, slopes[np.clip(idx, 0, slopes.size - 1)], 0.0)
 
-    def angle(self, t: np.ndarray) -> np.ndarray:
+    def angle(self, t: FloatArray) -> FloatArray:
         """θ(t) = ∫₀ᵗ Ω dt [rad] (closed form; trapezoidal for a table)."""
         t = np.asarray(t, float)
         big_t, w = self.ramp_time, self.rate
@@ -133,7 +136,7 @@ class RateProfile:
             tc = np.clip(t, 0.0, big_t)
             k = big_t / (2 * np.pi)
             inside = w / big_t * (tc**2 / 2 + k**2 * (np.cos(tc / k) - 1))
-            return inside + w * np.clip(t - big_t, 0.0, None)
+            return cast(FloatArray, inside + w * np.clip(t - big_t, 0.0, None))
         grid = np.union1d(np.array(self.table, float)[:, 0], t)
         cum = np.concatenate([[0.0], np.cumsum(np.diff(grid) * 0.5 *
                                                (self.omega(grid[1:]) + self.omega(grid[:-1])))])

@@ -19,12 +19,10 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from fxcb.arrays import FloatArray
 from fxcb.scene import system as sysmod
 from fxcb.vocabulary import UNITS
-
-FloatArray = NDArray[np.float64]
 
 __all__ = ["QUANTITIES", "QUANTITY_NAMES", "Quantity", "Record", "check_registry"]
 

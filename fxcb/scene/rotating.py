@@ -34,24 +34,26 @@ are body-frame (follower) components.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.scene.system import ModalSystem
 
 EVALUATIONS = {"terms": 0}     # incremented at each assembly (tests count it)
 
 
-def skew(n: np.ndarray) -> np.ndarray:
+def skew(n: FloatArray) -> FloatArray:
     """The cross-product matrix [n]× of a 3-vector (3 × 3)."""
     x, y, z = n
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def rotation_matrix(n: np.ndarray, theta: float) -> np.ndarray:
+def rotation_matrix(n: FloatArray, theta: float) -> FloatArray:
     """Rodrigues: R = I + sin θ ñ + (1 − cos θ) ññ."""
     s = skew(n)
-    return np.eye(3) + np.sin(theta) * s + (1.0 - np.cos(theta)) * (s @ s)
+    return cast(FloatArray, np.eye(3) + np.sin(theta) * s + (1.0 - np.cos(theta)) * (s @ s))
 
 
 @dataclass(frozen=True)
@@ -68,15 +70,15 @@ class RotatingTerms:
         euler_load: −Tᵀ h(ñ), multiplies Ω̇.
     """
 
-    coriolis: np.ndarray
-    softening: np.ndarray
-    stiffening: np.ndarray
-    euler: np.ndarray
-    centrifugal_load: np.ndarray
-    euler_load: np.ndarray
+    coriolis: FloatArray
+    softening: FloatArray
+    stiffening: FloatArray
+    euler: FloatArray
+    centrifugal_load: FloatArray
+    euler_load: FloatArray
 
     @classmethod
-    def build(cls, system: ModalSystem, axis: np.ndarray, centre: np.ndarray,
+    def build(cls, system: ModalSystem, axis: FloatArray, centre: FloatArray,
               stiffening: bool) -> RotatingTerms:
         """The rotating-frame terms of ``system`` for a rotation about ``axis`` through ``centre``."""
         from fxcb.modelio.prestress import combine
@@ -94,11 +96,11 @@ class RotatingTerms:
         c = np.asarray(centre, float)[:gdim]
         q = np.transpose(pos, (1, 0, 2)) - c[None, :, None] * s_t[:, None, :]  # ∫ρ φ_a x′_b
 
-        def j_of(a: np.ndarray) -> np.ndarray:
-            return np.einsum("ab,abkl->kl", a[:gdim, :gdim], s)
+        def j_of(a: FloatArray) -> FloatArray:
+            return cast(FloatArray, np.einsum("ab,abkl->kl", a[:gdim, :gdim], s))
 
-        def h_of(a: np.ndarray) -> np.ndarray:
-            return np.einsum("ab,abk->k", a[:gdim, :gdim], q)
+        def h_of(a: FloatArray) -> FloatArray:
+            return cast(FloatArray, np.einsum("ab,abk->k", a[:gdim, :gdim], q))
 
         nt = skew(n)
         nn = nt @ nt

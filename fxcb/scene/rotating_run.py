@@ -8,13 +8,14 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.scene.effects import Effect, switched
 from fxcb.scene.spec import Scene
 
 __all__ = ["final_frequencies", "percent_progress", "run_rotating"]
 
 
-def final_frequencies(scene: Scene, system: Any, effects: list) -> tuple[float, np.ndarray]:
+def final_frequencies(scene: Scene, system: Any, effects: list[Effect]) -> tuple[float, FloatArray]:
     """Ω at the end of a rotating scene and the frequencies there (the included terms)."""
     from fxcb.scene.campbell import campbell
 
@@ -34,9 +35,9 @@ def percent_progress(say: Callable[[str], None], n: int) -> Callable[[float], No
     return lambda f: say(f"integrate: {100 * f:3.0f} %")
 
 
-def run_rotating(scene: Scene, system: Any, t: np.ndarray, g_modal: np.ndarray,
-                 grav: np.ndarray | None, effects: list[Effect],
-                 say: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray]:
+def run_rotating(scene: Scene, system: Any, t: FloatArray, g_modal: FloatArray,
+                 grav: FloatArray | None, effects: list[Effect],
+                 say: Callable[[str], None]) -> tuple[FloatArray, FloatArray]:
     """Integrate a rotating scene in the rotating body frame: the floating-frame terms
     (:class:`fxcb.scene.rotating.RotatingTerms`; Coriolis Ω G, spin softening and
     geometric stiffening Ω² (K_ω, K_G), Euler Ω̇ and the centrifugal load Ω²) each

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.modelio import FlexibleBody
 from fxcb.scene import system as sysmod
 from fxcb.scene.effects import Effect
@@ -57,19 +58,19 @@ class SceneResult:
     """
 
     scene: Scene
-    model: dict
-    time: np.ndarray
+    model: dict[str, Any]
+    time: FloatArray
     columns: tuple[str, ...]
-    values: np.ndarray
+    values: FloatArray
     effects: tuple[Effect, ...]
     integrator: str
     timings_s: dict[str, float]
-    frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    frequencies_hz: FloatArray = field(default_factory=lambda: np.zeros(0))
     final_rate: float | None = None
-    rotating_frequencies_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rotating_frequencies_hz: FloatArray = field(default_factory=lambda: np.zeros(0))
     units: Mapping[str, str] = field(default_factory=dict)
 
-    def column(self, name: str) -> np.ndarray:
+    def column(self, name: str) -> FloatArray:
         """The history of output ``name`` (n_out,)."""
         return self.values[:, self.columns.index(name)]
 
@@ -90,7 +91,7 @@ def needs_prestress(scene: Scene) -> bool:
         is not False
 
 
-def resolve_body(scene: Scene, load_spec_model: Callable | None = None) -> FlexibleBody:
+def resolve_body(scene: Scene, load_spec_model: Callable[..., FlexibleBody] | None = None) -> FlexibleBody:
     """The scene's model as a :class:`FlexibleBody` (file, beam, or a spec through the
     caller's ``load_spec_model(spec, method, modes, prestress)``, which reduces/caches it;
     a rotating scene (:func:`needs_prestress`) reduces the spec with
@@ -173,7 +174,7 @@ def body_of_spec(spec: Any, progress: Callable[[str], None] | None = None) -> Fl
 
 def run(scene: Scene, body: FlexibleBody | None = None,
         progress: Callable[[str], None] | None = None,
-        load_spec_model: Callable | None = None) -> SceneResult:
+        load_spec_model: Callable[..., FlexibleBody] | None = None) -> SceneResult:
     """Simulate ``scene`` (with ``body`` if given, else its model source)."""
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
@@ -183,7 +184,7 @@ def run(scene: Scene, body: FlexibleBody | None = None,
         body = resolve_body(scene, load_spec_model)
     timings["model"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    modal_ratio: float | np.ndarray | None = scene.damping.modal_ratio
+    modal_ratio: float | FloatArray | None = scene.damping.modal_ratio
     rayleigh = scene.damping.rayleigh
     from_model = modal_ratio is None and rayleigh is None and bool(body.damping)
     if from_model:                  # the damping stored with the model

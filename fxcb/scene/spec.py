@@ -82,6 +82,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from fxcb.scene.profiles import LOAD_KINDS, RATE_KINDS, Profile, RateProfile
 from fxcb.scene.quantities import QUANTITY_NAMES
@@ -273,7 +274,7 @@ def _model(r: Table, base: Path) -> ModelSource:
     return ModelSource(spec=path, method=method, joints=joints, modes=modes)
 
 
-def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> Scene:
+def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = None) -> Scene:
     """Validate a scene given as a parsed TOML mapping.
 
     Args:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.durability.stress import history_chunks, scalar_stress, von_mises
 from fxcb.modelio import FlexibleBody
 
@@ -28,7 +29,7 @@ from fxcb.modelio import FlexibleBody
 GROUP_COLUMNS: tuple[str, ...] = ("max_von_mises", "max_principal")
 
 
-def group_nodes(body: FlexibleBody, name: str, key: str = "output.groups") -> np.ndarray:
+def group_nodes(body: FlexibleBody, name: str, key: str = "output.groups") -> IndexArray:
     """The node indices of surface group ``name`` of ``body``.
 
     Raises:
@@ -47,8 +48,8 @@ def group_nodes(body: FlexibleBody, name: str, key: str = "output.groups") -> np
     return nodes
 
 
-def group_maxima(body: FlexibleBody, groups: tuple[str, ...], p: np.ndarray,
-                 key: str = "output.groups") -> tuple[list[str], np.ndarray]:
+def group_maxima(body: FlexibleBody, groups: tuple[str, ...], p: FloatArray,
+                 key: str = "output.groups") -> tuple[list[str], FloatArray]:
     """Per step, the maximum von Mises and maximum principal stress over each group.
 
     Args:
@@ -69,7 +70,7 @@ def group_maxima(body: FlexibleBody, groups: tuple[str, ...], p: np.ndarray,
                          f"shapes ({body.name} has none; reduce it with output.stress = true)")
     pp = np.atleast_2d(np.asarray(p, float))
     cols: list[str] = []
-    vals: list[np.ndarray] = []
+    vals: list[FloatArray] = []
     for name in groups:
         nodes = group_nodes(body, name, key)
         vm = np.full(pp.shape[0], -np.inf)
@@ -84,8 +85,8 @@ def group_maxima(body: FlexibleBody, groups: tuple[str, ...], p: np.ndarray,
     return cols, np.column_stack(vals)
 
 
-def point_stresses(body: FlexibleBody, points: tuple[str, ...], p: np.ndarray,
-                   system: Any) -> tuple[list[str], np.ndarray]:
+def point_stresses(body: FlexibleBody, points: tuple[str, ...], p: FloatArray,
+                   system: Any) -> tuple[list[str], FloatArray]:
     """σ(t) = Σ_j p_j(t) σ_j at the mesh node nearest each output point (Voigt
     components and von Mises, named ``<point>.s<ij>``, ``<point>.von_mises``) and the
     maximum von Mises over all nodes (``max_von_mises``) [stress unit of the model].
@@ -96,7 +97,7 @@ def point_stresses(body: FlexibleBody, points: tuple[str, ...], p: np.ndarray,
         raise ValueError(f"output.quantities: stress needs a model with stress shapes "
                          f"({body.name} has none; {how})")
     cols: list[str] = []
-    vals: list[np.ndarray] = []
+    vals: list[FloatArray] = []
     for name in points:
         loc = system.location(name, "output.points")
         if loc.interface:

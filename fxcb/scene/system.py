@@ -16,10 +16,12 @@ c_j = 2 ζ ω_j or α + β ω_j².
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
 
+from fxcb.arrays import BoolArray, FloatArray, IndexArray
 from fxcb.modelio import FlexibleBody
 from fxcb.vocabulary import point_index, point_name
 
@@ -40,8 +42,8 @@ class Location:
     """
 
     name: str
-    position: np.ndarray
-    rows: np.ndarray
+    position: FloatArray
+    rows: FloatArray
     dofs: tuple[str, ...]
     interface: bool
 
@@ -60,12 +62,12 @@ class ModalSystem:
     """
 
     body: FlexibleBody
-    transform: np.ndarray
-    omega2: np.ndarray
-    damping: np.ndarray
-    rigid: np.ndarray
+    transform: FloatArray
+    omega2: FloatArray
+    damping: FloatArray
+    rigid: BoolArray
     notes: tuple[tuple[str, str], ...]
-    point_rows: np.ndarray
+    point_rows: FloatArray
 
     @property
     def size(self) -> int:
@@ -103,7 +105,7 @@ class ModalSystem:
                         tuple(f"u{AXES[c]}" for c in range(b.gdim)), False)
 
     def force_vector(self, loc: Location, force: tuple[float, ...],
-                     moment: tuple[float, ...] | None, key: str) -> np.ndarray:
+                     moment: tuple[float, ...] | None, key: str) -> FloatArray:
         """Generalized force Φᵀ f (r,) in p-coordinates of a point force (and moment)."""
         gdim = self.gdim
         if len(force) != gdim:
@@ -121,24 +123,24 @@ class ModalSystem:
             f[gdim:] = moment
         return loc.rows.T @ f
 
-    def body_force_vector(self, accel: np.ndarray) -> np.ndarray:
+    def body_force_vector(self, accel: FloatArray) -> FloatArray:
         """Generalized force ∫ρ Φᵀ b dV = S_tᵀ b (r,) of a uniform body force per unit
         mass b (gdim,) [m/s²].
         """
         s_t = np.asarray(self.body.inertia["modal_translation"])
-        return np.asarray(accel, float) @ s_t
+        return cast(FloatArray, np.asarray(accel, float) @ s_t)
 
     # -- projections ---------------------------------------------------------------
-    def to_modal(self, g: np.ndarray) -> np.ndarray:
+    def to_modal(self, g: FloatArray) -> FloatArray:
         """A generalized force (…, r) in p-coordinates → η-coordinates (…, r')."""
         return g @ self.transform
 
-    def rows_modal(self, rows: np.ndarray) -> np.ndarray:
+    def rows_modal(self, rows: IndexArray) -> FloatArray:
         """Physical rows of the transformation expressed in the system's modal coordinates."""
         return rows @ self.transform
 
 
-def _rigid_mask(omega2: np.ndarray, known: int | None = None) -> np.ndarray:
+def _rigid_mask(omega2: FloatArray, known: int | None = None) -> BoolArray:
     """The rigid-body modes among ``omega2`` (ascending): the first ``known`` when the
     model file says how many its basis keeps (identified from the geometry when it was
     reduced), else those below RIGID_RTOL of the largest.
@@ -149,14 +151,14 @@ def _rigid_mask(omega2: np.ndarray, known: int | None = None) -> np.ndarray:
     return np.abs(omega2) <= RIGID_RTOL * scale
 
 
-def _eig(k: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _eig(k: FloatArray, m: FloatArray) -> tuple[FloatArray, FloatArray]:
     k = 0.5 * (k + k.T)
     m = 0.5 * (m + m.T)
     lam, vec = sla.eigh(k, m)
     return lam, vec
 
 
-def build(body: FlexibleBody, modal_ratio: float | np.ndarray | None = None,
+def build(body: FlexibleBody, modal_ratio: float | FloatArray | None = None,
           rayleigh: tuple[float, float] | None = None, joints: str = "constrain") -> ModalSystem:
     """Decouple ``body`` (see the module docstring).
 
@@ -231,7 +233,7 @@ _EDGES = {10: ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3)), 6: ((0, 1), (1, 
 POINT_BASIS_RTOL = 1e-3
 
 
-def interpolate_rows(body: FlexibleBody, x: np.ndarray) -> np.ndarray:
+def interpolate_rows(body: FlexibleBody, x: FloatArray) -> IndexArray:
     """Φ at a point (gdim × r) from the stored node basis and cells: P1/P2 Lagrange
     shape functions in the barycentric coordinates of the (affine) cell containing x.
     """
@@ -253,10 +255,10 @@ def interpolate_rows(body: FlexibleBody, x: np.ndarray) -> np.ndarray:
     else:
         weights = np.concatenate([lb * (2 * lb - 1),
                                   [4 * lb[i] * lb[j] for i, j in _EDGES[cells.shape[1]]]])
-    return np.einsum("n,ngr->gr", weights, body.node_basis[nodes])
+    return cast(IndexArray, np.einsum("n,ngr->gr", weights, body.node_basis[nodes]))
 
 
-def checked_point_basis(body: FlexibleBody) -> tuple[np.ndarray, str]:
+def checked_point_basis(body: FlexibleBody) -> tuple[FloatArray, str]:
     """The stored point basis, checked against the mode shapes at the nodes; rows
     that disagree (beyond POINT_BASIS_RTOL of the largest nodal value) are replaced by
     their interpolation, and the reason is returned.
@@ -279,7 +281,7 @@ def checked_point_basis(body: FlexibleBody) -> tuple[np.ndarray, str]:
                   + ("2" if body.cells.shape[1] > body.gdim + 1 else "1") + " shape functions)")
 
 
-def rigid_rows(system: ModalSystem, labels: tuple[str, ...]) -> np.ndarray:
+def rigid_rows(system: ModalSystem, labels: tuple[str, ...]) -> FloatArray:
     """Ψ_c (n_c × n_rig): each reference DOF's value under the rigid motions
     (translation t, rotation θ about the origin): u_I = t + θ × x_I, θ_I = θ.
     """
@@ -302,7 +304,7 @@ def rigid_rows(system: ModalSystem, labels: tuple[str, ...]) -> np.ndarray:
     return out
 
 
-def rigid_inertia(system: ModalSystem) -> np.ndarray:
+def rigid_inertia(system: ModalSystem) -> FloatArray:
     """A_rig = Ψᵀ M Φ (n_rig × r): [S_t; S_r] (only the z row of S_r in 2D)."""
     inv = system.body.inertia
     s_t = np.asarray(inv["modal_translation"])
@@ -310,8 +312,8 @@ def rigid_inertia(system: ModalSystem) -> np.ndarray:
     return np.vstack([s_t, s_r[2:] if system.gdim == 2 else s_r])
 
 
-def resultant(system: ModalSystem, force: np.ndarray, moment: np.ndarray | None,
-              position: np.ndarray) -> np.ndarray:
+def resultant(system: ModalSystem, force: FloatArray, moment: FloatArray | None,
+              position: FloatArray) -> FloatArray:
     """Ψᵀ f (n_rig,): force and moment about the origin of a point load."""
     gdim = system.gdim
     f3 = np.zeros(3)
@@ -327,7 +329,7 @@ def resultant(system: ModalSystem, force: np.ndarray, moment: np.ndarray | None,
     return np.concatenate([f3[:gdim], mom[2:] if gdim == 2 else mom])
 
 
-def body_resultant(system: ModalSystem, accel: np.ndarray) -> np.ndarray:
+def body_resultant(system: ModalSystem, accel: FloatArray) -> FloatArray:
     """Ψᵀ f (n_rig,) of a uniform body force per unit mass ``accel``: m b and
     m x_c × b.
     """

@@ -327,7 +327,7 @@ class _Parser(GeometryReader):
                              "unit system")
         return UnitsSpec(system=system)
 
-    def name(self, data: Mapping) -> str:
+    def name(self, data: Mapping[str, Any]) -> str:
         if "name" in data:
             name = self.string(data["name"], "name")
         elif self.from_file:
@@ -429,7 +429,7 @@ class _Parser(GeometryReader):
                                      node=node, shape=shape, grids=grids))
         return tuple(out)
 
-    def shape_query(self, body: Mapping, prefix: str) -> Query:
+    def shape_query(self, body: Mapping[str, Any], prefix: str) -> Query:
         """``cylinder = {...}`` or ``nearest = [...]``, lengths in the spec's units
         (unit strings converted), checked by :func:`geometry.select.parse_query`.
         """
@@ -465,7 +465,7 @@ class _Parser(GeometryReader):
             raise self.error(key, f"grid {dup} is listed twice")
         return ids
 
-    def reference(self, tbl: Mapping, interfaces: Sequence[InterfaceSpec],
+    def reference(self, tbl: Mapping[str, Any], interfaces: Sequence[InterfaceSpec],
                   geometry: GeometrySpec) -> ReferenceSpec:
         self.check_keys(tbl, TABLE_KEYS["reference"], "reference")
         conds = self.required(tbl, "conditions", "reference")
@@ -643,7 +643,7 @@ PHYSICAL_RANGE: dict[str, tuple[float, float, str]] = {
 
 # --------------------------------------------------------------------------- public API
 
-def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
+def parse(data: Mapping[str, Any], source: str = "<spec>") -> ComponentSpec:
     """Validate a spec mapping (as read from TOML) into a :class:`ComponentSpec`.
 
     ``source`` names the spec file: it is the default ``name`` (its stem), the base
@@ -654,7 +654,7 @@ def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
     return _Parser(os.fspath(source)).component(data)
 
 
-def load(path: str | os.PathLike) -> ComponentSpec:
+def load(path: str | os.PathLike[str]) -> ComponentSpec:
     """Read and validate a TOML spec file. SpecError naming the file when it cannot
     be read or is not valid TOML (with tomllib's line and column).
     """

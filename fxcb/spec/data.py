@@ -26,7 +26,7 @@ def plain(obj: Any) -> Any:
     return copy.deepcopy(obj)
 
 
-def with_overrides(spec_data: Mapping, overrides: Mapping[str, object]) -> dict:
+def with_overrides(spec_data: Mapping[str, Any], overrides: Mapping[str, object]) -> dict[str, Any]:
     """A new nested dict: ``spec_data`` (not modified) with dotted-key overrides, e.g.
     ``{"geometry.length": 0.5, "interfaces.A.at": [0.3, 0, 0]}``, for parametric
     sweeps. A value of ``None`` removes the key (TOML has no null). A whole table can be
@@ -111,12 +111,12 @@ def with_overrides(spec_data: Mapping, overrides: Mapping[str, object]) -> dict:
     return data
 
 
-def to_dict(spec: ComponentSpec) -> dict:
+def to_dict(spec: ComponentSpec) -> dict[str, Any]:
     """Plain nested dict (JSON- and TOML-serialisable; ``None`` fields omitted), in the
     spec's unit system; ``parse(to_dict(s), s.source) == s``. ``source`` is not a spec
     key and is not included.
     """
-    interfaces: dict[str, dict] = {}
+    interfaces: dict[str, dict[str, Any]] = {}
     for i in spec.interfaces:
         body: dict[str, Any] = {}
         if i.group is not None:

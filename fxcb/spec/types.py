@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
@@ -60,7 +60,7 @@ class GeometrySpec:
             if key == name:
                 return value
         if default is not GeometrySpec._MISSING:
-            return default
+            return cast(float | str, default)
         raise KeyError(f"geometry.{name}: not given for kind {self.kind!r} "
                        f"(given: {', '.join(k for k, _ in self.params) or 'none'})")
 

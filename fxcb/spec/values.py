@@ -87,7 +87,7 @@ class ValueReader:
         """The error of ``key`` (the spec file appended when there is one)."""
         return error(key, detail, self.source if self.from_file else None)
 
-    def table(self, value: Any, key: str) -> Mapping:
+    def table(self, value: Any, key: str) -> Mapping[str, Any]:
         """``value`` as a table with string keys (error naming ``key`` otherwise)."""
         if not isinstance(value, Mapping):
             raise self.error(key, f"expected a table, got {show(value)}")
@@ -96,7 +96,7 @@ class ValueReader:
                 raise self.error(key, f"keys must be strings, got {show(k)}")
         return value
 
-    def check_keys(self, tbl: Mapping, allowed: Sequence[str], prefix: str,
+    def check_keys(self, tbl: Mapping[str, Any], allowed: Sequence[str], prefix: str,
                    what: str = "") -> None:
         """Refuse a key of ``tbl`` not in ``allowed``, with a suggestion."""
         for k in tbl:
@@ -104,7 +104,7 @@ class ValueReader:
                 raise self.error(join_key(prefix, k),
                                  f"unknown key{what}" + suggest(k, allowed))
 
-    def required(self, tbl: Mapping, key: str, prefix: str) -> Any:
+    def required(self, tbl: Mapping[str, Any], key: str, prefix: str) -> Any:
         """``tbl[key]``; an error naming ``prefix.key`` when it is missing."""
         if key not in tbl:
             raise self.error(join_key(prefix, key), "required key is missing")

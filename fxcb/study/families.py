@@ -47,6 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
+
 CORRESPONDENCES = ("same place", "bounding box")
 """The correspondences tried between consecutive points (module docstring)."""
 
@@ -54,8 +56,8 @@ LOW_MAC = 0.8
 """A family's MAC below this between two points: the tracking is not to be trusted."""
 
 
-def mac_matrix(a: np.ndarray, b: np.ndarray, weights: np.ndarray | None = None
-               ) -> np.ndarray:
+def mac_matrix(a: FloatArray, b: FloatArray, weights: FloatArray | None = None
+               ) -> FloatArray:
     """MAC of every pair of columns: (r_a × r_b) for shapes a (n × r_a), b (n × r_b),
     in the inner product Σ_i w_i a_i b_i (``weights`` (n,), default 1).
     """
@@ -68,14 +70,14 @@ def mac_matrix(a: np.ndarray, b: np.ndarray, weights: np.ndarray | None = None
     return np.asarray(out)
 
 
-def normalised(xyz: np.ndarray) -> np.ndarray:
+def normalised(xyz: FloatArray) -> FloatArray:
     """Coordinates (N, d) mapped into their bounding box, [0, 1] per axis."""
     lo, hi = xyz.min(axis=0), xyz.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     return np.asarray((xyz - lo) / span)
 
 
-def nodal_weights(xyz: np.ndarray, cells: np.ndarray | None) -> np.ndarray:
+def nodal_weights(xyz: FloatArray, cells: IndexArray | None) -> FloatArray:
     """(N,) volume (area in 2D) weights of the nodes: each simplex's measure, from its
     d + 1 corner nodes (the first ones in VTK order, also for second-order cells),
     shared equally by all its nodes.  Ones without cells.
@@ -91,7 +93,7 @@ def nodal_weights(xyz: np.ndarray, cells: np.ndarray | None) -> np.ndarray:
     return w if np.any(w > 0) else np.ones(n)
 
 
-def mapped(xyz_from: np.ndarray, xyz_to: np.ndarray, how: str) -> np.ndarray:
+def mapped(xyz_from: FloatArray, xyz_to: FloatArray, how: str) -> FloatArray:
     """The points ``xyz_from`` (N, d) of one part carried onto the other part, whose
     nodes are ``xyz_to``, by the correspondence ``how`` (:data:`CORRESPONDENCES`).
     """
@@ -103,8 +105,8 @@ def mapped(xyz_from: np.ndarray, xyz_to: np.ndarray, how: str) -> np.ndarray:
     raise ValueError(f"correspondence: {how!r} is not one of {', '.join(CORRESPONDENCES)}")
 
 
-def resample(xyz_from: np.ndarray, basis_from: np.ndarray, xyz_to: np.ndarray,
-             how: str = "bounding box") -> np.ndarray:
+def resample(xyz_from: FloatArray, basis_from: FloatArray, xyz_to: FloatArray,
+             how: str = "bounding box") -> FloatArray:
     """Shapes (N_from, d, r) taken at the node nearest each of ``xyz_to`` carried onto
     the part of ``xyz_from`` by ``how``, flattened to ((N_to · d) × r).
     """
@@ -127,17 +129,17 @@ class Families:
             the previous one ("" at the first point; :data:`CORRESPONDENCES`).
     """
 
-    modes: np.ndarray
-    mac: np.ndarray
+    modes: IndexArray
+    mac: FloatArray
     correspondence: tuple[str, ...] = ()
 
-    def values(self, per_point: Sequence[np.ndarray]) -> np.ndarray:
+    def values(self, per_point: Sequence[FloatArray]) -> FloatArray:
         """(points, families): ``per_point[j][modes[j, k]]``, e.g. the frequencies."""
         return np.array([np.asarray(v)[self.modes[j]] for j, v in enumerate(per_point)])
 
 
-def track(coordinates: Sequence[np.ndarray], bases: Sequence[np.ndarray], count: int,
-          cells: Sequence[np.ndarray | None] | None = None,
+def track(coordinates: Sequence[FloatArray], bases: Sequence[FloatArray], count: int,
+          cells: Sequence[IndexArray | None] | None = None,
           correspondences: Sequence[str] = CORRESPONDENCES) -> Families:
     """Families of the first ``count`` modes across the points.
 
@@ -165,7 +167,7 @@ def track(coordinates: Sequence[np.ndarray], bases: Sequence[np.ndarray], count:
         weights = nodal_weights(xyz_prev, None if cells is None else cells[j - 1])
         w = np.repeat(weights, xyz_prev.shape[1])             # per nodal component
         prev = bases[j - 1].reshape(-1, bases[j - 1].shape[-1])[:, modes[j - 1]]
-        best: tuple[float, str, np.ndarray, np.ndarray, np.ndarray] | None = None
+        best: tuple[float, str, FloatArray, FloatArray, FloatArray] | None = None
         for how in correspondences:
             here = resample(coordinates[j], bases[j], xyz_prev, how)
             m = mac_matrix(prev, here, w)                     # (count, r_j)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.study.rows import (
     N_FREQ,
     SHARED_STAGES,
@@ -208,7 +209,7 @@ def run_group(spec: Any, order: int, factor: float, ks: Sequence[int],
     return rows
 
 
-def relative_error(f: np.ndarray, ref: np.ndarray, count: int = N_FREQ) -> float:
+def relative_error(f: FloatArray, ref: FloatArray, count: int = N_FREQ) -> float:
     """max_j |f_j − f_ref,j| / f_ref,j over the first ``count`` frequencies (a model
     with fewer frequencies counts as infinitely wrong).
     """

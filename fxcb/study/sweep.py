@@ -24,8 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.study.families import LOW_MAC, track
 from fxcb.study.sweep_rows import Family, SweepRow
 
@@ -58,10 +57,10 @@ class PointResult:
 
     index: int
     row: SweepRow
-    nodes: np.ndarray
-    modes: np.ndarray
-    hz: np.ndarray
-    cells: np.ndarray
+    nodes: FloatArray
+    modes: FloatArray
+    hz: FloatArray
+    cells: IndexArray
     n_rigid: int
     note: str | None
 

@@ -12,6 +12,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fxcb import timing
+from fxcb.arrays import FloatArray
 from fxcb.la_petsc import (
     allsum,
     comm_of,
@@ -51,7 +52,7 @@ class BlockPath(IterativePath):
         cfg = self.settings
         width = min(cfg.block_size, n)
 
-        def solve(rhs: np.ndarray) -> np.ndarray:
+        def solve(rhs: FloatArray) -> FloatArray:
             return _mat_solve(factor, comm, rhs, n_local, n)
 
         start = start_block(m_r.global_rows(), width)
@@ -71,8 +72,8 @@ class BlockPath(IterativePath):
             BLOCK_STATS[name] += getattr(res, name)
         return EigenPairs(res.omega2, res.vectors)
 
-    def _normal_shift(self, k: Any, m: Any, shift: float | None, rigid: np.ndarray | None
-                      ) -> tuple[float, np.ndarray | None, bool]:
+    def _normal_shift(self, k: Any, m: Any, shift: float | None, rigid: FloatArray | None
+                      ) -> tuple[float, FloatArray | None, bool]:
         """(σ, P, whether the factor's inertia must decide definiteness) of
         :meth:`_block_lowest`: for a free body with rigid motions R, σ =
         −DEFLATED_SHIFT_RTOL max_i K_ii/M_ii and P = R M-orthonormalised; without R
@@ -86,7 +87,7 @@ class BlockPath(IterativePath):
         return (0.0, None, True) if shift is None else (float(shift), None, False)
 
     def _block_lowest(self, k: Any, m: Any, count: int, shift: float | None,
-                      rigid: np.ndarray | None, accurate: int | None) -> EigenPairs | None:
+                      rigid: FloatArray | None, accurate: int | None) -> EigenPairs | None:
         """The ``count`` lowest pairs of (K, M) by block shift-invert Krylov–Schur
         (:func:`fxcb.reduce.blockeig.lowest_pairs`) on one MUMPS LDLᵀ factor of
         A = K − σM, applied to blocks of ``settings.block_size`` right-hand sides (MatMatSolve).
@@ -129,12 +130,12 @@ class BlockPath(IterativePath):
         cfg = self.settings
         width = min(cfg.block_size, n - n_r)
 
-        def deflate(x: np.ndarray) -> np.ndarray:
+        def deflate(x: FloatArray) -> FloatArray:
             if p is None or mp is None:
                 return x
             return x - p @ allsum(mcomm, mp.T @ x)
 
-        def solve(rhs: np.ndarray) -> np.ndarray:
+        def solve(rhs: FloatArray) -> FloatArray:
             return deflate(_mat_solve(factor, comm, rhs, n_local, n))
 
         lo, hi = k.getOwnershipRange()
@@ -177,7 +178,7 @@ def _factored_copy(k: Any, m: Any, sigma: float) -> Any:
     return a
 
 
-def _mat_solve(factor: Any, comm: Any, rhs: np.ndarray, n_local: int, n: int) -> np.ndarray:
+def _mat_solve(factor: Any, comm: Any, rhs: FloatArray, n_local: int, n: int) -> FloatArray:
     """A⁻¹ R by one MatMatSolve on ``factor`` for local rows R (n_local × b)."""
     b = dense(comm, rhs, (n_local, n))
     x = dense(comm, np.zeros_like(rhs), (n_local, n))

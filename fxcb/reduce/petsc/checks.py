@@ -12,6 +12,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fxcb import timing
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.la_petsc import (
     FACTORISATIONS,
     abs_product,
@@ -30,13 +31,13 @@ if TYPE_CHECKING:
 class Checks(PetscCore):
     """Verification of eigenpairs and Sturm counts."""
 
-    def check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
+    def check(self, k: Any, m: Any, vectors: FloatArray, omega2: FloatArray,
               stage: str) -> ModeCheck:
         """Verify eigenpairs with distributed residuals and Gram matrix."""
         with timing.stage("verification"):
             return self._check(k, m, vectors, omega2, stage)
 
-    def _check(self, k: Any, m: Any, vectors: np.ndarray, omega2: np.ndarray,
+    def _check(self, k: Any, m: Any, vectors: FloatArray, omega2: FloatArray,
                stage: str) -> ModeCheck:
         comm = comm_of(k)
         lam = np.asarray(omega2)
@@ -180,8 +181,8 @@ class Checks(PetscCore):
         return nneg == 0 and nzero == 0
 
 
-def _abs_rows(a: Any, rows: np.ndarray, x: np.ndarray,
-              abs_rows: int) -> tuple[np.ndarray, int, float]:
+def _abs_rows(a: Any, rows: IndexArray, x: FloatArray,
+              abs_rows: int) -> tuple[FloatArray, int, float]:
     """For the serial matrix A and the index set ``rows`` (sorted), with A_rr its
     restriction: (|A_rr| X, the largest number of nonzeros in a row of A_rr, ‖A_rr‖₁).
 

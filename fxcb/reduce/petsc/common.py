@@ -9,7 +9,7 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from mpi4py import MPI
@@ -17,6 +17,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from fxcb import budget, timing
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.la_petsc import (
     FACTORISATIONS,
     allsum,
@@ -41,25 +42,25 @@ if TYPE_CHECKING:
 #: A CB reduction's K_ii solver as :attr:`PetscBackend.on_static` receives it: (the
 #: K it reduced, its partition, the K_ii factor matrix or iterative KSP, the local rows
 #: of Φ_c = −K_ii⁻¹ K_ib (n_i_local × n_b)).
-StaticSolver = tuple[Any, "Partition", Any, np.ndarray]
+StaticSolver = tuple[Any, "Partition", Any, FloatArray]
 #: Work of the block eigensolver in this process (right-hand sides, blocked solves, M
 #: products, restarts, SLEPc fallbacks, and the entries of the last normal-mode
 #: factor); read by benchmarks and tests.
 BLOCK_STATS: Counter[str] = Counter()
 
 
-_reuse: ContextVar[dict | None] = ContextVar("fxcb_reuse_factorisations", default=None)
+_reuse: ContextVar[dict[tuple[Any, ...], Any] | None] = ContextVar("fxcb_reuse_factorisations", default=None)
 
 
 @contextmanager
-def reuse_factorisations() -> Iterator[dict]:
+def reuse_factorisations() -> Iterator[dict[tuple[Any, ...], Any]]:
     """Inside this block, reductions of the *same* K and M objects (e.g. the cached
     coupled operators of a sweep over the mode count) reuse the constrained
     submatrices, the K_ii factorisation and the static constraint modes of the first
     one; each point still runs and verifies its own fixed-interface eigen solve.  The
     factorisations are released when the block ends.
     """
-    table: dict = {}
+    table: dict[tuple[Any, ...], Any] = {}
     token = _reuse.set(table)
     try:
         yield table
@@ -94,27 +95,27 @@ class Restricted:
         """The PETSc communicator."""
         return self.parent.getComm()
 
-    def global_rows(self) -> np.ndarray:
+    def global_rows(self) -> IndexArray:
         """The global indices (in the parent) of the local rows."""
-        return self.local + self.parent.getOwnershipRange()[0]
+        return cast(IndexArray, self.local + self.parent.getOwnershipRange()[0])
 
-    def embed(self, x: np.ndarray) -> np.ndarray:
+    def embed(self, x: FloatArray) -> FloatArray:
         """Local rows of x placed at their rows of the parent's layout (zeros elsewhere)."""
         rows = self.parent.getLocalSize()[0]
         out = np.zeros((rows, x.shape[1]))
         out[self.local] = x
         return out
 
-    def mult(self, x: np.ndarray) -> np.ndarray:
+    def mult(self, x: FloatArray) -> FloatArray:
         """A_ii X for local rows X (n_i_local × m): rows of A (embedded X)."""
-        return matmul(self.parent, self.embed(x))[self.local]
+        return cast(FloatArray, matmul(self.parent, self.embed(x))[self.local])
 
     def form(self) -> Any:
         """A_ii as a PETSc matrix (a copy)."""
         return self.parent.createSubMatrix(self.iset, self.iset)
 
 
-def _index_key(*arrays: np.ndarray) -> str:
+def _index_key(*arrays: IndexArray) -> str:
     h = hashlib.sha1()
     for a in arrays:
         h.update(np.ascontiguousarray(a, dtype=np.int64).tobytes())
@@ -129,8 +130,8 @@ class PetscCore:
 
     def __init__(self, solver: str = "mumps-cholesky", comm: MPI.Comm = MPI.COMM_WORLD,
                  eigensolver: str = "block",
-                 on_static: Callable[[StaticSolver], np.ndarray | None] | None = None,
-                 on_factor: Callable[[tuple[Any, Any]], np.ndarray | None] | None = None,
+                 on_static: Callable[[StaticSolver], FloatArray | None] | None = None,
+                 on_factor: Callable[[tuple[Any, Any]], FloatArray | None] | None = None,
                  settings: PetscSettings = SETTINGS) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"reduction.solver: {solver!r} is not one of {', '.join(SOLVERS)}")
@@ -160,14 +161,14 @@ class PetscCore:
         # kept for on_factor and the Sturm count
         self._held: tuple[Any, Any, Any, Any, float] | None = None
         #: What the last :attr:`on_static` call returned (None: not called, or no answer).
-        self.static_responses: np.ndarray | None = None
+        self.static_responses: FloatArray | None = None
         #: The K_ii solver the last CB reduction used: the spec's, or "iterative" when
         #: the estimated factor did not fit (:meth:`static_and_fixed_modes`).
         self.used_solver = solver
         #: Why the last Sturm count was skipped (None: it ran).
         self.sturm_skipped: str | None = None
         # (K, its rigid motions' local rows) of the last iterative reduction
-        self._rigid: tuple[Any, np.ndarray] | None = None
+        self._rigid: tuple[Any, FloatArray] | None = None
 
     def size(self, a: Any) -> int:
         """Global number of rows of a square matrix."""
@@ -201,7 +202,7 @@ class PetscCore:
             table[key] = (a, sub)       # holding ``a`` keeps its id unique
         return sub
 
-    def expand(self, basis: ConstraintBasis, x: np.ndarray, full: Any) -> np.ndarray:
+    def expand(self, basis: ConstraintBasis, x: FloatArray, full: Any) -> FloatArray:
         """B_r x: local rows of x placed at the kept rows of ``full``'s layout."""
         lo, hi = full.getOwnershipRange()
         kept = basis.kept
@@ -218,7 +219,7 @@ class PetscCore:
         return factorize(a, self.used_solver, prefix)
 
     def _eps(self, k: Any, m: Any, count: int, shift: float, ksp: Any | None,
-             tol: float | None = None, deflate: np.ndarray | None = None) -> EigenPairs:
+             tol: float | None = None, deflate: FloatArray | None = None) -> EigenPairs:
         n_local = k.getLocalSize()[0]
         if count == 0:
             return EigenPairs(np.zeros(0), np.zeros((n_local, 0)))
@@ -258,20 +259,20 @@ class PetscCore:
         order = np.argsort(lam)[:count]
         return EigenPairs(lam[order], self._m_orthonormalize(vecs[:, order], m))
 
-    def _m_orthonormalize(self, v: np.ndarray, m: Any) -> np.ndarray:
+    def _m_orthonormalize(self, v: FloatArray, m: Any) -> FloatArray:
         import scipy.linalg as sla
 
         gram = allsum(comm_of(m), v.T @ matmul(m, v))
         chol = np.linalg.cholesky(0.5 * (gram + gram.T))
-        return sla.solve_triangular(chol, v.T, lower=True).T
+        return cast(FloatArray, sla.solve_triangular(chol, v.T, lower=True).T)
 
-    def galerkin(self, a: Any, phi: np.ndarray) -> np.ndarray:
+    def galerkin(self, a: Any, phi: FloatArray) -> FloatArray:
         """Φᵀ A Φ summed over the processes (replicated, symmetrised)."""
         r = allsum(comm_of(a), phi.T @ matmul(a, phi))
         return 0.5 * (r + r.T)
 
-    def dense_modes(self, k: np.ndarray, m: np.ndarray, count: int,
-                    rigid: np.ndarray | None = None) -> DenseModes:
+    def dense_modes(self, k: FloatArray, m: FloatArray, count: int,
+                    rigid: FloatArray | None = None) -> DenseModes:
         """SLEPc's LAPACK solver on the replicated pencil
         (:func:`fxcb.reduce.backend.dense_modes`), solved on rank 0 and broadcast so
         that every process holds the same N; an error there is raised on every rank.
@@ -288,7 +289,7 @@ class PetscCore:
         assert out is not None
         return out
 
-    def allsum(self, x: np.ndarray) -> np.ndarray:
+    def allsum(self, x: FloatArray) -> FloatArray:
         """The sum of ``x`` over the processes of this backend's communicator."""
         return allsum(self.comm, np.asarray(x, dtype=float))
 
@@ -313,7 +314,7 @@ class PetscCore:
         parent = k.parent if isinstance(k, Restricted) else k
         return self._factor_too_large(parent, int(k.getSize()[0]))
 
-    def _respond(self, k: Any, partition: Partition, solver: Any, static: np.ndarray) -> None:
+    def _respond(self, k: Any, partition: Partition, solver: Any, static: FloatArray) -> None:
         """:attr:`static_responses` = :attr:`on_static` of this reduction's K_ii solver."""
         assert self.on_static is not None
         with timing.stage("static responses"):
@@ -356,7 +357,7 @@ def _shifted(k: Any, m: Any, shift: float) -> Any:
     return a
 
 
-def _slepc_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+def _slepc_gep(a: FloatArray, b: FloatArray, lo: int, hi: int) -> tuple[FloatArray, FloatArray]:
     """Eigenpairs lo..hi of the dense pencil A x = λ B x (B SPD) with SLEPc's LAPACK
     solver on one process.
     """
@@ -376,7 +377,7 @@ def _slepc_gep(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> tuple[np.ndarr
     return lam[order], vec[:, order]
 
 
-def _converged_pairs(eps: Any, like: Any, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+def _converged_pairs(eps: Any, like: Any, count: int, what: str) -> tuple[FloatArray, FloatArray]:
     """All converged (λ, local rows of x) of a solved EPS; an error if fewer than
     ``count`` converged.
     """

@@ -11,6 +11,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fxcb import budget, timing
+from fxcb.arrays import FloatArray
 from fxcb.la_petsc import (
     dense,
     owned_is,
@@ -37,7 +38,7 @@ class DirectPath(BlockPath):
 
     def lowest_modes(self, k: Any, m: Any, count: int, shift: float | None = 0.0,
                      factor: Any | None = None, *,
-                     rigid: np.ndarray | None = None,
+                     rigid: FloatArray | None = None,
                      accurate: int | None = None) -> EigenPairs:
         """The ``count`` lowest pairs by shift-invert (see the protocol): with the block
         eigensolver (the default, :meth:`_block_lowest`) on one MUMPS factor that then
@@ -84,7 +85,7 @@ class DirectPath(BlockPath):
         return self._eps(k, m, count, shift, factor)
 
     def static_and_fixed_modes(self, k: Any, m: Any, partition: Partition,
-                               n_fixed: int, rigid: np.ndarray | None = None,
+                               n_fixed: int, rigid: FloatArray | None = None,
                                accurate: int | None = None) -> StaticAndFixed:
         """Φ_c and the fixed-interface pairs from one MUMPS factorisation of K_ii.
 
@@ -159,7 +160,7 @@ class DirectPath(BlockPath):
                            "fixed-interface")
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
-    def _static_modes(self, k: Any, factor: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
+    def _static_modes(self, k: Any, factor: Any, is_i: Any, is_b: Any, nb: int) -> FloatArray:
         """Φ_c = −K_ii⁻¹ K_ib: the n_b right-hand sides in one blocked MUMPS solve
         (MatMatSolve on the factor); n_i_local × n_b.
         """

@@ -11,6 +11,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from fxcb import timing
+from fxcb.arrays import FloatArray
 from fxcb.la_petsc import (
     KRYLOV,
     iterative_solver,
@@ -33,7 +34,7 @@ class IterativePath(Checks):
     """Craig–Bampton's K_ii solves without a factorisation."""
 
     def _iterative_static_and_fixed(self, k: Any, m: Any, partition: Partition,
-                                    n_fixed: int, rigid: np.ndarray | None,
+                                    n_fixed: int, rigid: FloatArray | None,
                                     accurate: int | None = None) -> StaticAndFixed:
         """Φ_c = −K_ii⁻¹ K_ib by conjugate gradients with GAMG, given the rigid-body
         motions of the interior rows as near-nullspace (MatSetNearNullSpace), each
@@ -78,7 +79,7 @@ class IterativePath(Checks):
         k_ii.destroy()
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
-    def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
+    def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> FloatArray:
         """Φ_c = −K_ii⁻¹ K_ib by the iterative ``ksp``, one CG solve per boundary DOF."""
         n_i_local = is_i.getLocalSize()
         if not nb:
