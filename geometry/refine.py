@@ -314,7 +314,7 @@ def _cylinder_field(ref: Refinement, big: float,
         box = gmsh.model.getBoundingBox(-1, -1)
         half = 2.0 * math.dist(box[:3], box[3:]) + 2.0 * math.dist(
             ref.centre, [(box[d] + box[3 + d]) / 2 for d in range(3)])
-    f = field.add("Cylinder")
+    f = int(field.add("Cylinder"))
     for name, v in zip(("XCenter", "YCenter", "ZCenter"), ref.centre, strict=True):
         field.setNumber(f, name, v)
     for name, v in zip(("XAxis", "YAxis", "ZAxis"), ref.axis, strict=True):

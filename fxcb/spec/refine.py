@@ -94,7 +94,7 @@ def parse_refine(reader: ValueReader, value: Any, mesh_size: float,
     return tuple(out)
 
 
-def _cylinder(reader: ValueReader, body: Mapping, sub: str, size: float,
+def _cylinder(reader: ValueReader, body: Mapping[str, Any], sub: str, size: float,
               key: str) -> Refinement:
     reader.check_keys(body, CYLINDER_KEYS, sub)
     centre = reader.point(reader.required(body, "centre", sub), f"{sub}.centre")
@@ -111,7 +111,7 @@ def _cylinder(reader: ValueReader, body: Mapping, sub: str, size: float,
                       key=key)
 
 
-def _near(reader: ValueReader, body: Mapping, tbl: Mapping, sub: str, size: float,
+def _near(reader: ValueReader, body: Mapping[str, Any], tbl: Mapping[str, Any], sub: str, size: float,
           key: str, kind: str) -> Refinement:
     reader.check_keys(body, NEAR_KEYS, sub)
     given = [k for k in NEAR_KEYS if k in body]
@@ -131,7 +131,7 @@ def _near(reader: ValueReader, body: Mapping, tbl: Mapping, sub: str, size: floa
                       shape=_shape(reader, body, sub))
 
 
-def _shape(reader: ValueReader, body: Mapping, sub: str) -> Query:
+def _shape(reader: ValueReader, body: Mapping[str, Any], sub: str) -> Query:
     """``cylinder = {...}`` or ``nearest = [...]`` of a near region, as the interfaces
     read theirs (lengths converted, then :func:`geometry.select.parse_query`).
     """
