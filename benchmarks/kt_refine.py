@@ -5,8 +5,10 @@ plane stress), loaded as ``examples/plate_hole.toml`` says: the left end clamped
 force F on the rigidly coupled right end.  Each level runs ``fxcb static --json`` with
 ``mesh.size`` 10 mm (W/5) and the size at the hole's edge h_hole (``near = {group =
 "hole"}``, growing to mesh.size over ``distance`` = d/2), and reads the hole's largest
-principal stress σ_max from the maxima table; the first row is the same ``mesh.size``
-without refinement.  K_tn = σ_max / σ_n with the net-section stress σ_n = F / ((W − d) t).
+principal stress σ_max from the maxima table (of the reduced model; ``--check`` solves
+the same load on the full FE model and the table gives their largest stress
+difference); the first row is the same ``mesh.size`` without refinement.
+K_tn = σ_max / σ_n with the net-section stress σ_n = F / ((W − d) t).
 
 Reference (the handbook value, not this code's output): Pilkey & Pilkey, *Peterson's
 Stress Concentration Factors*, 3rd ed. (2008), chart 4.1, eq. (4.1), a fit of Howland's
@@ -100,7 +102,7 @@ def run_level(size: float, hole_size: float | None, distance: float, tmp: Path) 
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "fxcb", "static", str(spec), "--json",
-                        "--out", str(stem)], capture_output=True, text=True, env=env,
+                        "--check", "--out", str(stem)], capture_output=True, text=True, env=env,
                        cwd=ROOT, check=False)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
@@ -114,7 +116,8 @@ def run_level(size: float, hole_size: float | None, distance: float, tmp: Path) 
     kt = rows["hole"]["max_principal"] / sigma_n
     return {"mesh_size": size, "hole_size": hole_size, "distance": distance,
             "elements": elements, "nodes": nodes, "dofs": 2 * nodes, "kt": kt,
-            "at": rows["hole"]["at"], "wall_s": wall}
+            "at": rows["hole"]["at"], "wall_s": wall,
+            "check_stress": result["cases"][0]["check"]["stress"]}
 
 
 def main() -> None:
@@ -133,15 +136,18 @@ def main() -> None:
              f"reference: Peterson (Pilkey & Pilkey 3rd ed., eq. 4.1) K_tn = {ref:.4f}; "
              f"Howland (1930) 4.32 x (1 - d/W) = {HOWLAND_KTN:.4f}",
              "",
-             "| h at the hole [mm] | elements | DOFs | K_tn | vs Peterson | vs Howland | wall [s] |",
-             "|---:|---:|---:|---:|---:|---:|---:|"]
+             "(reduced vs full: max |σ_reduced − σ_full| / max |σ_full| of fxcb static --check)",
+             "",
+             "| h at the hole [mm] | elements | DOFs | K_tn | vs Peterson | vs Howland | "
+             "reduced vs full | wall [s] |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for row in rows:
         h = "none (mesh.size)" if row["hole_size"] is None else f"{row['hole_size'] * 1e3:.4g}"
         row["error_peterson"] = row["kt"] / ref - 1.0
         row["error_howland"] = row["kt"] / HOWLAND_KTN - 1.0
         lines.append(f"| {h} | {row['elements']} | {row['dofs']} | {row['kt']:.4f} | "
                      f"{100 * row['error_peterson']:+.2f} % | {100 * row['error_howland']:+.2f} % | "
-                     f"{row['wall_s']:.1f} |")
+                     f"{row['check_stress']:.1e} | {row['wall_s']:.1f} |")
     text = "\n".join(lines)
     print(text)
     if args.save:
