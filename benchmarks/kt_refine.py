@@ -22,7 +22,7 @@ K_tg (1 − d/W) = 2.160; and Roark's Formulas for Stress and Strain, table 17.1
 K_tn = 3 − 3.13 (d/W) + 3.66 (d/W)² − 1.53 (d/W)³ = 2.1589.  The three agree to 0.14 %,
 which is the handbook's own spread at this d/W.
 
-Run: ``OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/kt_refine.py --save
+Run: ``OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/kt_refine.py --levels 6 --save
 results/benchmarks/kt_refine`` (writes ``kt_refine.txt`` and ``kt_refine.json``).
 """
 from __future__ import annotations

@@ -60,6 +60,7 @@ def test_refinements_are_read_in_the_spec_units_and_round_trip():
     assert refs[3].group == "end_x0" and refs[3].distance == pytest.approx(0.02)
     d = specmod.to_dict(s)
     assert specmod.parse(json.loads(json.dumps(d))) == s
+    assert specmod.parse(_spec([])) == specmod.parse(base_rod2d())   # none: no refinement
     data["units"] = {"system": "mm-t-s"}
     data["material"] = {"youngs_modulus": "206.8 GPa", "poissons_ratio": 0.3,
                         "density": "7840 kg/m^3"}
