@@ -334,3 +334,30 @@ def test_kt_of_the_strip_with_a_hole_converges_to_the_handbook_value(tmp_path):
     assert abs(refined / ref - 1) < 0.01, refined
     plain = _kt(tmp_path, False)
     assert abs(plain / ref - 1) > 0.05, plain
+
+
+def test_near_a_shape_query_on_a_geo_part():
+    """near = {nearest = [...]} on the strip's .geo: the query picks the hole's edge
+    (the curve through the point) before meshing, and the cells at the hole have the
+    refined size while the ends keep mesh.size.
+    """
+    import tomllib
+
+    import geometry
+    from fxcb.pipeline.prechecks import refinements
+    from geometry.params import spec_params
+
+    data = tomllib.loads(PLATE.read_text())
+    data["geometry"]["path"] = str(PLATE.parent / data["geometry"]["path"])
+    data["mesh"] = {"size": 0.01, "order": 1, "refine": [
+        {"size": 0.001, "near": {"nearest": [0.2, 0.0125]}, "distance": 0.005}]}
+    s = specmod.parse(data)
+    refs = refinements(s)
+    assert refs[0].faces
+    geometry.build("file", spec_params("file", s.geometry.as_dict(), "SI"), 0.01, 1, (),
+                   refs)
+    centroids, h = _mesh_sizes()
+    rim = np.abs(np.hypot(centroids[:, 0] - 0.2, centroids[:, 1]) - 0.0125) < 0.001
+    assert 0.5e-3 < float(np.median(h[rim])) < 1.6e-3
+    ends = (centroids[:, 0] < 0.05) | (centroids[:, 0] > 0.35)
+    assert float(np.median(h[ends])) > 5e-3
