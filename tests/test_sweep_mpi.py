@@ -78,7 +78,7 @@ def test_two_rank_sweep_equals_serial(tmp_path):
 def test_ranks_per_point_must_divide_the_ranks():
     from mpi4py import MPI
 
-    from fxcb.study.sweep import split
+    from fxcb.study.ranks import split
 
     with pytest.raises(ValueError, match="^--ranks-per-point: 2 does not divide"):
         split(MPI.COMM_SELF, 2)

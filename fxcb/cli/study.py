@@ -30,7 +30,9 @@ def add_parser(sub: Any) -> None:
             "frequencies against a finer normal-mode solution (rods: and against the 1D "
             "beam). Writes DIR/study.csv, DIR/pareto.png, DIR/summary.md and "
             "DIR/study.json. Without SPEC: the 3D rod (extended configuration) and the "
-            "3D connecting rod. Serial only."
+            "3D connecting rod. Under mpirun -n N the meshes and references run N/R at "
+            "a time, each on R ranks (--ranks-per-point R); the rows are those of a "
+            "serial study, written once."
         ),
     )
     p.add_argument("specs", nargs="*", type=Path, metavar="SPEC.toml",
@@ -57,6 +59,10 @@ def add_parser(sub: Any) -> None:
     iso.add_argument("--in-process", dest="isolate", action="store_false",
                      help="run everything in this process, meshes in increasing size "
                           "(default with --quick)")
+    p.add_argument("--ranks-per-point", type=int, default=1, metavar="R",
+                   help="under mpirun -n N: run N/R meshes (or references) at once, each "
+                        "on R ranks (default 1; N for one at a time on all ranks); the "
+                        "meshes then run in the ranks' own processes (no --isolate)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
     p.add_argument("--worker", help=argparse.SUPPRESS)
     p.set_defaults(func=run)
@@ -91,8 +97,10 @@ def _warm_up() -> None:
     import fxcb.reduce.petsc  # noqa: F401
 
 
-def _run_job(job: dict[str, Any]) -> Any:
-    """One mesh group (or the reference) in this process."""
+def _run_job(job: dict[str, Any], comm: Any = None) -> Any:
+    """One mesh group (or the reference) in this process, on ``comm`` (default: all
+    ranks of the launcher).
+    """
     from fxcb import spec as specmod
     from fxcb import study
 
@@ -100,10 +108,10 @@ def _run_job(job: dict[str, Any]) -> Any:
 
     spec = specmod.load(job["spec"])
     if job["kind"] == "reference":
-        return study.reference_solution(spec, job["factor"]).as_dict()
+        return study.reference_solution(spec, job["factor"], comm).as_dict()
     with tempfile.TemporaryDirectory(prefix="fxcb_study_") as tmp:
         rows = study.run_group(spec, job["order"], job["factor"], job["ks"],
-                               write=_writer(tmp), rss_scope=job["rss_scope"])
+                               write=_writer(tmp), comm=comm, rss_scope=job["rss_scope"])
     return [r.as_dict() for r in rows]
 
 
@@ -118,7 +126,7 @@ def _spawn(job: dict[str, Any]) -> Any:
                        f"{proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ''}")
 
 
-def _machine() -> str:
+def _machine(ranks_per_point: int = 1) -> str:
     mem = "?"
     try:
         with open("/proc/meminfo") as f:
@@ -127,7 +135,13 @@ def _machine() -> str:
                     mem = f"{int(line.split()[1]) / 2**20:.0f} GB"
     except OSError:
         pass
-    return f"{os.cpu_count()} cores, {mem} RAM, serial (1 MPI process)"
+    from mpi4py import MPI
+
+    n = MPI.COMM_WORLD.size
+    if n == 1:
+        return f"{os.cpu_count()} cores, {mem} RAM, serial (1 MPI process)"
+    return (f"{os.cpu_count()} cores, {mem} RAM, {n} MPI processes, "
+            f"{n // ranks_per_point} meshes at a time on {ranks_per_point} rank(s) each")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -142,8 +156,19 @@ def run(args: argparse.Namespace) -> int:
 
     paths = list(args.specs) or _default_specs()
     specs = [specmod.load(p) for p in paths]            # validate before any work
-    isolate = (not args.quick) if args.isolate is None else args.isolate
-    rss_scope = "mesh-process" if isolate else "study-process"
+    from mpi4py import MPI
+
+    world = MPI.COMM_WORLD
+    if world.size > 1 and args.isolate:
+        raise ValueError("--isolate: under mpirun the meshes run in the ranks' own "
+                         "processes; leave --isolate out (or run serially)")
+    from fxcb.study.ranks import group_count, run_on_groups
+
+    group_count(world.size, args.ranks_per_point)     # the option's error before any work
+    isolate = False if world.size > 1 else (not args.quick) if args.isolate is None \
+        else args.isolate
+    rss_scope = ("mesh-process" if isolate else "group-process" if world.size > 1
+                 else "study-process")
     jobs, grids = [], {}
     for path, spec in zip(paths, specs, strict=False):
         g = study.grid_for(spec, args.quick)
@@ -172,14 +197,25 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     rows: list[Any] = []
     references: dict[str, Any] = {}
-    for n, job in enumerate(jobs):
+    rpp = args.ranks_per_point
+
+    def one(job: dict[str, Any], sub: Any, n: int) -> Any:
         clean = {k: v for k, v in job.items() if not k.startswith("_")}
         label = (f"reference {Path(job['spec']).stem} x{job['factor']:g}"
                  if job["kind"] == "reference" else
                  f"{Path(job['spec']).stem} P{job['order']} x{job['factor']:g} k={job['ks']}")
-        print(f"[fxcb {time.perf_counter() - t0:7.1f} s] {n + 1}/{len(jobs)} {label}",
-              file=sys.stderr, flush=True)
-        res = _spawn(clean) if isolate else _run_job(clean)
+        where = (f" (ranks {world.rank}–{world.rank + rpp - 1})" if world.size > rpp
+                 else "")
+        if sub.rank == 0:
+            print(f"[fxcb {time.perf_counter() - t0:7.1f} s] {n + 1}/{len(jobs)} {label}"
+                  f"{where}", file=sys.stderr, flush=True)
+        return _spawn(clean) if isolate else _run_job(clean, sub)
+
+    results = run_on_groups(jobs, one, comm=world, ranks_per_point=rpp,
+                            costs=[j["_size"] for j in jobs])
+    if results is None:                         # ranks other than 0 write nothing
+        return 0
+    for job, res in zip(jobs, results, strict=True):
         if job["kind"] == "reference":
             references[res["geometry"]] = study.StudyReference.from_dict(res)
         else:
@@ -201,17 +237,22 @@ def run(args: argparse.Namespace) -> int:
         argv += ["--reference", str(args.reference)]
     if args.isolate is not None:
         argv += ["--isolate" if args.isolate else "--in-process"]
+    if world.size > 1:
+        argv = ["mpirun", "-n", str(world.size), *argv, "--ranks-per-point", str(rpp)]
     meta = {
         "quick": args.quick,
         "grid_name": ("custom" if (args.orders or args.sizes or args.k_modes
                                    or args.reference is not None)
                       else "quick" if args.quick else "full"),
-        "command": shlex.join(argv), "machine": _machine(),
+        "command": shlex.join(argv), "machine": _machine(rpp),
         "wall_s": wall, "load": ", ".join(f"{x:.2f}" for x in os.getloadavg()), "grids": grids,
         "rss_note": ("high-water mark (VmHWM) of a process that runs one mesh, all its k in "
                      "increasing order; it holds the reused K_ii factor while each point's "
                      "Sturm check factorises K_ii − σM_ii, so it is up to one factor above a "
                      "lone run" if isolate else
+                     "high-water mark (VmHWM) of the rank-0 process of the group of ranks "
+                     "that ran the mesh, its meshes run in increasing size: an upper "
+                     "bound for each point" if world.size > 1 else
                      "high-water mark (VmHWM) of the one study process, meshes run in "
                      "increasing size: an upper bound for each point"),
     }

@@ -16,7 +16,6 @@ No files are written here except the optional per-point model files
 """
 from __future__ import annotations
 
-import pickle
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -26,6 +25,7 @@ from typing import Any
 
 from fxcb.arrays import FloatArray, IndexArray
 from fxcb.study.families import LOW_MAC, track
+from fxcb.study.ranks import run_on_groups
 from fxcb.study.sweep_rows import Family, SweepRow
 
 #: First frequencies reported per point.
@@ -117,35 +117,6 @@ def run_point(index: int, spec: Any, key: str, value: int | float, comm: Any,
                        f_body[n_rigid:], body.cells, n_rigid, note)
 
 
-def split(comm: Any, ranks_per_point: int) -> tuple[Any, int, int]:
-    """(this rank's group communicator, its group, the number of groups) for groups
-    of ``ranks_per_point`` consecutive ranks of ``comm``.
-
-    Raises:
-        ValueError: the ranks are not a whole number of groups (names the option).
-    """
-    size = comm.size
-    if ranks_per_point < 1 or size % ranks_per_point:
-        raise ValueError(f"--ranks-per-point: {ranks_per_point} does not divide the "
-                         f"{size} MPI ranks")
-    groups = size // ranks_per_point
-    if groups == 1:
-        return comm, 0, 1
-    color = comm.rank // ranks_per_point
-    return comm.Split(color, comm.rank), color, groups
-
-
-def _portable(exc: BaseException) -> BaseException:
-    """``exc`` if it pickles (to be raised on every rank), else a RuntimeError with
-    its message.
-    """
-    try:
-        pickle.dumps(exc)
-    except Exception:  # noqa: BLE001 (any pickling failure)
-        return RuntimeError(f"{type(exc).__name__}: {exc}")
-    return exc
-
-
 def run_sweep(specs: Sequence[Any], key: str, values: Sequence[Any], *, comm: Any = None,
               ranks_per_point: int = 1, save_models: Path | None = None,
               say: Callable[[str], None] | None = None,
@@ -164,41 +135,25 @@ def run_sweep(specs: Sequence[Any], key: str, values: Sequence[Any], *, comm: An
     from mpi4py import MPI
 
     world = comm if comm is not None else MPI.COMM_WORLD
-    sub, group, groups = split(world, ranks_per_point)
+    groups = world.size // ranks_per_point if ranks_per_point >= 1 else 1
     tell = say or (lambda _m: None)
     cache: dict[str, Any] = {}       # reuses mesh and operators when the key leaves them
-    mine: list[PointResult] = []
-    failed: tuple[int, BaseException] | None = None
     t0 = time.perf_counter()
-    for j in range(group, len(specs), groups):
+
+    def run(spec: Any, sub: Any, j: int) -> PointResult | None:
         v = point_value(key, values[j])
         if sub.rank == 0:
+            group = world.rank // ranks_per_point
             tell(f"[fxcb {time.perf_counter() - t0:6.1f} s] point {j + 1}/{len(specs)}: "
                  f"{key} = {v:g}" + (f" (ranks {group * ranks_per_point}–"
                                      f"{(group + 1) * ranks_per_point - 1})"
                                      if groups > 1 else ""))
-        try:
-            res = run_point(j, specs[j], key, v, sub, cache, save_models)
-        except Exception as exc:  # noqa: BLE001 (re-raised on every rank below)
-            failed = (j, _portable(exc))
-            break
-        if res is not None:
-            mine.append(res)
-    parts: list[tuple[list[PointResult], tuple[int, BaseException] | None]] = world.gather(
-        (mine if sub.rank == 0 else [], failed if sub.rank == 0 else None), root=0) or []
-    error: BaseException | None = None
-    results: list[PointResult] = []
-    if world.rank == 0:
-        errors = sorted((f for _, f in parts if f is not None), key=lambda f: f[0])
-        error = errors[0][1] if errors else None
-        results = sorted((r for rs, _ in parts for r in rs), key=lambda r: r.index)
-    error = world.bcast(error, root=0)
-    if sub is not world:
-        sub.Free()
-    if error is not None:
-        raise error
-    if world.rank != 0:
+        return run_point(j, spec, key, v, sub, cache, save_models)
+
+    found = run_on_groups(specs, run, comm=world, ranks_per_point=ranks_per_point)
+    if found is None:
         return None
+    results = [r for r in found if r is not None]
     notes = warn or (lambda m: print(f"fxcb: {m}", file=sys.stderr, flush=True))
     said: set[str] = set()
     for r in results:
