@@ -86,3 +86,15 @@ def test_isolate_is_refused_under_mpirun_and_ranks_must_divide(tmp_path):
     lines = err.getvalue().strip().splitlines()
     assert len(lines) == 1 and "--ranks-per-point: 2 does not divide the 1 MPI ranks" in lines[0]
     assert not any(tmp_path.iterdir())
+
+
+def test_jobs_go_longest_first_to_the_least_loaded_group():
+    """LPT worked by hand: costs 7, 5, 4, 3, 1 on 2 groups: 7 | 5, then 4 to the lighter
+    (7 | 9), 3 (10 | 9), 1 (10 | 10): the optimal makespan 10 of total 20; ties to the
+    lower group."""
+    from fxcb.study.ranks import assign
+
+    assert assign([7, 5, 4, 3, 1], 2) == [0, 1, 1, 0, 1]
+    assert assign([1.0, 1.0, 1.0], 1) == [0, 0, 0]
+    assert assign([], 3) == []
+    assert assign([2, 2, 2, 2], 4) == [0, 1, 2, 3]
