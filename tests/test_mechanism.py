@@ -86,6 +86,30 @@ def test_slider_crank_api_meets_the_closed_forms(model, crank, piston, axis):
     assert M.piston_error(rigid) < 1e-6 * stroke
     assert M.piston_error(run) > 100 * M.piston_error(rigid)
 
+    # the fatigue history: whole revolutions after the ramp.  The top dead centres of
+    # the prescribed crank motion (crank_angle's closed form θ = ω (t − T_ramp / 2)
+    # after the ramp) are at t_k = T_ramp / 2 + 2πk / ω; the window runs from the
+    # first t_k ≥ T_ramp to the last t_k ≤ the end, each to within one step (the
+    # nearest sample; θ of the recorded state lags the prescribed one by a step).
+    keep, what = M.history_window(run)
+    w, ramp, dt = setup.omega, setup.ramp, setup.step
+    t_k = ramp / 2 + 2 * np.pi * np.arange(0, 10) / w
+    t_k = t_k[(t_k >= ramp - 1e-12) & (t_k <= setup.end_time + 1e-12)]
+    assert t_k.size >= 2
+    t_first, t_last = run.t[keep[0]], run.t[keep[-1]]
+    assert t_first >= ramp - dt and abs(t_first - t_k[0]) <= 1.01 * dt
+    assert abs(t_last - t_k[-1]) <= 1.01 * dt
+    assert np.array_equal(keep, np.arange(keep[0], keep[-1] + 1))
+    assert "whole revolution" in what
+    turns = (run.theta[keep[-1]] - run.theta[keep[0]]) / (2 * np.pi)
+    assert abs(turns - round(turns)) <= w * dt / np.pi and round(turns) == t_k.size - 1
+    every, _ = M.history_window(run, "start")
+    assert every.size == run.t.size
+    late, _ = M.history_window(run, 0.05)
+    assert run.t[late[0]] >= 0.05 > run.t[late[0] - 1]
+    with pytest.raises(ValueError, match="^keep_from:"):
+        M.history_window(run, 1.0)
+
     if piston == "small":
         shank = M.shank_check(body, run)
         assert shank["area"] == pytest.approx(0.018 * 0.020, rel=1e-12)
@@ -118,7 +142,7 @@ def test_cli_history_feeds_fxcb_fatigue(model, tmp_path):
                 tmp_path / "dmg", "--json")
     assert fat.returncode == 0, fat.stderr[-2000:]
     summary = json.loads(fat.stdout)
-    assert summary["steps"] == report["steps"]
+    assert summary["steps"] == report["history_window"]["rows"] < report["steps"]
     peak = summary["hot_spots"][0]["peak_stress"] / 1e6                  # MPa
     s_ar = peak / (1 - peak / 1000.0)
     assert 0 < summary["max_damage"] <= 10 / (1e6 * (330.0 / s_ar) ** 15)
@@ -164,3 +188,144 @@ def test_cli_run_without_a_top_dead_centre_is_an_ordinary_case(model, tmp_path):
     assert report["mid_shank"]["tdc_rel_err"] is None
     lines = (out / "history.csv").read_text().splitlines()
     assert len(lines) == 1 + report["steps"]
+
+
+# ---------------------------------------------------------------------------------------
+# The pendulum.  References: the physical pendulum of the model's rigid-body invariants
+# (m, c, J about the origin; parallel axis theorem), exact period
+# T = 4 √(I_O / (m g d)) K(sin²(θ₀/2)) and bottom reaction m g + m ω² d (energy).
+# The flexible pendulum differs from the rigid one by ~(ω_p / ω₁)² = (2π/0.8 s ÷ 2π·775 Hz)²
+# ≈ 3e-6; the generalized-α step (ρ∞ = 0.5) adds its second-order period error
+# c (Ω h)², Ω h = 2π / steps per period, c = 1/12 at ρ∞ = 1 and more with numerical
+# dissipation (measured 1.5e-4 at 200 steps and 60°, 5.3e-4 at 100 steps and 30°:
+# c ≈ 0.13), hence 5e-4 and 1e-3.  The reaction at the bottom carries what is left of
+# the elastic ringing of the sudden release (measured ≤ 3e-4): 2e-3.
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_pendulum_api_meets_the_closed_forms(model):
+    from scipy.special import ellipk
+    from test_exudyn import _exudyn
+
+    from fxcb import modelio
+    from fxcb.scene import mechanism as M
+
+    _exudyn()
+    body = modelio.load(model)
+    setup = M.Pendulum(pivot="small", angle=60.0, periods=1.3, steps_per_period=200)
+    rig = M.pendulum_rigid(body, setup)
+    # the arm is the centre of mass from the small end's interface node, in x–y
+    d = (np.asarray(body.inertia["centre_of_mass"])
+         - body.interface_positions[body.interface_names.index("small")])
+    assert rig.arm == pytest.approx(np.hypot(d[0], d[1]), rel=1e-12)
+    assert 0.10 < rig.arm < 0.11                      # of a 150 mm rod, heavier big end
+    assert rig.gravity == pytest.approx(9.80665, rel=1e-15)
+    t0 = 2 * np.pi * np.sqrt(rig.inertia / (rig.mass * rig.gravity * rig.arm))
+    assert rig.small_angle_period == pytest.approx(t0, rel=1e-12)
+    assert rig.period / t0 == pytest.approx(2 / np.pi * ellipk(0.25), rel=1e-12)   # 1.0732
+    run = M.simulate_pendulum(body, setup, progress=None)
+    chk = M.pendulum_checks(run)
+    assert len(chk["bottom_passes"]) == 3             # T/4, 3T/4, 5T/4 within 1.3 T
+    assert chk["period_rel_err"] < 5e-4
+    assert chk["period_rel_diff_small_angle"] > 0.05   # the elliptic term, not T₀
+    assert chk["bottom_reaction_rel_err"] < 2e-3
+    # with ω² = 2 m g d (1 − cos 60°) / I_O the reaction is far from the static m g
+    assert rig.bottom_reaction > 1.5 * rig.mass * rig.gravity
+    assert run.q.shape == (run.t.size, body.stiffness.shape[0])
+    keep, _ = M.history_window(run)
+    assert keep.size == run.t.size
+
+
+def test_pendulum_refuses_a_pivot_at_the_centre_of_mass(model):
+    """d = 0: the period 2π √(I_O / (m g d)) is infinite; one line naming --pivot."""
+    import dataclasses
+
+    from fxcb import modelio
+    from fxcb.scene import mechanism as M
+
+    body = modelio.load(model)
+    small = body.interface_positions[body.interface_names.index("small")]
+    moved = dataclasses.replace(body, inertia={**body.inertia,
+                                               "centre_of_mass": np.array(small, float)})
+    with pytest.raises(ValueError, match=r"^pivot: .*\(d = 0\)"):
+        M.pendulum_rigid(moved, M.Pendulum(pivot="small", angle=10.0))
+    with pytest.raises(ValueError, match="^pivot: .* has no interface 'nope'"):
+        M.pendulum_rigid(body, M.Pendulum(pivot="nope", angle=10.0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, option", [
+    (["--pivot", "nope"], "--pivot"),
+    (["--pivot", "small", "--angle", "nan"], "--angle"),
+    (["--pivot", "small", "--angle", "-5"], "--angle"),
+    (["--pivot", "small", "--angle", "180"], "--angle"),
+    (["--pivot", "small", "--gravity", "-9.81"], "--gravity"),
+    (["--pivot", "small", "--gravity", "inf"], "--gravity"),
+    (["--pivot", "small", "--periods", "0"], "--periods"),
+    (["--pivot", "small", "--steps-per-period", "2"], "--steps-per-period"),
+    (["--pivot", "small", "--damping", "-1"], "--damping"),
+    (["--pivot", "small", "--keep-from", "soon"], "--keep-from"),
+    (["--pivot", "small", "--keep-from", "-1"], "--keep-from"),
+    (["--pivot", "small", "--crank", "big"], "--crank"),
+    (["--angle", "10"], "--pivot"),
+])
+def test_pendulum_cli_bad_input_exits_2_naming_the_option(model, tmp_path, args, option):
+    run = _fxcb("mechanism", model, "--kind", "pendulum", *args, "--out", tmp_path / "out")
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"fxcb: error: {option}:"), lines
+    assert "Traceback" not in run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_pendulum_cli_pivot_at_the_centre_of_mass_exits_2(model, tmp_path):
+    import dataclasses
+
+    from fxcb import modelio
+
+    body = modelio.load(model)
+    small = body.interface_positions[body.interface_names.index("small")]
+    moved = tmp_path / "moved.h5"
+    modelio.write(dataclasses.replace(body, inertia={**body.inertia,
+                                                     "centre_of_mass": np.array(small, float)}),
+                  moved)
+    run = _fxcb("mechanism", moved, "--kind", "pendulum", "--pivot", "small", "--out",
+                tmp_path / "out")
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fxcb: error: --pivot:") and "d = 0" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_pendulum_cli_writes_the_history_and_the_checks(model, tmp_path):
+    """30°, 100 steps per small-angle period: the period within 1e-3 (see above); at
+    rest (angle 0) it hangs still: no bottom pass, the checks null, not an error."""
+    from test_exudyn import _exudyn
+
+    _exudyn()
+    out = tmp_path / "out"
+    run = _fxcb("mechanism", model, "--kind", "pendulum", "--pivot", "small", "--angle", 30,
+                "--periods", 1.3, "--steps-per-period", 100, "--out", out)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "mechanism: 100%" in run.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["history.csv", "mechanism.json"]
+    report = json.loads((out / "mechanism.json").read_text())
+    assert report["period_rel_err"] < 1e-3
+    assert report["bottom_reaction_rel_err"] < 2e-3
+    lines = (out / "history.csv").read_text().splitlines()
+    assert len(lines) == 1 + report["steps"] == 1 + report["history_window"]["rows"]
+
+    rest = _fxcb("mechanism", model, "--kind", "pendulum", "--pivot", "small", "--angle", 0,
+                 "--periods", 0.3, "--steps-per-period", 20, "--out", tmp_path / "rest",
+                 "--json", "--quiet")
+    assert rest.returncode == 0, rest.stderr[-2000:]
+    still = json.loads(rest.stdout)
+    assert still["bottom_passes"] == [] and still["period"] is None
+    assert still["bottom_reaction_rel_err"] is None
+    assert still["period_reference"] == pytest.approx(still["small_angle_period_reference"],
+                                                      rel=1e-12)

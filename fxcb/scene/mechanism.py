@@ -1,4 +1,4 @@
-"""A mechanism on any part: a flexible slider-crank in Exudyn from a reduced model.
+"""A mechanism on any part: a flexible slider-crank or pendulum in Exudyn from a reduced model.
 
 Any reduced-model file with two interfaces becomes the connecting rod of a slider-crank:
 the ``crank`` interface follows a crank pin of radius r about the global z axis, the
@@ -21,6 +21,14 @@ References of the checks (closed forms, rigid slider-crank):
 
 * piston-pin force at top dead centre: F = m_p r ω² (1 + r/l);
 * piston position: x_p = r cos θ + √(l² − r² sin² θ).
+
+The physical pendulum (:class:`Pendulum`, :func:`simulate_pendulum`,
+:func:`pendulum_checks`): any model file hinged at one interface about the body's z
+axis under gravity along −y, released at rest from θ₀; its references are the rigid
+pendulum of the model's own invariants (m, centre of mass, inertia about the pivot):
+T₀ = 2π √(I_O / (m g d)), T = 4 √(I_O / (m g d)) K(sin²(θ₀/2)) and the pivot reaction
+m g + m ω² d at the bottom.  :func:`history_window` chooses the samples that go into
+the fatigue history (whole revolutions after the ramp by default).
 """
 from __future__ import annotations
 
@@ -38,7 +46,9 @@ import numpy as np
 from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 
-__all__ = ["SliderCrank", "SliderCrankRun", "crank_angle", "cut_loads", "history_csv",
+__all__ = ["Pendulum", "PendulumRigid", "PendulumRun", "SliderCrank", "SliderCrankRun",
+           "bottom_crossings", "crank_angle", "cut_loads", "history_csv", "history_window",
+           "pendulum_checks", "pendulum_rigid", "simulate_pendulum",
            "mesh_section", "rigid_kinematics", "rigid_piston", "rod_frame", "shank_check",
            "simulate", "tdc_indices"]
 
@@ -329,14 +339,16 @@ def simulate(body: FlexibleBody, setup: SliderCrank,
                           force=np.asarray(rows["force"], float), q=q, wall_s=wall)
 
 
-def history_csv(run: SliderCrankRun) -> str:
+def history_csv(run: SliderCrankRun | PendulumRun, keep: IndexArray | None = None) -> str:
     """The modal history in ``fxcb fatigue``'s CSV format: a header line
     ``time,q_1,…,q_r``, then one row per sample (time [s], the r coordinates in the
-    model's order, 17 significant digits).
+    model's order, 17 significant digits); only the samples ``keep`` (default all,
+    see :func:`history_window`), times as simulated.
     """
     r = run.q.shape[1]
+    sel = np.arange(run.t.size) if keep is None else keep
     lines = ["time," + ",".join(f"q_{j + 1}" for j in range(r))]
-    lines += [",".join(f"{v:.17g}" for v in (t, *row)) for t, row in zip(run.t, run.q,
+    lines += [",".join(f"{v:.17g}" for v in (t, *row)) for t, row in zip(run.t[sel], run.q[sel],
                                                                           strict=True)]
     return "\n".join(lines) + "\n"
 
@@ -591,3 +603,363 @@ def shank_check(body: FlexibleBody, run: SliderCrankRun, density: float | None =
                         **{f"{k}_sigma": v[1].tolist() for k, v in fibres.items()},
                         **{f"{k}_ref": v[2].tolist() for k, v in fibres.items()}}}
     return out
+
+
+# ---------------------------------------------------------------------------------------
+# The physical pendulum
+# ---------------------------------------------------------------------------------------
+
+STANDARD_GRAVITY = 9.80665                            # m/s²
+_METRES = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+
+
+@dataclass(frozen=True)
+class Pendulum:
+    """A physical pendulum around a reduced model: a revolute joint to ground at the
+    ``pivot`` interface about the body's z axis, gravity g along global −y, released at
+    rest from ``angle`` (the centre of mass turned by that angle from below the pivot).
+
+    Attributes:
+        pivot: the interface on the pivot.
+        angle: the release angle θ₀ [degree], 0 ≤ θ₀ < 180 (0: hanging at rest).
+        gravity: g [length/s²] of the model's units; None: 9.80665 m/s² in them.
+        periods: the duration in exact rigid periods T (> 0).
+        steps_per_period: time steps per small-angle period T₀ (≥ 8).
+        damping_ratio: stiffness-proportional damping ζ at the first frequency.
+        stiffness_factor: K̄ × this factor (1e4: the rigid limit).
+        spectral_radius: generalized-α's ρ∞ (0.5: the elastic ringing of the release,
+            far above the step's frequency, is damped within a few steps; the
+            pendulum's own mode, Ω h ≪ 1, keeps its period to second order).
+    """
+
+    pivot: str
+    angle: float
+    gravity: float | None = None
+    periods: float = 2.0
+    steps_per_period: int = 400
+    damping_ratio: float = 0.02
+    stiffness_factor: float = 1.0
+    spectral_radius: float = 0.5
+
+
+@dataclass(frozen=True)
+class PendulumRigid:
+    """The rigid pendulum of a model (the closed forms of its checks).
+
+    Attributes:
+        mass: m [mass].
+        arm: d, the distance of the centre of mass from the pivot axis [length].
+        inertia: I_O, the moment of inertia about the pivot axis [mass length²].
+        gravity: g [length/s²].
+        small_angle_period: T₀ = 2π √(I_O / (m g d)) [s].
+        period: T = 4 √(I_O / (m g d)) K(k²), k = sin(θ₀/2) (T₀ at θ₀ = 0) [s].
+        bottom_reaction: |F| = m g + m ω² d at θ = 0 with ω² = 2 m g d (1 − cos θ₀) / I_O
+            (energy conservation) [force].
+        direction: (3,) the unit arm (c − p) in the body's x–y plane, body frame.
+    """
+
+    mass: float
+    arm: float
+    inertia: float
+    gravity: float
+    small_angle_period: float
+    period: float
+    bottom_reaction: float
+    direction: FloatArray
+
+
+@dataclass(frozen=True)
+class PendulumRun:
+    """The sampled history of one pendulum run (n samples, r modal coordinates).
+
+    Attributes:
+        setup: the set-up that was run.
+        rigid: its rigid pendulum.
+        t: (n,) time [s].
+        theta: (n,) the angle of the body frame from the hanging position [rad].
+        force: (n, 3) the pivot joint's force, global frame [force].
+        q: (n, r) the modal coordinates, the model's order.
+        wall_s: the simulation's wall time [s].
+    """
+
+    setup: Pendulum
+    rigid: PendulumRigid
+    t: FloatArray
+    theta: FloatArray
+    force: FloatArray
+    q: FloatArray
+    wall_s: float
+
+
+def default_gravity(body: FlexibleBody) -> float:
+    """9.80665 m/s² in the model's length unit per second².
+
+    Raises:
+        ValueError: the model's units are not m, cm or mm with s (``gravity`` then).
+    """
+    length, time_unit = body.units.get("length"), body.units.get("time", "s")
+    if length not in _METRES or time_unit != "s":
+        raise ValueError(f"gravity: {body.name} is in {length}/{time_unit}; give g in them")
+    return STANDARD_GRAVITY / _METRES[length]
+
+
+def pendulum_rigid(body: FlexibleBody, setup: Pendulum) -> PendulumRigid:
+    """The rigid pendulum of ``body`` about the z axis through the ``pivot`` interface.
+
+    From the model's own rigid-body invariants (m, centre of mass c, inertia J about
+    the body origin; parallel axis theorem)::
+
+        I_O = J_zz − m (c_x² + c_y²) + m (d_x² + d_y²),  d = c − p,
+
+    and the closed forms of :class:`PendulumRigid` (scipy.special.ellipk takes the
+    parameter k²).
+
+    Raises:
+        ValueError: naming the argument (``pivot``, ``angle``, ``gravity``, …) that is
+            bad, or the centre of mass on the pivot axis (d = 0: the period is infinite).
+    """
+    from scipy.special import ellipk
+
+    have = ", ".join(body.interface_names) or "none"
+    if setup.pivot not in body.interface_names:
+        raise ValueError(f"pivot: {body.name} has no interface {setup.pivot!r} (have {have})")
+    if body.node_coordinates.shape[1] != 3:
+        raise ValueError(f"{body.name}: a pendulum needs a 3D model")
+    if not (math.isfinite(setup.angle) and 0 <= setup.angle < 180):
+        raise ValueError(f"angle: must be in [0, 180) degrees (got {setup.angle!r})")
+    if setup.gravity is not None and not (math.isfinite(setup.gravity) and setup.gravity > 0):
+        raise ValueError(f"gravity: must be a positive number (got {setup.gravity!r})")
+    if not (math.isfinite(setup.periods) and setup.periods > 0):
+        raise ValueError(f"periods: must be a positive number (got {setup.periods!r})")
+    if not setup.steps_per_period >= 8:
+        raise ValueError(f"steps_per_period: must be ≥ 8 (got {setup.steps_per_period!r})")
+    if not (math.isfinite(setup.damping_ratio) and setup.damping_ratio >= 0):
+        raise ValueError(f"damping_ratio: must be ≥ 0 (got {setup.damping_ratio!r})")
+    if not 0 <= setup.spectral_radius <= 1:
+        raise ValueError(f"spectral_radius: must be in [0, 1] (got {setup.spectral_radius!r})")
+    inv = body.inertia
+    missing = [k for k in ("mass", "centre_of_mass", "inertia") if k not in inv]
+    if missing:
+        raise ValueError(f"{body.name}: the model file lacks the inertia invariants "
+                         f"{', '.join(missing)}")
+    g = default_gravity(body) if setup.gravity is None else float(setup.gravity)
+    m = float(inv["mass"])
+    c = np.asarray(inv["centre_of_mass"], float)
+    j_zz = float(np.asarray(inv["inertia"], float)[2, 2])
+    dvec = c - _position(body, setup.pivot)
+    dvec[2] = 0.0
+    arm = float(np.linalg.norm(dvec))
+    size = float(np.ptp(body.node_coordinates, axis=0).max()) or 1.0
+    if not arm > 1e-9 * size:
+        raise ValueError(f"pivot: the centre of mass lies on the axis through {setup.pivot!r} "
+                         "(d = 0): the pendulum has no period")
+    i_o = j_zz - m * (c[0] ** 2 + c[1] ** 2) + m * arm**2
+    root = math.sqrt(i_o / (m * g * arm))
+    th0 = math.radians(setup.angle)
+    return PendulumRigid(mass=m, arm=arm, inertia=i_o, gravity=g,
+                         small_angle_period=2 * math.pi * root,
+                         period=4 * root * float(ellipk(math.sin(th0 / 2) ** 2)),
+                         bottom_reaction=m * g + m * arm * 2 * m * g * arm
+                         * (1 - math.cos(th0)) / i_o,
+                         direction=dvec / arm)
+
+
+def simulate_pendulum(body: FlexibleBody, setup: Pendulum,
+                      progress: TextIO | None = sys.stderr) -> PendulumRun:
+    """Run the pendulum of ``setup`` on ``body`` in Exudyn.
+
+    The body is turned about z so that its arm d points at θ₀ from −ŷ, the pivot
+    interface at the global origin; a GenericJoint to ground holds the pivot's
+    MarkerSuperElementRigid in x, y, z, rx, ry (free about z); gravity is Exudyn's
+    LoadMassProportional on the whole body.  Generalized-α (ρ∞ ``spectral_radius``), modified Newton,
+    step T₀ / ``steps_per_period``, until ``periods`` · T.
+
+    Args:
+        body: a 3D reduced model with the pivot interface.
+        setup: the pendulum.
+        progress: where a line goes at each 10 % of the simulated time (None: silent).
+
+    Returns:
+        The history, sampled at each step (θ the turn of the body frame about z from
+        the hanging position).
+
+    Raises:
+        ValueError: a bad set-up (naming the argument) or Exudyn is not installed.
+        fxcb.errors.NumericalFailure: Exudyn's solver did not converge.
+    """
+    from fxcb.errors import NumericalFailure
+    from fxcb.modelio.exudyn import export, interface_weights
+
+    rigid = pendulum_rigid(body, setup)
+    try:
+        import importlib
+
+        exu: Any = importlib.import_module("exudyn")
+        fem: Any = importlib.import_module("exudyn.FEM")
+        ii: Any = importlib.import_module("exudyn.itemInterface")
+    except ImportError as exc:
+        raise ValueError(f"exudyn is not installed ({exc}); pip install exudyn") from None
+    th0 = math.radians(setup.angle)
+    # R about z: R d̂ = (sin θ₀, −cos θ₀, 0)
+    phi = math.atan2(-math.cos(th0), math.sin(th0)) - math.atan2(rigid.direction[1],
+                                                                   rigid.direction[0])
+    rot = np.array([[math.cos(phi), -math.sin(phi), 0.0], [math.sin(phi), math.cos(phi), 0.0],
+                    [0.0, 0.0, 1.0]])
+    origin = -rot @ _position(body, setup.pivot)
+    with tempfile.TemporaryDirectory(prefix="fxcb-mechanism-") as tmp:
+        h5, _js = export(body, Path(tmp), stem="pendulum")
+        cms = fem.ObjectFFRFreducedOrderInterface()
+        cms.LoadFromFile(str(h5))
+    if setup.stiffness_factor != 1.0:
+        cms.stiffnessMatrixReduced = cms.stiffnessMatrixReduced * setup.stiffness_factor
+    f1 = float(body.frequencies_hz[0]) * math.sqrt(setup.stiffness_factor)
+    beta = 2 * setup.damping_ratio / (2 * math.pi * f1) if f1 > 0 else 0.0
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    added = cms.AddObjectFFRFreducedOrder(mbs, positionRef=origin.tolist(),
+                                          rotationMatrixRef=rot.tolist(),
+                                          stiffnessProportionalDamping=beta,
+                                          gravity=[0.0, -rigid.gravity, 0.0])
+    ffrf = added["oFFRFreducedOrder"]
+    ground = mbs.AddObject(ii.ObjectGround(referencePosition=[0, 0, 0]))
+    nodes, weights = interface_weights(body, setup.pivot)
+    m_pivot = mbs.AddMarker(ii.MarkerSuperElementRigid(
+        bodyNumber=ffrf, offset=[0, 0, 0], meshNodeNumbers=np.asarray(nodes),
+        weightingFactors=np.asarray(weights)))
+    m_ground = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=ground, localPosition=[0, 0, 0]))
+    # the body marker's frame is the body's, turned by R about z at the start: the
+    # constraints of rx and ry hold for any turn about z, so it needs no turning back;
+    # the joint's frame is the ground's (ForceLocal is global)
+    joint = mbs.AddObject(ii.GenericJoint(markerNumbers=[m_ground, m_pivot],
+                                          constrainedAxes=[1, 1, 1, 1, 1, 0],
+                                          visualization=ii.VGenericJoint(show=False)))
+    n_ref = mbs.GetObject(ffrf)["nodeNumbers"][0]
+    n_modal = mbs.GetObject(ffrf)["nodeNumbers"][1]
+    rows: dict[str, list[Any]] = {"t": [], "phi": [], "force": [], "q": []}
+    end = setup.periods * rigid.period
+    step = rigid.small_angle_period / setup.steps_per_period
+    tick = _progress(progress, end)
+
+    def record(mbs_: Any, t: float) -> bool:
+        a = np.asarray(mbs_.GetNodeOutput(n_ref, exu.OutputVariableType.RotationMatrix),
+                       float).reshape(3, 3)
+        rows["t"].append(t)
+        rows["phi"].append(math.atan2(a[1, 0], a[0, 0]))
+        rows["force"].append(list(mbs_.GetObjectOutput(joint, exu.OutputVariableType.ForceLocal)))
+        rows["q"].append(list(mbs_.GetNodeOutput(n_modal, exu.OutputVariableType.Coordinates)))
+        tick(t)
+        return True
+
+    mbs.SetPreStepUserFunction(record)
+    mbs.Assemble()
+    settings = exu.SimulationSettings()
+    settings.timeIntegration.numberOfSteps = max(4, int(round(end / step)))
+    settings.timeIntegration.endTime = end
+    settings.timeIntegration.verboseMode = 0
+    settings.timeIntegration.generalizedAlpha.spectralRadius = setup.spectral_radius
+    settings.timeIntegration.newton.useModifiedNewton = True
+    settings.solutionSettings.writeSolutionToFile = False
+    t0 = time.perf_counter()
+    ok = mbs.SolveDynamic(settings)
+    wall = time.perf_counter() - t0
+    if not ok:
+        raise NumericalFailure("mechanism: Exudyn's dynamic solver did not converge "
+                               f"(pendulum at {setup.angle:g}°)")
+    q = np.asarray(rows["q"], float)
+    if not np.all(np.isfinite(q)):
+        raise NumericalFailure("mechanism: Exudyn's modal coordinates are not finite")
+    if progress is not None:
+        print(f"mechanism: done, {len(rows['t'])} steps in {wall:.1f} s", file=progress,
+              flush=True)
+    theta = th0 + np.unwrap(np.asarray(rows["phi"], float) - phi)
+    return PendulumRun(setup=setup, rigid=rigid, t=np.asarray(rows["t"], float),
+                       theta=theta, force=np.asarray(rows["force"], float), q=q,
+                       wall_s=wall)
+
+
+def bottom_crossings(run: PendulumRun) -> tuple[FloatArray, FloatArray]:
+    """The passes through the bottom θ = 0 after the start: their times (linear
+    interpolation between samples) [s] and the pivot force magnitude |F| there
+    [force]; both (0,) when the pendulum never passes (θ₀ = 0, or too short a run).
+    """
+    th, t, f = run.theta, run.t, np.linalg.norm(run.force, axis=1)
+    k = np.flatnonzero(th[:-1] * th[1:] < 0)
+    if run.setup.angle == 0 or k.size == 0:
+        return np.zeros(0), np.zeros(0)
+    w = th[k] / (th[k] - th[k + 1])
+    return t[k] + w * (t[k + 1] - t[k]), f[k] + w * (f[k + 1] - f[k])
+
+
+def pendulum_checks(run: PendulumRun) -> dict[str, Any]:
+    """The run against its rigid pendulum's closed forms (:class:`PendulumRigid`).
+
+    The measured period is 2 (t_last − t_first) / (n − 1) of the n ≥ 2 bottom passes
+    (half a period apart); the bottom reaction is |F| at each pass.
+
+    Returns:
+        The rigid figures, 'period' and 'period_rel_err' against T (and against T₀),
+        'bottom_reaction' per pass and 'bottom_reaction_rel_err'; None where there is
+        nothing to measure (fewer than two passes, or none).
+    """
+    rig = run.rigid
+    times, forces = bottom_crossings(run)
+    period = 2 * float(times[-1] - times[0]) / (times.size - 1) if times.size >= 2 else None
+    return {
+        "mass": rig.mass, "arm": rig.arm, "inertia_about_pivot": rig.inertia,
+        "gravity": rig.gravity, "small_angle_period_reference": rig.small_angle_period,
+        "period_reference": rig.period, "bottom_reaction_reference": rig.bottom_reaction,
+        "bottom_passes": times.tolist(), "period": period,
+        "period_rel_err": None if period is None else abs(period / rig.period - 1),
+        "period_rel_diff_small_angle": (None if period is None
+                                        else period / rig.small_angle_period - 1),
+        "bottom_reaction": forces.tolist(),
+        "bottom_reaction_rel_err": (float(np.max(np.abs(forces / rig.bottom_reaction - 1)))
+                                    if forces.size else None),
+    }
+
+
+def history_window(run: SliderCrankRun | PendulumRun, keep_from: float | str = "auto"
+                   ) -> tuple[IndexArray, str]:
+    """The samples of ``run`` that go into the fatigue history, and what they are.
+
+    ``keep_from``:
+
+    * ``"auto"`` — a slider-crank keeps whole revolutions at constant speed: from the
+      first top dead centre after the ramp to the last one (:func:`tdc_indices`, both
+      included), so that the start-up transient is dropped and every cycle is counted
+      whole; with fewer than two top dead centres it keeps t ≥ ramp.  A pendulum keeps
+      everything (its release is the load case);
+    * ``"start"`` — every sample;
+    * a time T [s] — the samples with t ≥ T.
+
+    Returns:
+        (indices (k,) into ``run``, a one-line description).
+
+    Raises:
+        ValueError: ``keep_from`` is not ``auto``, ``start`` or a finite T ≥ 0 within
+            the run (``keep_from: …``).
+    """
+    t = run.t
+    if isinstance(keep_from, str) and keep_from not in ("auto", "start"):
+        try:
+            keep_from = float(keep_from)
+        except ValueError:
+            raise ValueError(f"keep_from: 'auto', 'start' or a time in s (got "
+                             f"{keep_from!r})") from None
+    if keep_from == "start" or (keep_from == "auto" and isinstance(run, PendulumRun)):
+        return np.arange(t.size), "every sample"
+    if keep_from == "auto":
+        assert isinstance(run, SliderCrankRun)
+        idx = tdc_indices(run)
+        if idx.size >= 2:
+            return (np.arange(idx[0], idx[-1] + 1),
+                    f"{idx.size - 1} whole revolution(s) after the ramp (TDC to TDC)")
+        keep = np.flatnonzero(t >= run.setup.ramp)
+        return keep, "after the ramp (fewer than two top dead centres: no whole revolution)"
+    value = float(keep_from)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"keep_from: must be a time ≥ 0 s (got {keep_from!r})")
+    keep = np.flatnonzero(t >= value)
+    if keep.size == 0:
+        raise ValueError(f"keep_from: {value:g} s is after the run's end ({t[-1]:g} s)")
+    return keep, f"t ≥ {value:g} s"
