@@ -14,7 +14,11 @@ writes each:
 - ``xdmf before`` / ``xdmf gzip+shuffle``: the ParaView pair (``<model>_modes.xdmf`` +
   ``.h5``: per mode the shape, stress and strain tensors and von Mises), its fields
   uncompressed (the writer before) and with the default filters; time = building it in
-  memory, fields computed included.
+  memory, fields computed included;
+- ``xdmf by reference``: what ``fxcb reduce`` writes now — the .xdmf points into the
+  model file for the mesh and the modes (HyperSlabs of /modes/node_basis) and the .h5
+  holds only the stress/strain tensors and von Mises (uncompressed); bytes of the
+  .xdmf + .h5 (the model file, written anyway, not counted).
 
 Printed and written to ``--out``/model_write.json: DOFs, per variant the bytes, the
 write time and the ratios to ``before`` (resp. ``xdmf before``; one run, the same process).
@@ -79,6 +83,15 @@ def main() -> None:
                 best = min(best, time.perf_counter() - t0)
                 size = sum(p.stat().st_size for p in atomic_write_set(members))
             rows.append({"variant": name, "bytes": size, "write_s": best})
+        model = Path(tmp) / "m.h5"
+        model.write_bytes(to_bytes(b64))
+        best, size = float("inf"), 0
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            members = modes_members(b64, Path(tmp) / "r_modes.xdmf", model=model)
+            best = min(best, time.perf_counter() - t0)
+            size = sum(p.stat().st_size for p in atomic_write_set(members))
+        rows.append({"variant": "xdmf by reference", "bytes": size, "write_s": best})
     base = rows[0]
     for r in rows:
         ref = rows[5] if r["variant"].startswith("xdmf") else base

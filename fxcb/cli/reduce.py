@@ -250,7 +250,8 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
                           figure_writer(mode_shapes(body), 110)))
         written = write_model_and_modes(
             body, out, out.with_name(out.stem + "_modes.xdmf") if want_xdmf else None, extra)
-        xdmf_path = str(written[2]) if want_xdmf else None
+        xdmf_path = (next(str(w) for w in written if w.suffix == ".xdmf") if want_xdmf
+                     else None)
     cm = cm.with_timing("write", time.perf_counter() - t_write)
     if body is None:
         return 0

@@ -108,17 +108,33 @@ def _attr(text: str) -> str:
     return escape(text, {'"': "&quot;", "'": "&apos;"})
 
 
-def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_FILTERS
+def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_FILTERS,
+                  model: str | Path | None = None
                   ) -> list[tuple[Path, Callable[[Path], None]]]:
     """The ``.xdmf`` and its ``.h5`` for ``path`` as members of
     :func:`fxcb.modelio.files.atomic_write_set` (built in memory, nothing written); the
     .h5's fields written with ``filters`` (default uncompressed, :data:`XDMF_FILTERS`;
     gzip is read by any HDF5 reader, ParaView's included).
+
+    With ``model`` (the model file of ``body``, written in the same set, see
+    :func:`write_model_and_modes`) the XDMF of a 3D body points into that file instead
+    of copying what it already holds (:func:`referenced`): the Geometry is
+    ``/modes/node_coordinates``, the Topology ``/modes/cells`` and, when the basis
+    columns are the modes (the orthogonal methods), mode j is the XDMF HyperSlab
+    (start (0, 0, j), stride 1, count (N, 3, 1)) of ``/modes/node_basis`` (N, 3, r),
+    the model file named relative to the .xdmf's directory.  The .h5 then holds only
+    what the model file does not: the stress and strain tensors and von Mises of each
+    mode (derived fields: the 3 × 3 tensor repeats and reorders the stored Voigt
+    components, von Mises is not linear) and, for cb and improved-cb-1, the modes
+    themselves (node_basis A); with none of these there is no .h5.
     """
     target, h5_target, xyz = _targets(body, path, " (e.g. <model>_modes.xdmf)")
     n_nodes, gdim = body.node_coordinates.shape
     shapes, freqs = mode_shapes(body)
     coeff = mode_coefficients(body)[0]
+    ref = referenced(body, target, model)
+    h5 = escape(h5_target.name)
+
     def mode(j: int) -> FloatArray:
         field = np.zeros((n_nodes, 3))
         field[:, :gdim] = shapes[:, :, j]
@@ -126,7 +142,8 @@ def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_
 
     steps: list[list[_Field]] = []
     for j in range(freqs.size):
-        step = [_Field("mode", "Vector", f"mode_{j:03d}", functools.partial(mode, j))]
+        step = [_Field("mode", "Vector", f"mode_{j:03d}", functools.partial(mode, j),
+                       _mode_slab(body, ref, j) if ref and ref.modes else None)]
         if body.stress_shapes is not None:
             c_j = coeff[:, j]
             step += [_Field("stress", "Tensor", f"stress_{j:03d}",
@@ -137,8 +154,7 @@ def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_
             step.append(_Field("strain", "Tensor", f"strain_{j:03d}",
                                functools.partial(_strain_tensor, body, coeff[:, j])))
         steps.append(step)
-    h5_bytes = _h5_bytes(xyz, body.cells, [f for step in steps for f in step], filters)
-    h5 = escape(h5_target.name)
+    copied = [f for step in steps for f in step if f.xml is None]
     kinds = body.coordinate_kinds() if body.method in ORTHOGONAL else ("mode",) * freqs.size
     n_modes = kinds.count("mode")
 
@@ -152,10 +168,11 @@ def modes_members(body: FlexibleBody, path: str | Path, filters: Filters = XDMF_
         <xi:include xpointer="{_POINTER}" />
         <Time Value="{j + 1}" />{"".join(_attribute_xml(f, n_nodes, h5, 8) for f in step)}
       </Grid>""" for j, step in enumerate(steps))
+    mesh = _mesh_xml(body, h5) if ref is None else _mesh_ref_xml(body, ref.name)
     xml = f"""<?xml version="1.0"?>
 <Xdmf Version="3.0" xmlns:xi="http://www.w3.org/2001/XInclude">
   <Domain>
-    <Grid Name="mesh" GridType="Uniform">{_mesh_xml(body, h5)}
+    <Grid Name="mesh" GridType="Uniform">{mesh}
     </Grid>
     <Grid Name="{_attr(f"modes of {body.name} ({body.method})")}" \
 GridType="Collection" CollectionType="Temporal">
@@ -164,7 +181,75 @@ GridType="Collection" CollectionType="Temporal">
   </Domain>
 </Xdmf>
 """
-    return [(h5_target, bytes_writer(h5_bytes)), (target, bytes_writer(xml.encode("utf-8")))]
+    xdmf_member = (target, bytes_writer(xml.encode("utf-8")))
+    if ref is not None and not copied:
+        return [xdmf_member]
+    h5_bytes = _h5_bytes(None if ref else xyz, None if ref else body.cells, copied, filters)
+    return [(h5_target, bytes_writer(h5_bytes)), xdmf_member]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """How an XDMF points into its model file.
+
+    Attributes:
+        name: the model file's name relative to the .xdmf's directory (as written in
+            the XDMF's HDF items; a rename or move of either breaks the link).
+        modes: whether the mode vectors are hyperslabs of ``/modes/node_basis`` (the
+            basis columns are the modes) rather than copies.
+    """
+
+    name: str
+    modes: bool
+
+
+def referenced(body: FlexibleBody, xdmf: Path, model: str | Path | None) -> Reference | None:
+    """How the XDMF ``xdmf`` of ``body`` can point into the model file ``model``, or
+    None when it copies everything (no model file, a 2D body — ParaView wants
+    3-component geometry and vectors — or a model file name with ``:``, the XDMF
+    separator of file and dataset).
+    """
+    import os
+
+    if model is None or body.gdim != 3:
+        return None
+    name = Path(os.path.relpath(Path(model).resolve(), xdmf.resolve().parent)).as_posix()
+    if ":" in name or Path(model).resolve() == xdmf.with_suffix(".h5").resolve():
+        return None
+    return Reference(name=name, modes=body.method in ORTHOGONAL)
+
+
+def _precision(a: FloatArray | IndexArray) -> str:
+    kind = "Float" if np.asarray(a).dtype.kind == "f" else "Int"
+    return f'NumberType="{kind}" Precision="{np.asarray(a).dtype.itemsize}"'
+
+
+def _mode_slab(body: FlexibleBody, ref: Reference, j: int) -> str:
+    """The DataItem of mode j: a HyperSlab of the model file's /modes/node_basis."""
+    n_nodes, gdim, r = body.node_basis.shape
+    name = escape(ref.name)
+    return (f'<DataItem ItemType="HyperSlab" Dimensions="{n_nodes} {gdim} 1" Type="HyperSlab">'
+            f'<DataItem Dimensions="3 3" Format="XML">0 0 {j} 1 1 1 {n_nodes} {gdim} 1'
+            f'</DataItem><DataItem Dimensions="{n_nodes} {gdim} {r}" '
+            f'{_precision(body.node_basis)} Format="HDF">{name}:/modes/node_basis</DataItem>'
+            "</DataItem>")
+
+
+def _mesh_ref_xml(body: FlexibleBody, model: str) -> str:
+    """Topology and Geometry read from the model file ``model`` (relative name)."""
+    n_cells, per_cell = body.cells.shape
+    n_nodes = body.node_coordinates.shape[0]
+    cell_name = XDMF_CELL[(body.cell_type, per_cell)]
+    name = escape(model)
+    return f"""
+      <Topology TopologyType="{cell_name}" NumberOfElements="{n_cells}">
+        <DataItem Dimensions="{n_cells} {per_cell}" {_precision(body.cells)} \
+Format="HDF">{name}:/modes/cells</DataItem>
+      </Topology>
+      <Geometry GeometryType="XYZ">
+        <DataItem Dimensions="{n_nodes} 3" {_precision(body.node_coordinates)} \
+Format="HDF">{name}:/modes/node_coordinates</DataItem>
+      </Geometry>"""
 
 
 @dataclass(frozen=True)
@@ -178,6 +263,7 @@ class _Field:
     kind: str                    # XDMF AttributeType: Vector, Tensor or Scalar
     dataset: str
     values: Callable[[], FloatArray]
+    xml: str | None = None       # a DataItem elsewhere (the model file): nothing copied
 
 
 def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Path, FloatArray]:
@@ -197,10 +283,10 @@ def _targets(body: FlexibleBody, path: str | Path, hint: str) -> tuple[Path, Pat
     return target, h5_target, xyz
 
 
-def _h5_bytes(xyz: FloatArray, cells: IndexArray, fields: list[_Field],
+def _h5_bytes(xyz: FloatArray | None, cells: IndexArray | None, fields: list[_Field],
               filters: Filters = XDMF_FILTERS) -> bytes:
-    """The .h5 in memory: ``geometry``, ``topology``, then each field's dataset
-    (with ``filters``).
+    """The .h5 in memory: ``geometry``, ``topology`` (unless None: read from the model
+    file), then each field's dataset (with ``filters``).
     """
     import io
 
@@ -208,8 +294,9 @@ def _h5_bytes(xyz: FloatArray, cells: IndexArray, fields: list[_Field],
 
     buf = io.BytesIO()
     with h5py.File(buf, "w") as f:
-        f["geometry"] = xyz
-        f["topology"] = cells.astype(np.int64)
+        if xyz is not None and cells is not None:
+            f["geometry"] = xyz
+            f["topology"] = cells.astype(np.int64)
         for fld in fields:
             f.create_dataset(fld.dataset, data=fld.values(), **filters.kwargs())
     return buf.getvalue()
@@ -236,9 +323,11 @@ def _attribute_xml(fld: _Field, n_nodes: int, h5: str, indent: int) -> str:
 
     pad = " " * indent
     dims = {"Vector": f"{n_nodes} 3", "Tensor": f"{n_nodes} 9", "Scalar": f"{n_nodes}"}[fld.kind]
+    item = (fld.xml if fld.xml is not None
+            else f'<DataItem Dimensions="{dims}" Format="HDF">{h5}:/{fld.dataset}</DataItem>')
     return f"""
 {pad}<Attribute Name={quoteattr(fld.name)} AttributeType="{fld.kind}" Center="Node">
-{pad}  <DataItem Dimensions="{dims}" Format="HDF">{h5}:/{fld.dataset}</DataItem>
+{pad}  {item}
 {pad}</Attribute>"""
 
 
@@ -251,15 +340,16 @@ def write_model_and_modes(body: FlexibleBody, model_path: str | Path,
                           xdmf_path: str | Path | None,
                           extra: Sequence[tuple[Path, Callable[[Path], None]]] = ()
                           ) -> list[Path]:
-    """The model file, (unless ``xdmf_path`` is None) its XDMF pair (``.h5`` then
-    ``.xdmf``) and the ``extra`` members (a plot), as one set
+    """The model file, (unless ``xdmf_path`` is None) its XDMF (the ``.h5`` of what
+    it does not reference in the model file, if any, then the ``.xdmf``;
+    :func:`modes_members`) and the ``extra`` members (a plot), as one set
     (:func:`fxcb.modelio.files.atomic_write_set`): the whole new set or the old one.
     """
     from fxcb.modelio.hdf5 import to_bytes
 
     members = [(Path(model_path), bytes_writer(to_bytes(body)))]
-    if xdmf_path is not None:
-        members += modes_members(body, xdmf_path)
+    if xdmf_path is not None:          # it points into the model file (same set)
+        members += modes_members(body, xdmf_path, model=model_path)
     return atomic_write_set([*members, *extra])
 
 
