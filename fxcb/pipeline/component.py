@@ -106,7 +106,8 @@ def coupling_key(spec: ComponentSpec) -> str:
 
 def prestress_key(spec: ComponentSpec) -> str:
     """Hash of what the prestress states depend on: everything of the spec but the
-    ``[output]`` table and the name (mesh, material, interfaces, reference, reduction).
+    ``[output]`` table, the name and the load cases (mesh, material, interfaces,
+    reference, reduction).
     """
     import hashlib
     import json
@@ -114,7 +115,7 @@ def prestress_key(spec: ComponentSpec) -> str:
     from fxcb.spec import to_dict
 
     d = to_dict(spec)
-    payload = {k: v for k, v in d.items() if k not in ("output", "name")}
+    payload = {k: v for k, v in d.items() if k not in ("output", "name", "load_cases")}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 

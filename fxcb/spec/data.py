@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from fxcb.spec.geometry import GEOMETRY_PARAMS
+from fxcb.spec.loads import case_records
 from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ComponentSpec
 from fxcb.spec.values import is_array
 from fxcb.tomlread import SpecError, show, suggest
@@ -123,8 +124,8 @@ def to_dict(spec: ComponentSpec) -> dict[str, Any]:
             body["group"] = i.group
         if i.at is not None:
             body["at"] = list(i.at)
-        if isinstance(i.shape, NearestQuery):
-            body["nearest"] = list(i.shape.point)
+        if isinstance(i.shape, NearestQuery):        # as many coordinates as given
+            body["nearest"] = list(i.shape.point[:i.shape.given])
         elif isinstance(i.shape, CylinderQuery):
             q = i.shape
             cyl: dict[str, Any] = {"radius": q.radius, "axis": list(q.axis),
@@ -193,4 +194,6 @@ def to_dict(spec: ComponentSpec) -> dict[str, Any]:
             **({"loads": list(spec.output.loads)} if spec.output.loads is not None else {}),
         },
     })
+    if spec.load_cases:
+        out["load_cases"] = case_records(spec.load_cases)
     return out

@@ -183,6 +183,37 @@ def parse_cases(data: Any, interfaces: Sequence[str], gdim: int | None,
     return tuple(out)
 
 
+def case_records(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
+    """The ``[[load_cases]]`` array of ``cases`` as plain tables (absent loads left
+    out): ``parse_cases(case_records(c), ...) == c`` for cases read at ``load_cases``.
+    """
+    out: list[dict[str, Any]] = []
+    for c in cases:
+        rec: dict[str, Any] = {"name": c.name}
+        if c.gravity is not None:
+            rec["gravity"] = list(c.gravity)
+        if c.acceleration is not None:
+            rec["acceleration"] = list(c.acceleration)
+        if c.rotation is not None:
+            rot: dict[str, Any] = {"omega": list(c.rotation.omega)}
+            if c.rotation.centre is not None:
+                rot["centre"] = list(c.rotation.centre)
+            rec["rotation"] = rot
+        if c.forces:
+            rec["forces"] = [{"interface": f.interface,
+                              **({"force": list(f.force)} if f.force else {}),
+                              **({"moment": list(f.moment)} if f.moment else {})}
+                             for f in c.forces]
+        if c.surfaces:
+            rec["surfaces"] = [{"group": s.group,
+                                **({"pressure": s.pressure} if s.pressure is not None else {}),
+                                **({"traction": list(s.traction)}
+                                   if s.traction is not None else {})}
+                               for s in c.surfaces]
+        out.append(rec)
+    return out
+
+
 def check_dimension(case: LoadCase, gdim: int, source: str = "<spec>") -> None:
     """Check the vector sizes of ``case`` against the body's dimension (for a ``file``
     geometry, once the mesh is read): SpecError naming the key.
