@@ -31,7 +31,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                   "geometry.inspect", "geometry.select", "geometry.kinds", "geometry",
                   "geometry.confine_child")),   # the child process runs the whole package
     ("assemble", ("fxcb.assemble.elasticity", "fxcb.assemble.mesh", "fxcb.assemble.surfaces",
-                  "fxcb.assemble.matrices", "fxcb.assemble.inertia", "fxcb.assemble.prestress",
+                  "fxcb.assemble.zones", "fxcb.assemble.matrices", "fxcb.assemble.inertia",
+                  "fxcb.assemble.prestress",
                   "fxcb.assemble.stress", "fxcb.assemble.loads", "fxcb.assemble")),
     ("constrain", ("fxcb.constrain.partition", "fxcb.constrain.reference",
                    "fxcb.constrain.interfaces", "fxcb.constrain.petsc", "fxcb.constrain")),
@@ -53,7 +54,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
               "fxcb.spec.data", "fxcb.spec")),
     # result types at the bottom, the stages above them, the orchestration on top
     ("pipeline", ("fxcb.pipeline.types", "fxcb.pipeline.prechecks",
-                  "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
+                  "fxcb.pipeline.zones", "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
                   "fxcb.pipeline.stress_shapes", "fxcb.pipeline.matrix_component",
                   "fxcb.pipeline.gather", "fxcb.pipeline.component", "fxcb.pipeline.body",
                   "fxcb.pipeline.static",

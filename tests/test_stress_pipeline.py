@@ -172,7 +172,7 @@ def test_modal_stress_of_a_static_case_equals_the_direct_fe_stress(with_rv):
 
 def test_stored_stress_shapes_follow_the_node_order_and_signs(with_rv, tmp_path):
     body = to_body(with_rv)
-    assert body.schema_version == modelio.SCHEMA_VERSION == 3
+    assert body.schema_version == modelio.SCHEMA_VERSION == 4
     assert body.stress_components == ("xx", "yy", "xy")
     n = body.node_coordinates.shape[0]
     assert body.stress_shapes.shape == (n, 3, with_rv.reduced.size)

@@ -159,12 +159,13 @@ def parse_layout(block: list[str]) -> dict[str, Table]:
 def schema(kind: str) -> dict[str, tuple[str, ...]]:
     """The keys each table accepts, as the parser validates them (``""``: top level)."""
     if kind == "component":
-        from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS
+        from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ZONE_KEYS
 
-        keys = {"": tuple(k for k in TOP_KEYS if k not in TABLE_KEYS and k != "interfaces"
-                          and k != "geometry"),
+        keys = {"": tuple(k for k in TOP_KEYS if k not in TABLE_KEYS
+                          and k not in ("interfaces", "geometry", "zones")),
                 **{t: tuple(v) for t, v in TABLE_KEYS.items()},
-                "interfaces": tuple(INTERFACE_KEYS), "geometry": ("kind",)}
+                "interfaces": tuple(INTERFACE_KEYS), "geometry": ("kind",),
+                "zones": tuple(ZONE_KEYS)}
         return keys
     if kind == "scene":
         from fxcb.scene.spec import KNOWN

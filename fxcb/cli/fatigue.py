@@ -19,6 +19,13 @@ the scalar, rainflow-counted (fatpack) and summed with Miner's rule
 ``<model stem>_damage``): ``.xdmf``/``.h5`` (nodal fields ``damage``, ``peak_stress``,
 ``cycles``), ``.png`` (the damage field, log scale) and ``_hotspots.csv``; each written
 atomically after every input has been read and checked.
+
+``--zone NAME`` (repeatable; the zones of the model's spec, ``[zones.NAME]``, stored in
+the model file) evaluates only the nodes of the zones (their union): the damage at
+those nodes is the same as without ``--zone`` (each node's history is counted alone),
+the fields are NaN at the other nodes, the maximum damage, its node and position are
+printed per zone, and the hot-spot table gives the ``hot_spots`` worst nodes of each
+zone (a last column ``zone``).
 """
 from __future__ import annotations
 
@@ -48,8 +55,31 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--dataset", default="q", help="HDF5 dataset of q (default: q)")
     p.add_argument("--out", type=Path, metavar="STEM",
                    help="output stem (default: <model stem>_damage beside the model)")
+    p.add_argument("--zone", action="append", default=[], metavar="NAME",
+                   help="limit the damage evaluation and outputs to the nodes of the "
+                        "model's zone NAME ([zones.NAME] of its spec); repeatable: the "
+                        "union is evaluated, maxima and hot spots are given per zone")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=run)
+
+
+def zone_nodes(body: Any, names: list[str], model: Path) -> tuple[np.ndarray | None,
+                                                                    dict[str, np.ndarray]]:
+    """(the sorted union of the nodes of the zones ``names`` (None: no zone given, all
+    nodes), name → its nodes), each zone once in the order given.
+
+    Raises:
+        ValueError: one line naming an unknown zone and listing the model's zones.
+    """
+    if not names:
+        return None, {}
+    zones: dict[str, np.ndarray] = {}
+    for name in names:
+        if name not in body.zones:
+            have = ", ".join(sorted(body.zones)) or "none (its spec has no [zones])"
+            raise ValueError(f"--zone: {model}: no zone {name!r} (the model's zones: {have})")
+        zones[name] = np.asarray(body.zones[name], dtype=np.int64)
+    return np.unique(np.concatenate(list(zones.values()))), zones
 
 
 @dataclass(frozen=True)
@@ -216,6 +246,7 @@ def run(args: argparse.Namespace) -> int:
     if body.stress_shapes is None:
         raise ValueError(f"{args.model}: the model holds no stress shapes (reduce it with "
                          "output.stress = true)")
+    nodes, zones = zone_nodes(body, list(args.zone), args.model)
     curve, correction, opts = read_sn(args.sn)
     r = body.stress_shapes.shape[2]
     t, q = read_history(args.history, r, args.dataset)
@@ -230,27 +261,39 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.history}: the stresses of this history are not finite "
                          f"(|σ| up to {bound:.3g} {unit}); nothing written")
     res = modal_damage(body.stress_shapes, q, curve, unit, quantity=opts.quantity,
-                       correction=correction, residue=opts.residue)
+                       correction=correction, residue=opts.residue, nodes=nodes)
     if not (np.all(np.isfinite(res.peak)) and not np.any(np.isnan(res.damage))):
         raise NumericalFailure(f"fatigue: {args.history}: non-finite stress or damage; "
                                "nothing written")
-    order = res.hot_spots(opts.hot_spots)
     xyz = body.node_coordinates
-    rows = [{"rank": k + 1, "node": int(res.nodes[i]),
-             "position": xyz[res.nodes[i]].tolist(), "damage": _damage(res.damage[i]),
-             "peak_stress": float(res.peak[i]), "cycles": float(res.cycles[i])}
-            for k, i in enumerate(order)]
-    fields = {"damage": res.damage, "peak_stress": res.peak, "cycles": res.cycles}
-    members = node_fields_members(body, fields, stem.with_suffix(".xdmf"),
-                                  title="fatigue damage")
+    # the fields on every node of the mesh: NaN where no damage was evaluated (--zone)
+    full = {k: np.full(xyz.shape[0], np.nan) for k in ("damage", "peak_stress", "cycles")}
+    for k, v in (("damage", res.damage), ("peak_stress", res.peak), ("cycles", res.cycles)):
+        full[k][res.nodes] = v
+    groups = zones or {"": res.nodes}
+    rows = [{"rank": k + 1, "node": int(n), "position": xyz[n].tolist(),
+             "damage": _damage(full["damage"][n]), "peak_stress": float(full["peak_stress"][n]),
+             "cycles": float(full["cycles"][n]), **({"zone": name} if zones else {})}
+            for name, idx in groups.items()
+            for k, n in enumerate(_worst(full["damage"], idx, opts.hot_spots))]
+    per_zone = [{"zone": name, "nodes": int(idx.size),
+                 "max_damage": _damage(full["damage"][n]), "node": int(n),
+                 "position": xyz[n].tolist()}
+                for name, idx in zones.items() for n in _worst(full["damage"], idx, 1)]
+    members = node_fields_members(body, full if zones else
+                                  {"damage": res.damage, "peak_stress": res.peak,
+                                   "cycles": res.cycles},
+                                  stem.with_suffix(".xdmf"), title="fatigue damage")
     xdmf = members[1][0]
     png = stem.with_suffix(".png")
-    fig = _plot(body, res.damage, order, curve, correction, opts.quantity)
+    fig = _plot(body, res.damage, res.nodes, res.hot_spots(3), curve, correction,
+                opts.quantity)
     table = stem.with_name(stem.name + "_hotspots.csv")
     coord = ",".join("xyz"[: xyz.shape[1]])
-    lines = [f"rank,node,{coord},damage,peak_stress_{unit},cycles"]
+    lines = [f"rank,node,{coord},damage,peak_stress_{unit},cycles" + (",zone" if zones else "")]
     lines += [f"{h['rank']},{h['node']},{','.join(f'{v:.6g}' for v in h['position'])},"
               f"{_text(h['damage'], '.6e')},{h['peak_stress']:.6g},{h['cycles']:g}"
+              + (f",{h['zone']}" if zones else "")
               for h in rows]
     # the four files are one set: all of the new ones, or the old ones untouched
     atomic_write_set([*members, (png, figure_writer(fig, 110)),
@@ -260,22 +303,42 @@ def run(args: argparse.Namespace) -> int:
                "correction": correction, "residue": opts.residue, "stress_unit": unit,
                "max_damage": _damage(res.damage.max()) if res.damage.size else 0.0,
                "failed_nodes": int(np.count_nonzero(np.isinf(res.damage))),
+               "evaluated_nodes": int(res.nodes.size), "zones": per_zone,
                "hot_spots": rows, "xdmf": str(xdmf), "png": str(png), "table": str(table)}
     if args.json:
         print(json.dumps(summary, indent=2, allow_nan=False))
         return 0
     print(f"{body.name}: {q.shape[0]} steps over {summary['duration_s']:.4g} s, "
           f"{opts.quantity}, mean-stress correction {correction}")
-    print(f"\n| rank | node | position | damage | peak [{unit}] | cycles |\n|---:|---:|---|---:|---:|---:|")
+    if zones:
+        print(f"\n{res.nodes.size} of {xyz.shape[0]} nodes evaluated (zones "
+              f"{', '.join(zones)})\n\n| zone | nodes | max damage | node | position |"
+              "\n|:---|---:|---:|---:|---|")
+        for z in per_zone:
+            pos = ", ".join(f"{v:.4g}" for v in z["position"])
+            print(f"| {z['zone']} | {z['nodes']} | {_text(z['max_damage'], '.3e')} | "
+                  f"{z['node']} | ({pos}) |")
+    zcol, zsep = ("| zone ", "|:---") if zones else ("", "")
+    print(f"\n{zcol}| rank | node | position | damage | peak [{unit}] | cycles |\n"
+          f"{zsep}|---:|---:|---|---:|---:|---:|")
     for h in rows:
         pos = ", ".join(f"{v:.4g}" for v in h["position"])
-        print(f"| {h['rank']} | {h['node']} | ({pos}) | {_text(h['damage'], '.3e')} | "
+        print((f"| {h['zone']} " if zones else "") +
+              f"| {h['rank']} | {h['node']} | ({pos}) | {_text(h['damage'], '.3e')} | "
               f"{h['peak_stress']:.4g} | {h['cycles']:g} |")
     if summary["failed_nodes"]:
         print(f"\n{summary['failed_nodes']} node(s) fail in one cycle (damage inf: a mean "
               "stress at or beyond the ultimate strength)")
     print(f"\nwrote {xdmf}, {png} and {table}")
     return 0
+
+
+def _worst(damage: np.ndarray, nodes: np.ndarray, count: int) -> np.ndarray:
+    """The ``count`` most damaged of ``nodes`` (indices into ``damage``), worst first
+    (ties: the lower node first).
+    """
+    idx = np.asarray(nodes, dtype=np.int64)
+    return idx[np.argsort(-damage[idx], kind="stable")][:count]
 
 
 def _damage(d: float) -> float | str:
@@ -287,8 +350,11 @@ def _text(d: float | str, fmt: str) -> str:
     return d if isinstance(d, str) else format(d, fmt)
 
 
-def _plot(body: Any, damage: np.ndarray, order: np.ndarray, curve: Any, correction: str,
-          quantity: str) -> Any:
+def _plot(body: Any, damage: np.ndarray, nodes: np.ndarray, order: np.ndarray, curve: Any,
+          correction: str, quantity: str) -> Any:
+    """The damage at the evaluated ``nodes`` (``damage`` their rows; ``order`` the rows
+    of the hot spots marked), log scale, on the x-y plane.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -296,7 +362,7 @@ def _plot(body: Any, damage: np.ndarray, order: np.ndarray, curve: Any, correcti
 
     fig = Figure(figsize=(7.5, 3.8))
     ax = fig.add_subplot(1, 1, 1)
-    xyz = body.node_coordinates
+    xyz = body.node_coordinates[np.asarray(nodes, dtype=np.int64)]
     d = np.asarray(damage, float)
     failed = np.isinf(d)                          # failure in one cycle: drawn apart
     finite = d[~failed]

@@ -9,7 +9,8 @@ unless the spec turns them off), then each case is solved on the reduced model
 renamed): ``<stem>.xdmf`` + ``<stem>.h5`` (one step per case: ``displacement``,
 ``stress`` (3 × 3 tensor), ``von_mises``, ``strain``; with ``--check`` also the full
 model's ``full_displacement``, ``full_stress``, ``full_von_mises``) and
-``<stem>_maxima.csv`` (per case and group: the largest von Mises stress and where,
+``<stem>_maxima.csv`` (per case and face group or ``[zones.NAME]`` zone, one name
+space: the largest von Mises stress and where,
 the extreme principal stresses, the largest displacement).  ``<stem>`` defaults to
 the spec's ``output.file`` stem with ``_static`` (results/conrod3d_static).
 """
@@ -30,7 +31,7 @@ def add_parser(sub: Any) -> None:
         description=("Reduce the spec's component with its stress shapes, solve each load "
                      "case of [[load_cases]] (or of --loads FILE) on the reduced model and "
                      "write the displacement, stress and strain (XDMF for ParaView) and "
-                     "the maxima per face group (CSV, table on stdout, --json).  --check "
+                     "the maxima per face group and zone (CSV, table on stdout, --json).  --check "
                      "solves the same loads on the full FE model and prints the relative "
                      "difference."),
     )
@@ -137,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
                        "full_von_mises": ("Scalar", von_mises(gathered[f"fs{j}"]))}
         steps.append((case.name, fields))
         rows = group_maxima(gathered[f"s{j}"], gathered[f"u{j}"], body.node_coordinates,
-                            dict(body.surface_groups))
+                            {**body.surface_groups, **body.zones})
         table.append({"case": case.name, "groups": rows,
                       "check": diffs[j] if full else None})
     xdmf = stem.with_suffix(".xdmf")

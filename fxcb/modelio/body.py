@@ -14,10 +14,11 @@ from fxcb.vocabulary import UNITS
 __all__ = ["READABLE_VERSIONS", "SCHEMA_VERSION", "UNITS", "Completeness", "FlexibleBody"]
 
 #: Version written.  2 adds the optional stress shapes and the static completeness;
-#: 3 the optional strain shapes and the node sets of the mesh's surface groups.
-#: Files of versions 1 and 2 (without them) still load.
-SCHEMA_VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+#: 3 the optional strain shapes and the node sets of the mesh's surface groups; 4 the
+#: optional node sets of the spec's zones (``[zones.NAME]``).  Files of versions 1 to 3
+#: (without them) still load.
+SCHEMA_VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,10 @@ class FlexibleBody:
             their facets.
         material: with strain shapes, the isotropic material they were formed with,
             {'youngs_modulus': E [stress unit], 'poissons_ratio': ν}; else empty.
+        zones: optional (empty without ``[zones]`` and in files before version 4): the
+            spec's stress zones, name → (n_z,) sorted indices into
+            ``node_coordinates`` (:mod:`fxcb.pipeline.zones`); zone and surface-group
+            names never coincide (:meth:`region_nodes` looks up either).
     """
 
     schema_version: int
@@ -124,6 +129,7 @@ class FlexibleBody:
     strain_components: tuple[str, ...] = ()
     surface_groups: dict[str, np.ndarray] = field(default_factory=dict)
     material: dict[str, float] = field(default_factory=dict)
+    zones: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def residual_vectors(self) -> int:
@@ -202,6 +208,25 @@ class FlexibleBody:
             have = ", ".join(sorted(self.surface_groups)) or "none (schema version < 3)"
             raise KeyError(f"no surface group {name!r} in {self.name} (stored: {have})")
         return self.surface_groups[name]
+
+    def region_names(self) -> tuple[str, ...]:
+        """The names :meth:`region_nodes` knows: the zones, then the surface groups."""
+        return tuple(sorted(self.zones)) + tuple(sorted(self.surface_groups))
+
+    def region_nodes(self, name: str) -> np.ndarray:
+        """Indices into ``node_coordinates`` of zone ``name`` or, when no zone has that
+        name, of surface group ``name`` (one name space: a zone never shadows a group).
+
+        Raises:
+            KeyError: neither (the message lists the zones and groups stored).
+        """
+        if name in self.zones:
+            return np.asarray(self.zones[name], dtype=np.int64)
+        if name in self.surface_groups:
+            return np.asarray(self.surface_groups[name], dtype=np.int64)
+        raise KeyError(f"no zone or surface group {name!r} in {self.name} (zones: "
+                       f"{', '.join(sorted(self.zones)) or 'none'}; groups: "
+                       f"{', '.join(sorted(self.surface_groups)) or 'none'})")
 
     def equals(self, other: FlexibleBody) -> bool:
         """Exact equality of every field (arrays elementwise)."""

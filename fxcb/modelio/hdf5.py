@@ -1,8 +1,8 @@
 """The versioned HDF5 reduced-model file (h5py; readable without pickle).
 
-Layout (``schema_version`` = 3; version 2 is the same without ``/strain`` and
-``/surface_groups``, version 1 also without ``/stress`` and ``/static_completeness``;
-both still load)::
+Layout (``schema_version`` = 4; version 3 is the same without ``/zones``, version 2
+also without ``/strain`` and ``/surface_groups``, version 1 also without ``/stress`` and
+``/static_completeness``; all still load)::
 
     /                       attrs: schema_version, name, method, gdim, units (JSON)
     /reduced/stiffness      (r, r)     /reduced/mass (r, r)
@@ -41,6 +41,11 @@ other document.
                             nodes (Σ n_g,): group k's nodes are
                             nodes[offsets[k]:offsets[k + 1]], indices into
                             /modes/node_coordinates (a flat layout: any group name)
+    /zones/<NAME>           (version 4, optional) (n_z,) int64 [gzip]: the sorted
+                            indices into /modes/node_coordinates of the nodes of zone
+                            NAME of the spec's [zones.NAME] (names: letters, digits,
+                            '_', '-'), attrs unit "none", selector (the zone's spec table
+                            as JSON, lengths in /attrs units), length_unit
 """
 from __future__ import annotations
 
@@ -134,11 +139,16 @@ def check_consistent(body: FlexibleBody) -> None:
                                  or np.shape(arr3)[2] != r):
             raise NumericalFailure(f"write: {body.name}: {key} has shape {np.shape(arr3)}, "
                                    f"not ({n_nodes}, components, {r})")
-    for key, nodes in body.surface_groups.items():
-        a = np.asarray(nodes)
-        if a.ndim != 1 or (a.size and (a.min() < 0 or a.max() >= n_nodes)):
-            raise NumericalFailure(f"write: {body.name}: surface group {key!r} indexes nodes "
-                                   f"outside 0 … {n_nodes - 1}")
+    for what, sets in (("surface group", body.surface_groups), ("zone", body.zones)):
+        for key, nodes in sets.items():
+            a = np.asarray(nodes)
+            if a.ndim != 1 or (a.size and (a.min() < 0 or a.max() >= n_nodes)):
+                raise NumericalFailure(f"write: {body.name}: {what} {key!r} indexes nodes "
+                                       f"outside 0 … {n_nodes - 1}")
+    clash = sorted(set(body.zones) & set(body.surface_groups))
+    if clash:
+        raise NumericalFailure(f"write: {body.name}: zone {clash[0]!r} has the name of a "
+                               "surface group")
     for key, arr in (("reduced/stiffness", body.stiffness), ("reduced/mass", body.mass),
                      ("reduced/frequencies_hz", body.frequencies_hz),
                      ("interfaces/basis", body.interface_basis),
@@ -357,6 +367,7 @@ def dataset_units(body: FlexibleBody) -> dict[str, str]:
         "static_completeness/point_nodes": length,
         "surface_groups/names": "none", "surface_groups/offsets": "none",
         "surface_groups/nodes": "none",
+        **{f"zones/{k}": "none" for k in body.zones},
         **{f"geometric_stiffness/{k}":
            f"{force}/{length} · {phi}^2 per (rad/s)^2" if k.startswith("rotation")
            else f"{force}/{length} · {phi}^2 per {length}/s^2"
@@ -398,8 +409,8 @@ def _annotate(f: Any, body: FlexibleBody) -> None:
 
 
 def _write_durability(f: Any, body: FlexibleBody, filters: Filters) -> None:
-    """The groups of versions 2 and 3: stress and strain shapes, static completeness,
-    surface groups (each when present).
+    """The groups of versions 2 to 4: stress and strain shapes, static completeness,
+    surface groups, zones (each when present).
     """
     if body.stress_shapes is not None:
         g = f.create_group("stress")
@@ -440,6 +451,16 @@ def _write_durability(f: Any, body: FlexibleBody, filters: Filters) -> None:
         g.attrs["definition"] = ("the mesh nodes on the facets of each facet physical group "
                                  "(surfaces in 3D, curves in 2D, cut sections included), "
                                  "indices into /modes/node_coordinates")
+    if body.zones:
+        g = f.create_group("zones")
+        g.attrs["definition"] = ("the mesh nodes of each [zones.NAME] of the spec, indices "
+                                 "into /modes/node_coordinates (sorted)")
+        selectors = body.provenance.get("spec", {}).get("zones", {})
+        for name in sorted(body.zones):
+            ds = g.create_dataset(name, data=np.asarray(body.zones[name], dtype=np.int64),
+                                  **filters.kwargs())
+            ds.attrs["selector"] = json.dumps(selectors.get(name, {}), sort_keys=True)
+            ds.attrs["length_unit"] = body.units.get("length", "m")
     c = body.static_completeness
     if c is not None:
         g = f.create_group("static_completeness")
@@ -476,6 +497,8 @@ def _read_durability(f: Any) -> dict[str, Any]:
                 or off[-1] != nodes.size:
             raise KeyError("surface_groups/offsets do not match names and nodes")
         out["surface_groups"] = {k: nodes[off[i]:off[i + 1]] for i, k in enumerate(names)}
+    if "zones" in f:
+        out["zones"] = {k: np.asarray(f["zones"][k][()], dtype=np.int64) for k in f["zones"]}
     if "static_completeness" in f:
         g = f["static_completeness"]
         out["static_completeness"] = Completeness(

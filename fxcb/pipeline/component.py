@@ -2,10 +2,11 @@
 
 spec → gmsh geometry → DOLFINx K, M (stages ``mesh``, ``assemble``) → interface nodes,
 the sparse projection T, K̂ = Tᵀ K T, M̂ = Tᵀ M T and the nodal reference conditions
-(``interfaces``) → PETSc/SLEPc reduction (``reduce``) → static completeness and
-residual vectors (``residual``) → mode shapes at the interfaces and points, inertia
-invariants (``outputs``) → prestress stiffness (``prestress``) → stress shapes
-(``stress``, only with ``output.stress``) → a frozen :class:`ComponentModel`.  No
+(``interfaces``) → the node sets of the ``[zones]`` (``zones``, only with zones) →
+PETSc/SLEPc reduction (``reduce``) → static completeness and residual vectors
+(``residual``) → mode shapes at the interfaces and points, inertia invariants
+(``outputs``) → prestress stiffness (``prestress``) → stress shapes (``stress``, only
+with ``output.stress``) → a frozen :class:`ComponentModel`.  No
 files are written here; the gather into the stored form is
 :func:`fxcb.pipeline.gather.to_body`; the result types are in :mod:`fxcb.pipeline.types`.
 
@@ -56,6 +57,7 @@ from fxcb.pipeline.types import (
     material_of,
     without_rigid_modes,
 )
+from fxcb.pipeline.zones import ZoneNodes, resolve_zones
 from fxcb.reduce import ReducedModel, reduce
 from fxcb.spec import ComponentSpec
 from fxcb.timing import Clock
@@ -112,7 +114,7 @@ def prestress_key(spec: ComponentSpec) -> str:
     from fxcb.spec import to_dict
 
     d = to_dict(spec)
-    payload = {k: v for k, v in d.items() if k not in ("output", "name")}
+    payload = {k: v for k, v in d.items() if k not in ("output", "name", "zones")}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -426,6 +428,7 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         timings.update(coupled.assembled.timings_s)
     if "interfaces" not in hits:
         timings.update(coupled.timings_s)
+    zones = zone_stage(coupled, spec, say, timings)
     from fxcb.la_petsc import release_garbage
     from fxcb.reduce.petsc import PetscBackend
 
@@ -451,7 +454,7 @@ def build_component(spec: ComponentSpec, comm: Any = None,
     cm = finish_component(coupled, model, spec, comm, {**timings, **t_reduce, **t_complete},
                           say)
     release_garbage(comm, ops_comm)
-    cm = replace(cm, completeness=completeness)
+    cm = replace(cm, completeness=completeness, zones=zones)
     if spec.output.prestress if prestress is None else prestress:
         pkey = "prestress:" + prestress_key(spec)
         if pkey in cache:
@@ -465,6 +468,23 @@ def build_component(spec: ComponentSpec, comm: Any = None,
         cm = stress_component(cm, say)
     release_garbage(comm, ops_comm)
     return replace(cm, cache_hits=tuple(hits)) if hits else cm
+
+
+def zone_stage(coupled: Coupled, spec: ComponentSpec, say: Callable[[str], None],
+               timings: dict[str, float]) -> ZoneNodes:
+    """Stage zones (only when the spec has ``[zones]``): each zone's node set on the
+    mesh (:func:`fxcb.pipeline.zones.resolve_zones`), its time added to ``timings``.
+    Collective; run before the reduction, so that a bad zone fails at once.
+    """
+    if not spec.zones:
+        return ()
+    say("zones")
+    clock = Clock()
+    with clock.stage("zones"):
+        zones = resolve_zones(spec, coupled.assembled.mesh_data,
+                              coupled.assembled.operators.space)
+    timings.update(clock.t)
+    return zones
 
 
 def without_full_stiffness(coupled: Coupled) -> Coupled:

@@ -143,6 +143,7 @@ def to_body(cm: ComponentModel) -> FlexibleBody | None:
                   "poissons_ratio": float(material.poissons_ratio)}
         if strain_all is not None else {},
         surface_groups={name: np.unique(position[nodes]) for name, nodes in groups.items()},
+        zones={name: np.unique(position[nodes]) for name, nodes in cm.zones},
     )
 
 

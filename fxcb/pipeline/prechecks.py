@@ -30,6 +30,9 @@ class FileFaces:
     Attributes:
         parameters: The .geo's parameters, ONELAB name → value (validated).
         surfaces: Interface name → the physical groups whose facets form its surface.
+        zones: Zone name → the physical groups whose facets hold its nodes (the
+            ``cylinder``/``nearest`` zones; the faces are chosen as for an interface,
+            but a zone may take faces an interface or another zone took too).
         new_groups: Groups to add to the gmsh model before the mesh is distributed:
             name → (dim, entity tag), one per chosen face that is in no facet group.
     """
@@ -37,6 +40,7 @@ class FileFaces:
     parameters: tuple[tuple[str, float], ...] = ()
     surfaces: tuple[tuple[str, tuple[str, ...]], ...] = ()
     new_groups: tuple[tuple[str, tuple[int, int]], ...] = ()
+    zones: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 def file_faces(spec: ComponentSpec) -> FileFaces:
@@ -60,14 +64,16 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
         return FileFaces()
     queries = tuple((i.name, i.shape) for i in spec.interfaces if i.shape is not None)
     groups = tuple((i.name, i.group) for i in spec.interfaces if i.group is not None)
+    zone_queries = tuple((z.name, z.shape) for z in spec.zones if z.shape is not None)
     path = str(spec.geometry.param("path"))
     values = spec.geometry.file_parameters
-    if not queries and not values and not groups and not spec.output.points:
+    if not queries and not values and not groups and not spec.output.points \
+            and not zone_queries:
         return FileFaces()
     trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
     return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
                        queries, groups, spec.output.points, UNITS[spec.units.system]["length"],
-                       trust)
+                       trust, zone_queries)
 
 
 def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
@@ -103,19 +109,20 @@ def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
 def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
                 points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m",
-                trust: bool = False) -> FileFaces:
+                trust: bool = False,
+                zone_queries: tuple[tuple[str, Any], ...] = ()) -> FileFaces:
     from geometry.inspect import inspect_file
     from geometry.parameters import resolve
     from geometry.select import select_faces
 
-    if not queries and not groups and not points:
+    if not queries and not groups and not points and not zone_queries:
         resolved = resolve(path, dict(values), trust=trust) if values else {}
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     # the report's parameters are the values used: the validated ones of the spec's keys
     report = inspect_file(path, dict(values) if values else None, length_unit, trust)
     resolved = _resolved(report, values)
     _check_groups_and_points(report, groups, points)
-    if not queries:
+    if not queries and not zone_queries:
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     fdim = report.dimension - 1
     alone: dict[int, str] = {}           # face → a group that holds it alone
@@ -135,21 +142,13 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 alone[f] = name
             else:
                 shared.setdefault(f, []).append(name)
-    surfaces: list[tuple[str, tuple[str, ...]]] = []
-    new_groups: list[tuple[str, tuple[int, int]]] = []
-    taken: dict[int, str] = {}
-    for iname, query in queries:
-        key = f"interfaces.{iname}"
-        tags = select_faces(report.shapes, query, key)
-        for t in tags:
-            if t in taken:
-                raise ValueError(f"{key}: face {t} is already chosen by interface "
-                                 f"{taken[t]!r}")
-            taken[t] = iname
+    new_groups: dict[str, tuple[int, int]] = {}
+
+    def groups_of(key: str, tags: tuple[int, ...]) -> tuple[str, ...]:
+        """The physical groups whose facets are exactly the faces ``tags``."""
         whole = [g for g, faces in group_faces.items() if faces == set(tags)]
         if whole:
-            surfaces.append((iname, (whole[0],)))
-            continue
+            return (whole[0],)
         names = []
         for t in tags:
             if t in alone:
@@ -160,10 +159,26 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                                  f"group (group = {shared[t][0]!r}) or split it in the file")
             else:
                 names.append(f"face_{t}")
-                new_groups.append((f"face_{t}", (fdim, t)))
-        surfaces.append((iname, tuple(names)))
+                new_groups[f"face_{t}"] = (fdim, t)
+        return tuple(names)
+
+    surfaces: list[tuple[str, tuple[str, ...]]] = []
+    taken: dict[int, str] = {}
+    for iname, query in queries:
+        key = f"interfaces.{iname}"
+        tags = select_faces(report.shapes, query, key)
+        for t in tags:
+            if t in taken:
+                raise ValueError(f"{key}: face {t} is already chosen by interface "
+                                 f"{taken[t]!r}")
+            taken[t] = iname
+        surfaces.append((iname, groups_of(key, tags)))
+    # a zone only reads nodes: it may share faces with an interface or another zone
+    zones = tuple((zname, groups_of(f"zones.{zname}",
+                                    select_faces(report.shapes, query, f"zones.{zname}")))
+                  for zname, query in zone_queries)
     return FileFaces(parameters=tuple(sorted(resolved.items())), surfaces=tuple(surfaces),
-                     new_groups=tuple(new_groups))
+                     new_groups=tuple(new_groups.items()), zones=zones)
 
 
 def _resolved(report: Any, values: tuple[tuple[str, float], ...]) -> dict[str, float]:

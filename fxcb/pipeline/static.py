@@ -236,7 +236,7 @@ def solve_full(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
 
 def group_maxima(stress: np.ndarray, displacement: np.ndarray, coordinates: np.ndarray,
                  groups: dict[str, np.ndarray]) -> list[dict[str, Any]]:
-    """The maxima of one solution over the whole body and each face group: the
+    """The maxima of one solution over the whole body and each face group or zone: the
     largest von Mises stress (and where), the largest and smallest principal stress
     and the largest displacement magnitude.
 
@@ -244,7 +244,8 @@ def group_maxima(stress: np.ndarray, displacement: np.ndarray, coordinates: np.n
         stress: (N, n_v) Voigt stress at the nodes [stress].
         displacement: (N, gdim) [length].
         coordinates: (N, gdim) the nodes [length].
-        groups: name → node indices (e.g. ``FlexibleBody.surface_groups``).
+        groups: name → node indices (e.g. ``FlexibleBody.surface_groups`` and
+            ``FlexibleBody.zones``, whose names never coincide).
 
     Returns:
         One row per group ("body" first): {group, nodes, von_mises, at,

@@ -108,6 +108,7 @@ class ComponentModel:
             reduced against full (None for mean-axis models: no supports).
         stress_shapes: (n_own, n_v, r) stress of each column of ``full_modes`` at the
             owned nodes (V's node order), or None when the stage was not run.
+        zones: the spec's zones as node sets (:func:`fxcb.pipeline.zones.resolve_zones`).
     """
 
     spec: ComponentSpec
@@ -132,6 +133,10 @@ class ComponentModel:
     cache_hits: tuple[str, ...] = ()
     completeness: Completeness | None = field(default=None, compare=False)
     stress_shapes: FloatArray | None = field(default=None, compare=False, repr=False)
+    #: ``[zones.NAME]`` resolved (stage ``zones``): (name, sorted global node indices
+    #: of the displacement space), the same on every process; () without zones
+    zones: tuple[tuple[str, FloatArray], ...] = field(default=(), compare=False,
+                                                      repr=False)
 
     @property
     def frequencies_hz(self) -> FloatArray:

@@ -67,8 +67,9 @@ spec's unit strings are::
                                     # Mises over all nodes)
     groups = ["small_end"]   # with "stress": per step, the maximum von Mises and the
                              # maximum principal stress σ₁ over the nodes of each
-                             # surface group of the model (<group>.max_von_mises,
-                             # <group>.max_principal) [stress unit of the model, Pa]
+                             # surface group or [zones.NAME] zone of the model
+                             # (<group>.max_von_mises, <group>.max_principal)
+                             # [stress unit of the model, Pa]
     every = 10               # store every n-th step
 
     [effects]                # optional overrides of the automatic choice
@@ -401,7 +402,8 @@ def parse(data: Mapping, source: str = "<scene>", base: Path | None = None) -> S
         raise orr.fail("points", "displacement/velocity outputs need at least one point")
     groups = orr.raw("groups", [])
     if not isinstance(groups, list) or not all(isinstance(g, str) and g for g in groups):
-        raise orr.fail("groups", f"expected a list of surface-group names, got {groups!r}")
+        raise orr.fail("groups", f"expected a list of surface-group or zone names, "
+                                f"got {groups!r}")
     if len(set(groups)) != len(groups):
         raise orr.fail("groups", "a group is named twice")
     if groups and "stress" not in qs:

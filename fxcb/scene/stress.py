@@ -1,10 +1,11 @@
-"""Stress outputs of a scene over surface groups: the largest von Mises and principal
-stress on the nodes of a named facet group of the model, per recorded step.
+"""Stress outputs of a scene over surface groups and zones: the largest von Mises and
+principal stress on the nodes of a named facet group or ``[zones.NAME]`` zone of the
+model, per recorded step.
 
 For the modal coordinates p(t) of the body, σ(x, t) = Σ_j p_j(t) σ_j(x) is formed on the
-group's nodes only (:attr:`fxcb.modelio.FlexibleBody.surface_groups`, stored by
-schema version 3), block by block (:func:`fxcb.durability.stress.history_chunks`), and
-reduced to
+group's nodes only (:attr:`fxcb.modelio.FlexibleBody.surface_groups`, stored by schema
+version 3, or :attr:`~fxcb.modelio.FlexibleBody.zones`, version 4), block by block
+(:func:`fxcb.durability.stress.history_chunks`), and reduced to
 
 * ``<group>.max_von_mises``: max over the group's nodes of σ_vM (≥ 0);
 * ``<group>.max_principal``: max over the group's nodes of σ₁, the largest principal
@@ -29,19 +30,20 @@ GROUP_COLUMNS: tuple[str, ...] = ("max_von_mises", "max_principal")
 
 
 def group_nodes(body: FlexibleBody, name: str, key: str = "output.groups") -> np.ndarray:
-    """The node indices of surface group ``name`` of ``body``.
+    """The node indices of zone or surface group ``name`` of ``body`` (one name space:
+    :meth:`fxcb.modelio.FlexibleBody.region_nodes`).
 
     Raises:
-        ValueError: naming ``key`` when the model holds no such group (the message lists
-            the stored groups, or says that the file predates them).
+        ValueError: naming ``key`` when the model holds no such zone or group (the
+            message lists the stored ones, or says that the file predates them).
     """
-    if not body.surface_groups:
+    if not body.surface_groups and not body.zones:
         raise ValueError(f"{key}: {body.name} stores no surface groups (a model file before "
                          "schema version 3: reduce it again)")
-    if name not in body.surface_groups:
-        raise ValueError(f"{key}: no surface group {name!r} in {body.name} (it has "
-                         f"{', '.join(sorted(body.surface_groups))})")
-    nodes = np.asarray(body.surface_groups[name], dtype=np.int64)
+    if name not in body.surface_groups and name not in body.zones:
+        raise ValueError(f"{key}: no zone or surface group {name!r} in {body.name} (it has "
+                         f"{', '.join(body.region_names())})")
+    nodes = body.region_nodes(name)
     if nodes.size == 0:
         raise ValueError(f"{key}: surface group {name!r} of {body.name} has no nodes")
     return nodes

@@ -76,6 +76,21 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # these, a report line at the other unit loads
                                        # (default: every unit load is such a load)
 
+    [zones.shank]                      # a stress zone: a named set of mesh nodes for a
+                                       # scene's output.groups, the maxima table of
+                                       # `fxcb static` and `fxcb fatigue --zone`; one
+                                       # selector each; names of letters, digits, _
+                                       # and -, never a physical group's name
+    box = {min = [0.1, -1, -1], max = [0.2, 1, 1]}   # the nodes inside the box
+                                       # (lengths in the spec's units; its faces
+                                       # included, 1e-9 of the body's size) ... or
+                                       # group = "name" (a facet or cell physical
+                                       # group: the nodes of its facets or cells),
+                                       # surface = true (every node on the boundary)
+                                       # or, kind file, cylinder = {radius, axis, ...}
+                                       # or nearest = [x, y, z] (the nodes on the faces
+                                       # chosen as for an interface)
+
 Geometry parameters per kind (all lengths; omitted ones take the geometry builder's
 defaults, except ``path``, which ``file`` requires)::
 
@@ -168,6 +183,8 @@ from fxcb.spec.types import (
     SURFACE_WHAT,
     TABLE_KEYS,
     TOP_KEYS,
+    ZONE_NAME,
+    ZONE_SELECTORS,
     ComponentSpec,
     DampingSpec,
     GeometrySpec,
@@ -178,6 +195,7 @@ from fxcb.spec.types import (
     ReductionSpec,
     ReferenceSpec,
     UnitsSpec,
+    ZoneSpec,
 )
 from fxcb.spec.values import SYSTEM_EXP, is_array, path_problem
 from fxcb.tomlread import SpecError, read_toml, show, suggest
@@ -211,6 +229,7 @@ __all__ = [
     "OutputSpec",
     "UnitsSpec",
     "DampingSpec",
+    "ZoneSpec",
     "load",
     "parse",
     "default_spec_path",
@@ -282,10 +301,68 @@ class _Parser(GeometryReader):
         if "load_cases" in data:
             load_cases = parse_cases(data["load_cases"], [i.name for i in interfaces],
                                      geometry.dim, self.source)
+        zones = self.zones(data["zones"]) if "zones" in data else ()
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
                              interfaces=interfaces, reference=reference,
                              reduction=reduction, output=output, units=units,
-                             source=self.source, damping=damping, load_cases=load_cases)
+                             source=self.source, damping=damping, load_cases=load_cases,
+                             zones=zones)
+
+    def zones(self, value: Any) -> tuple[ZoneSpec, ...]:
+        """``[zones.NAME]`` tables: exactly one selector each (:class:`ZoneSpec`);
+        ``cylinder``/``nearest`` through the interfaces' :meth:`shape_query`.
+        """
+        tbl = self.table(value, "zones")
+        if self.kind == MATRICES_KIND and tbl:
+            raise self.error("zones", "not used by geometry.kind = \"matrices\" (a matrix "
+                                      "model has no stress shapes to limit to a zone)")
+        out: list[ZoneSpec] = []
+        for name, body in tbl.items():
+            prefix = f"zones.{name}"
+            if not ZONE_NAME.match(name):
+                raise self.error(prefix, f"invalid zone name {name!r} (letters, digits, "
+                                         f"'_' and '-' only)")
+            if name == "body":
+                raise self.error(prefix, "the name 'body' is the whole body's row of the "
+                                         "maxima tables; choose another")
+            body = self.table(body, prefix)
+            self.check_keys(body, ZONE_SELECTORS, prefix)
+            given = [k for k in ZONE_SELECTORS if k in body]
+            if len(given) != 1:
+                got = "none" if not given else ", ".join(given)
+                raise self.error(prefix, f"give exactly one of {', '.join(ZONE_SELECTORS)}, "
+                                         f"got {got}")
+            key = given[0]
+            if key in ("cylinder", "nearest") and self.kind != "file":
+                raise self.error(f"{prefix}.{key}", f"a shape query needs CAD faces, "
+                                 f"geometry.kind = \"file\" (here {self.kind!r}: give "
+                                 f"group, box or surface)")
+            if key == "group":
+                out.append(ZoneSpec(name, group=self.string(
+                    body["group"], f"{prefix}.group", "a physical group name (non-empty "
+                                                      "string)")))
+            elif key in ("cylinder", "nearest"):
+                out.append(ZoneSpec(name, shape=self.shape_query(body, prefix)))
+            elif key == "box":
+                out.append(ZoneSpec(name, box=self.box(body["box"], f"{prefix}.box")))
+            else:
+                if body["surface"] is not True:
+                    raise self.error(f"{prefix}.surface", f"expected true (every boundary "
+                                     f"node), got {show(body['surface'])}")
+                out.append(ZoneSpec(name, surface=True))
+        return tuple(out)
+
+    def box(self, value: Any, key: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``{min = [..], max = [..]}`` [length], min ≤ max in every coordinate."""
+        tbl = self.table(value, key)
+        self.check_keys(tbl, ("min", "max"), key)
+        lo = self.point(self.required(tbl, "min", key), f"{key}.min")
+        hi = self.point(self.required(tbl, "max", key), f"{key}.max")
+        for j, (a, b) in enumerate(zip(lo, hi, strict=True)):
+            if not a <= b:
+                raise self.error(f"{key}.max[{j}]", f"must not be below min[{j}] "
+                                                    f"({b:g} < {a:g})")
+        return lo, hi
 
     def damping(self, value: Any) -> DampingSpec:
         tbl = self.table(value, "damping")

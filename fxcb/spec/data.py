@@ -111,6 +111,36 @@ def with_overrides(spec_data: Mapping, overrides: Mapping[str, object]) -> dict:
     return data
 
 
+def _query(shape: Any) -> dict[str, Any]:
+    """A shape query as its spec keys (``nearest`` or ``cylinder``; {} for None)."""
+    if isinstance(shape, NearestQuery):
+        return {"nearest": list(shape.point)}
+    if isinstance(shape, CylinderQuery):
+        cyl: dict[str, Any] = {"radius": shape.radius, "axis": list(shape.axis),
+                               "tolerance": shape.tolerance}
+        if shape.centre is not None:
+            cyl["centre"] = list(shape.centre)
+        if shape.near is not None:
+            cyl["near"] = list(shape.near)
+        return {"cylinder": cyl}
+    return {}
+
+
+def _zones(spec: ComponentSpec) -> dict[str, Any]:
+    """``{"zones": {...}}`` of a spec with zones, else {}."""
+    out: dict[str, dict[str, Any]] = {}
+    for z in spec.zones:
+        if z.group is not None:
+            out[z.name] = {"group": z.group}
+        elif z.shape is not None:
+            out[z.name] = _query(z.shape)
+        elif z.box is not None:
+            out[z.name] = {"box": {"min": list(z.box[0]), "max": list(z.box[1])}}
+        else:
+            out[z.name] = {"surface": True}
+    return {"zones": out} if out else {}
+
+
 def to_dict(spec: ComponentSpec) -> dict:
     """Plain nested dict (JSON- and TOML-serialisable; ``None`` fields omitted), in the
     spec's unit system; ``parse(to_dict(s), s.source) == s``. ``source`` is not a spec
@@ -123,17 +153,7 @@ def to_dict(spec: ComponentSpec) -> dict:
             body["group"] = i.group
         if i.at is not None:
             body["at"] = list(i.at)
-        if isinstance(i.shape, NearestQuery):
-            body["nearest"] = list(i.shape.point)
-        elif isinstance(i.shape, CylinderQuery):
-            q = i.shape
-            cyl: dict[str, Any] = {"radius": q.radius, "axis": list(q.axis),
-                                   "tolerance": q.tolerance}
-            if q.centre is not None:
-                cyl["centre"] = list(q.centre)
-            if q.near is not None:
-                cyl["near"] = list(q.near)
-            body["cylinder"] = cyl
+        body.update(_query(i.shape))
         if i.grids is not None:
             body["grids"] = list(i.grids)
         body["coupling"] = i.coupling
@@ -188,5 +208,6 @@ def to_dict(spec: ComponentSpec) -> dict:
             "prestress": spec.output.prestress,
             **({"loads": list(spec.output.loads)} if spec.output.loads is not None else {}),
         },
+        **_zones(spec),
     })
     return out

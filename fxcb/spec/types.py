@@ -11,13 +11,14 @@ from typing import Any
 from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
 from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
-from geometry.select import Query
+from geometry.select import NearestQuery, Query
 
 __all__ = [
     "ComponentSpec", "DampingSpec", "GeometrySpec", "INTERFACE_KEYS", "INTERFACE_NAME",
     "InterfaceSpec", "MaterialSpec", "MeshSpec", "METHODS", "NORMAL_MODES_DEFAULT_MODES",
     "OutputSpec", "ReductionSpec", "ReferenceSpec", "SURFACE_KEYS", "SURFACE_WHAT",
-    "TABLE_KEYS", "TOP_KEYS", "UnitsSpec",
+    "TABLE_KEYS", "TOP_KEYS", "UnitsSpec", "ZONE_KEYS", "ZONE_NAME", "ZONE_SELECTORS",
+    "ZoneSpec",
 ]
 
 METHODS: tuple[str, ...] = tuple(m.value for m in Method)
@@ -25,7 +26,7 @@ NORMAL_MODES_DEFAULT_MODES = 10
 INTERFACE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
-             "reference", "reduction", "damping", "output", "load_cases")
+             "reference", "reduction", "damping", "output", "load_cases", "zones")
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "units": ("system",),
     "mesh": ("size", "order"),
@@ -38,6 +39,10 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
 }
 INTERFACE_KEYS = ("group", "at", "cylinder", "nearest", "grids", "coupling", "node")
 SURFACE_KEYS = ("group", "at", "cylinder", "nearest", "grids")   # exactly one of them
+#: A zone name: letters, digits, "_" and "-" (an HDF5 dataset name and a CSV cell).
+ZONE_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+ZONE_SELECTORS = ("group", "cylinder", "nearest", "box", "surface")   # exactly one
+ZONE_KEYS = ZONE_SELECTORS
 SURFACE_WHAT = {"group": "a physical group", "at": "a point", "cylinder": "a shape query",
                  "nearest": "the face nearest a point", "grids": "grid ids"}
 
@@ -109,6 +114,38 @@ class InterfaceSpec:
     node: tuple[float, ...] | None = None
     shape: Query | None = None
     grids: tuple[int, ...] | None = None
+
+
+@dataclass(frozen=True)
+class ZoneSpec:
+    """A stress zone ``[zones.NAME]``: a set of mesh nodes chosen by one selector.
+
+    Exactly one of:
+
+    * ``group``: the nodes of a physical group of the mesh (a facet group: the nodes on
+      its facets; a cell group: the nodes of its cells);
+    * ``shape`` (kind file): the nodes on the faces a ``cylinder`` or ``nearest`` query
+      selects (:mod:`geometry.select`, as for an interface);
+    * ``box``: (min, max) corners [length of the spec's unit system]: the nodes x with
+      min − τ ≤ x ≤ max + τ in every coordinate, τ = 1e-9 × the mesh's bounding-box
+      diagonal (a node on a face of the box is inside whatever the round-off);
+    * ``surface``: every node on the boundary of the body (its exterior facets).
+    """
+
+    name: str
+    group: str | None = None
+    shape: Query | None = None
+    box: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    surface: bool = False
+
+    @property
+    def selector(self) -> str:
+        """The selector's key: group, cylinder, nearest, box or surface."""
+        if self.group is not None:
+            return "group"
+        if self.shape is not None:
+            return "nearest" if isinstance(self.shape, NearestQuery) else "cylinder"
+        return "box" if self.box is not None else "surface"
 
 
 @dataclass(frozen=True)
@@ -228,6 +265,10 @@ class ComponentSpec:
     #: ``[[load_cases]]`` for ``fxcb static`` (:mod:`fxcb.spec.loads`); not part of the
     #: reduced model (nothing of the reduction depends on them, nor do the cache keys)
     load_cases: tuple[LoadCase, ...] = ()
+    #: ``[zones.NAME]``: named node sets for stress output, maxima tables and fatigue
+    #: (resolved after meshing, stored in the model file; nothing of the reduction
+    #: depends on them)
+    zones: tuple[ZoneSpec, ...] = ()
 
     @property
     def meshed(self) -> tuple[MeshSpec, MaterialSpec]:
