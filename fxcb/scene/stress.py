@@ -41,8 +41,9 @@ def group_nodes(body: FlexibleBody, name: str, key: str = "output.groups") -> np
         raise ValueError(f"{key}: {body.name} stores no surface groups (a model file before "
                          "schema version 3: reduce it again)")
     if name not in body.surface_groups and name not in body.zones:
-        raise ValueError(f"{key}: no zone or surface group {name!r} in {body.name} (it has "
-                         f"{', '.join(body.region_names())})")
+        zones = f"; zones: {', '.join(sorted(body.zones))}" if body.zones else ""
+        raise ValueError(f"{key}: no surface group {name!r} in {body.name} (it has "
+                         f"{', '.join(sorted(body.surface_groups))}{zones})")
     nodes = body.region_nodes(name)
     if nodes.size == 0:
         raise ValueError(f"{key}: surface group {name!r} of {body.name} has no nodes")
