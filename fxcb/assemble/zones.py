@@ -9,10 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
+
 __all__ = ["boundary_nodes", "box_nodes", "cell_group_nodes", "gather_owned"]
 
 
-def gather_owned(space: Any, blocks: np.ndarray) -> np.ndarray:
+def gather_owned(space: Any, blocks: IndexArray) -> IndexArray:
     """The global indices of the process-local node ``blocks`` this process owns,
     gathered from every process, sorted and unique (collective).
 
@@ -26,10 +28,11 @@ def gather_owned(space: Any, blocks: np.ndarray) -> np.ndarray:
     imap = space.dofmap.index_map
     b = np.unique(np.asarray(blocks, dtype=np.int64))
     owned = b[b < imap.size_local] + imap.local_range[0]
-    return np.unique(np.concatenate(space.mesh.comm.allgather(owned))).astype(np.int64)
+    out: IndexArray = np.unique(np.concatenate(space.mesh.comm.allgather(owned)))
+    return out.astype(np.int64)
 
 
-def cell_group_nodes(space: Any, cell_tags: Any, tag: int) -> np.ndarray:
+def cell_group_nodes(space: Any, cell_tags: Any, tag: int) -> IndexArray:
     """The nodes of the cells tagged ``tag`` (a volume physical group in 3D, a surface
     group in 2D): every node of those cells, vertices and (P2) edge nodes.
     """
@@ -39,7 +42,7 @@ def cell_group_nodes(space: Any, cell_tags: Any, tag: int) -> np.ndarray:
     return gather_owned(space, dofs.ravel())
 
 
-def boundary_nodes(space: Any) -> np.ndarray:
+def boundary_nodes(space: Any) -> IndexArray:
     """Every node on the exterior facets of the mesh (its boundary surface in 3D, its
     outline in 2D).
     """
@@ -53,7 +56,7 @@ def boundary_nodes(space: Any) -> np.ndarray:
     return gather_owned(space, fem.locate_dofs_topological(space, fdim, facets))
 
 
-def box_nodes(space: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def box_nodes(space: Any, lo: FloatArray, hi: FloatArray) -> IndexArray:
     """The nodes x with lo − τ ≤ x ≤ hi + τ in every coordinate, τ = 1e-9 × the
     diagonal of the mesh's bounding box [length unit of the mesh].
 

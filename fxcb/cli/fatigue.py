@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray, IndexArray
+
 
 def add_parser(sub: Any) -> None:
     """Register ``fxcb fatigue``."""
@@ -63,8 +65,8 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def zone_nodes(body: Any, names: list[str], model: Path) -> tuple[np.ndarray | None,
-                                                                    dict[str, np.ndarray]]:
+def zone_nodes(body: Any, names: list[str], model: Path) -> tuple[IndexArray | None,
+                                                                    dict[str, IndexArray]]:
     """(the sorted union of the nodes of the zones ``names`` (None: no zone given, all
     nodes), name → its nodes), each zone once in the order given.
 
@@ -73,7 +75,7 @@ def zone_nodes(body: Any, names: list[str], model: Path) -> tuple[np.ndarray | N
     """
     if not names:
         return None, {}
-    zones: dict[str, np.ndarray] = {}
+    zones: dict[str, IndexArray] = {}
     for name in names:
         if name not in body.zones:
             have = ", ".join(sorted(body.zones)) or "none (its spec has no [zones])"
@@ -145,7 +147,7 @@ def _h5_dataset(f: Any, path: Path, name: str) -> Any:
     return ds
 
 
-def read_history(path: Path, r: int, dataset: str = "q") -> tuple[np.ndarray, np.ndarray]:
+def read_history(path: Path, r: int, dataset: str = "q") -> tuple[FloatArray, FloatArray]:
     """(time (n,), q (n, r)) from a CSV or HDF5 history (module docstring).
 
     A CSV may start with a UTF-8 byte-order mark; its first row is a header only when
@@ -333,7 +335,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _worst(damage: np.ndarray, nodes: np.ndarray, count: int) -> np.ndarray:
+def _worst(damage: FloatArray, nodes: IndexArray, count: int) -> IndexArray:
     """The ``count`` most damaged of ``nodes`` (indices into ``damage``), worst first
     (ties: the lower node first).
     """
@@ -350,7 +352,7 @@ def _text(d: float | str, fmt: str) -> str:
     return d if isinstance(d, str) else format(d, fmt)
 
 
-def _plot(body: Any, damage: np.ndarray, nodes: np.ndarray, order: np.ndarray, curve: Any,
+def _plot(body: Any, damage: FloatArray, nodes: IndexArray, order: IndexArray, curve: Any,
           correction: str, quantity: str) -> Any:
     """The damage at the evaluated ``nodes`` (``damage`` their rows; ``order`` the rows
     of the hot spots marked), log scale, on the x-y plane.

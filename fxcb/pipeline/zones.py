@@ -22,13 +22,14 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import IndexArray
 from fxcb.pipeline.prechecks import file_faces
 from fxcb.spec import ComponentSpec, ZoneSpec
 
 __all__ = ["ZoneNodes", "resolve_zones"]
 
 #: Zone name → sorted global node indices of the displacement space (every process).
-ZoneNodes = tuple[tuple[str, np.ndarray], ...]
+ZoneNodes = tuple[tuple[str, IndexArray], ...]
 
 
 def resolve_zones(spec: ComponentSpec, mesh_data: Any, space: Any) -> ZoneNodes:
@@ -67,7 +68,7 @@ def resolve_zones(spec: ComponentSpec, mesh_data: Any, space: Any) -> ZoneNodes:
 
 
 def _nodes(zone: ZoneSpec, key: str, md: Any, space: Any,
-           chosen: dict[str, tuple[str, ...]], suggest: Any) -> np.ndarray:
+           chosen: dict[str, tuple[str, ...]], suggest: Any) -> IndexArray:
     from fxcb.assemble.surfaces import surface_nodes
     from fxcb.assemble.zones import boundary_nodes, box_nodes, cell_group_nodes
 
@@ -86,7 +87,8 @@ def _nodes(zone: ZoneSpec, key: str, md: Any, space: Any,
     if zone.shape is not None:
         parts = [surface_nodes(space, md.facet_tags, md.facet_tag(name))[0]
                  for name in chosen[zone.name]]
-        return np.unique(np.concatenate(parts)).astype(np.int64)
+        union: IndexArray = np.unique(np.concatenate(parts)).astype(np.int64)
+        return union
     if zone.box is not None:
         lo, hi = (np.asarray(c, float) for c in zone.box)
         if lo.size != md.gdim:
