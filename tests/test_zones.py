@@ -376,3 +376,7 @@ def test_shape_zones_on_a_step_part_are_the_nodes_on_the_faces():
     assert bore.size > 0
     np.testing.assert_array_equal(body.zones["bore"], bore)
     np.testing.assert_array_equal(body.zones["bottom"], np.flatnonzero(np.abs(x[:, 2]) < 1e-12))
+    # a CalculiX deck's node set can be a zone
+    from fxcb.modelio.calculix import mesh_from_body
+
+    np.testing.assert_array_equal(mesh_from_body(body, {"BORE": "bore"}).node_sets["BORE"], bore)

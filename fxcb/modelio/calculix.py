@@ -208,8 +208,8 @@ def mesh_from_body(body: FlexibleBody, sets: Mapping[str, str] | None = None) ->
 
     Args:
         body: a tetrahedral body with 10-node cells.
-        sets: ccx set name → the body's interface name or surface group name
-            (default: every interface surface under its own name).
+        sets: ccx set name → the body's interface name, surface group name or zone
+            name (default: every interface surface under its own name).
 
     Raises:
         ValueError: the body is not P2 tetrahedral, or a set names no surface.
@@ -218,7 +218,7 @@ def mesh_from_body(body: FlexibleBody, sets: Mapping[str, str] | None = None) ->
         raise ValueError(f"a C3D10 deck needs a 3D P2 tetrahedral mesh, got {body.cell_type} "
                          f"with {body.cells.shape[1]} nodes per cell")
     surfaces = {name: np.asarray(s["nodes"]) for name, s in body.interface_surfaces.items()}
-    groups = {name: np.asarray(n) for name, n in body.surface_groups.items()}
+    groups = {name: np.asarray(n) for name, n in {**body.surface_groups, **body.zones}.items()}
     chosen = dict(sets) if sets is not None else {n: n for n in surfaces}
     node_sets = {}
     for ccx_name, source in chosen.items():
@@ -227,7 +227,7 @@ def mesh_from_body(body: FlexibleBody, sets: Mapping[str, str] | None = None) ->
         elif source in groups:
             node_sets[ccx_name] = groups[source]
         else:
-            raise ValueError(f"no interface or surface group named {source!r}")
+            raise ValueError(f"no interface, surface group or zone named {source!r}")
     return TetMesh(np.asarray(body.node_coordinates, float), np.asarray(body.cells, np.int64),
                    node_sets)
 
