@@ -6,7 +6,8 @@ with stress shapes and two zones, a box of length 2 d around joint A
 (x = 0.3048 m, ``--half-width`` d) and the boundary (``surface = true``); the history:
 ``--steps`` samples of the r modal coordinates, each a sum of four harmonics with
 random phases (seeded).  Both commands run in one session of this script, one after
-the other, so the ratio is measured on the same machine load.  Writes
+the other, so the ratio is measured on the same machine load (each time includes the
+command's start-up and the reading of the model, most of a small zone's).  Writes
 ``results/benchmarks/fatigue_zone.json`` and prints a table.
 
     .venv/bin/python benchmarks/fatigue_zone.py [--steps 4000] [--half-width 0.01]
@@ -72,7 +73,7 @@ def main() -> None:
         q = np.zeros((a.steps, r))
         for j in range(r):
             for k in range(1, 5):
-                q[:, j] += 1e-4 / k * np.sin(2 * np.pi * k * t + rng.uniform(0, 6.3))
+                q[:, j] += 1e-5 / k * np.sin(2 * np.pi * k * t + rng.uniform(0, 6.3))
         hist = tdir / "q.csv"
         np.savetxt(hist, np.column_stack([t, q]), delimiter=",")
         (tdir / "sn.toml").write_text(SN)
