@@ -131,6 +131,19 @@ def test_zones_round_trip_through_to_dict_and_units():
     assert S.parse(data).zones[0].box == ((0.1003, -1.0), (0.2001, 0.0011))
 
 
+def test_reduce_reports_the_zones(tmp_path):
+    """``fxcb reduce --json`` gives each zone's node count, that of the written file."""
+    spec = tmp_path / "s.toml"
+    _write_toml(spec, _with_zones(_rod2d()))
+    run = _fxcb("reduce", spec, "--out", tmp_path / "m.h5", "--json", "--no-xdmf")
+    assert run.returncode == 0, run.stderr
+    body = modelio.load(tmp_path / "m.h5")
+    out = json.loads(run.stdout)
+    assert out["zones"] == {k: int(v.size) for k, v in body.zones.items()}
+    assert list(out["zones"]) == ["mid", "skin", "tip", "all"]
+    assert "zones" in out["timings_s"]
+
+
 def test_bad_box_exits_2_from_the_cli(tmp_path):
     data = _with_zones(_rod2d())
     data["zones"]["mid"]["box"]["max"][0] = 0.0

@@ -107,6 +107,8 @@ def summary(cm: Any, output: str | None, xdmf: str | None) -> dict[str, Any]:
         "stress_shapes": None if cm.stress_shapes is None else {
             "components": list(components(cm.gdim)),
             "unit": UNITS[cm.spec.units.system]["stress"]},
+        # [zones.NAME] → how many nodes it holds (a matrix model has none)
+        "zones": {name: int(nodes.size) for name, nodes in getattr(cm, "zones", ())},
     }
     return out
 
@@ -353,6 +355,8 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
     extra = completeness_line(cm)
     if extra:
         lines.append(extra)
+    if result["zones"]:
+        lines.append("zones: " + ", ".join(f"{k} {n} nodes" for k, n in result["zones"].items()))
     lines.append("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result["timings_s"].items()))
     lines.append(f"wrote {result['output']}" + (f" and {result['xdmf']}" if result["xdmf"] else ""))
     return "\n".join(lines)
