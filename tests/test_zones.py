@@ -15,6 +15,10 @@ Oracles (none of them is fxcb's zone code):
 * a cylinder zone on the STEP bracket is the set of nodes at distance r = 6 mm from the
   bore's axis (P2 nodes are placed on the CAD bore: 1e-6 r; the next nodes off it are
   an element, ~4 mm, away);
+* mm-t-s against SI: a STEP part is meshed in metres and scaled, so the mm-t-s zones
+  must hold exactly the SI node indices; the strip (rod2d), which gmsh meshes in the
+  spec's units (not scale-invariant in the interior), is checked against its own
+  coordinates, node counts and the outline;
 * fatigue with ``--zone`` is the full run's damage at the zone's nodes: each node's
   history is counted alone, so restricting the nodes changes nothing but the
   round-off of the blocked product σ = Σ q_j σ_j (1e-12 relative);
@@ -367,29 +371,63 @@ def _dataset_of(xdmf: str, field: str) -> str:
     return m.group(1)
 
 
+def _bracket(system: str = "SI") -> tuple[dict, Path]:
+    """The STEP bracket with three zones, every length in the spec's unit system."""
+    path = ROOT / "examples" / "bracket_step.toml"
+    data = tomllib.loads(path.read_text())
+    data = S.with_overrides(data, {"mesh.size": 0.008, "reduction.modes": 2,
+                                   "output.stress": True})
+    k = 1e3 if system == "mm-t-s" else 1.0
+    data["zones"] = {"bore": {"cylinder": {"radius": 0.006 * k, "axis": [0, 0, 1],
+                                           "near": [0.085 * k, 0.02 * k, 0.0]}},
+                     "bottom": {"nearest": [0.05 * k, 0.02 * k, 0.0]},
+                     "web": {"box": {"min": [0.0303 * k, -1.0 * k, -1.0 * k],
+                                     "max": [0.0701 * k, 1.0 * k, 1.0 * k]}}}
+    if system == "mm-t-s":
+        data["units"] = {"system": "mm-t-s"}
+        data["mesh"]["size"] = 8.0
+        for i in data["interfaces"].values():
+            i["cylinder"]["near"] = [1e3 * c for c in i["cylinder"]["near"]]
+    return data, path
+
+
+@pytest.fixture(scope="module")
+def bracket():
+    data, path = _bracket()
+    return to_body(build_component(S.parse(data, source=str(path))))
+
+
 @pytest.mark.slow
-def test_shape_zones_on_a_step_part_are_the_nodes_on_the_faces():
+def test_shape_zones_on_a_step_part_are_the_nodes_on_the_faces(bracket):
     """The bracket (examples/bracket_step.toml; a 100 × 40 × 8 mm plate with two 6 mm
     bores): a ``cylinder`` zone on the right bore, the same faces as interface
     ``right`` (a zone may share them), is the set of nodes at 6 mm from the bore's axis
     (P2 nodes lie on the CAD bore: measured 5e-17 m; the nearest other node is 1.5 mm
     off it); a ``nearest`` zone at a point of the plate's bottom is every node of the
     plane z = 0."""
-    path = ROOT / "examples" / "bracket_step.toml"
-    data = tomllib.loads(path.read_text())
-    data = S.with_overrides(data, {"mesh.size": 0.008, "reduction.modes": 2,
-                                   "output.stress": True})
-    data["zones"] = {"bore": {"cylinder": {"radius": "6 mm", "axis": [0, 0, 1],
-                                           "near": [0.085, 0.02, 0.0]}},
-                     "bottom": {"nearest": [0.05, 0.02, 0.0]}}
-    body = to_body(build_component(S.parse(data, source=str(path))))
+    body = bracket
     x = body.node_coordinates
     dist = np.hypot(x[:, 0] - 0.085, x[:, 1] - 0.02)
     bore = np.flatnonzero(np.abs(dist - 0.006) < 1e-6 * 0.006)
     assert bore.size > 0
     np.testing.assert_array_equal(body.zones["bore"], bore)
     np.testing.assert_array_equal(body.zones["bottom"], np.flatnonzero(np.abs(x[:, 2]) < 1e-12))
+    np.testing.assert_array_equal(body.zones["web"], _box(x, [0.0303, -1, -1], [0.0701, 1, 1]))
     # a CalculiX deck's node set can be a zone
     from fxcb.modelio.calculix import mesh_from_body
 
     np.testing.assert_array_equal(mesh_from_body(body, {"BORE": "bore"}).node_sets["BORE"], bore)
+
+
+@pytest.mark.slow
+def test_step_zones_in_mm_t_s_are_the_si_zones(bracket):
+    """A STEP part is meshed in metres whatever the spec's units and then scaled
+    (geometry.fromfile), so the mm-t-s spec has the SI mesh × 1000: its zones, every
+    length written in mm, hold exactly the SI zones' node indices."""
+    data, path = _bracket("mm-t-s")
+    mm = to_body(build_component(S.parse(data, source=str(path))))
+    np.testing.assert_allclose(mm.node_coordinates / 1e3, bracket.node_coordinates, rtol=0,
+                               atol=1e-12)
+    assert sorted(mm.zones) == sorted(bracket.zones)
+    for name, nodes in bracket.zones.items():
+        np.testing.assert_array_equal(mm.zones[name], nodes)
