@@ -431,3 +431,19 @@ def test_step_zones_in_mm_t_s_are_the_si_zones(bracket):
     assert sorted(mm.zones) == sorted(bracket.zones)
     for name, nodes in bracket.zones.items():
         np.testing.assert_array_equal(mm.zones[name], nodes)
+
+
+@pytest.mark.parametrize("zones, words", [
+    ({"z": {"group": "surface_99"}}, ("zones.z.group:", "'surface_99'")),
+    ({"surface_1": {"surface": True}}, ("zones.surface_1:", "physical group")),
+])
+def test_file_zone_groups_fail_before_meshing(tmp_path, zones, words):
+    """On a file part the zones' names and groups are checked on the merged file, before
+    any mesh (no progress line; exit 2, one line)."""
+    data, path = _bracket()
+    data["geometry"]["path"] = str(path.parent / data["geometry"]["path"])
+    data["zones"] = zones
+    spec = tmp_path / "s.toml"
+    _write_toml(spec, data)
+    _one_line_exit_2(_fxcb("reduce", spec, "--out", tmp_path / "m.h5"), *words, late=False)
+    assert not (tmp_path / "m.h5").exists()

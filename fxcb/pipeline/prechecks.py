@@ -58,23 +58,54 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
     units); the tolerances are relative.
 
     Raises:
-        ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*`` or
-            ``output.points[<j>]``.
+        ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*``,
+            ``output.points[<j>]`` or ``zones.<name>`` (a name that is a group of the
+            file, a ``group`` it does not have; :func:`_check_zones`).
     """
     if spec.geometry.kind != "file":
         return FileFaces()
     queries = tuple((i.name, i.shape) for i in spec.interfaces if i.shape is not None)
     groups = tuple((i.name, i.group) for i in spec.interfaces if i.group is not None)
     zone_queries = tuple((z.name, z.shape) for z in spec.zones if z.shape is not None)
+    zone_groups = tuple((z.name, z.group) for z in spec.zones)
     path = str(spec.geometry.param("path"))
     values = spec.geometry.file_parameters
     if not queries and not values and not groups and not spec.output.points \
-            and not zone_queries:
+            and not zone_groups:
         return FileFaces()
     trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
     return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
                        queries, groups, spec.output.points, UNITS[spec.units.system]["length"],
-                       trust, zone_queries)
+                       trust, zone_queries, zone_groups)
+
+
+def _check_zones(report: Any, zones: tuple[tuple[str, str | None], ...]) -> None:
+    """Before meshing, on the merged file: no zone has the name of a physical group, and
+    each zone's ``group`` is a facet or cell group of the file ("body", the cells'
+    group every mesh of a file gets, included).  The zones stage checks the same on the
+    mesh (:mod:`fxcb.pipeline.zones`); here a large part fails before it is meshed.
+    """
+    from fxcb.tomlread import suggest
+
+    dims = {g.name: g.dim for g in report.groups if g.name}
+    if report.format == "step" and not report.groups:
+        prefix = "surface" if report.dimension == 3 else "curve"
+        dims = {f"{prefix}_{s.tag}": report.dimension - 1 for s in report.shapes}
+    dims.setdefault("body", report.dimension)
+    for zname, group in zones:
+        if zname in dims:
+            raise ValueError(f"zones.{zname}: the name is a physical group of {report.path} "
+                             "too (zones and groups share one name space); rename the zone")
+        if group is None:
+            continue
+        key = f"zones.{zname}.group"
+        if group not in dims:
+            raise ValueError(f"{key}: no physical group {group!r} in {report.path}"
+                             + suggest(group, sorted(dims)))
+        if dims[group] not in (report.dimension - 1, report.dimension):
+            raise ValueError(f"{key}: physical group {group!r} has dimension {dims[group]}; "
+                             f"a zone takes a facet ({report.dimension - 1}) or a cell "
+                             f"({report.dimension}) group")
 
 
 def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
@@ -111,18 +142,20 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
                 points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m",
                 trust: bool = False,
-                zone_queries: tuple[tuple[str, Any], ...] = ()) -> FileFaces:
+                zone_queries: tuple[tuple[str, Any], ...] = (),
+                zone_groups: tuple[tuple[str, str | None], ...] = ()) -> FileFaces:
     from geometry.inspect import inspect_file
     from geometry.parameters import resolve
     from geometry.select import select_faces
 
-    if not queries and not groups and not points and not zone_queries:
+    if not queries and not groups and not points and not zone_groups:
         resolved = resolve(path, dict(values), trust=trust) if values else {}
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     # the report's parameters are the values used: the validated ones of the spec's keys
     report = inspect_file(path, dict(values) if values else None, length_unit, trust)
     resolved = _resolved(report, values)
     _check_groups_and_points(report, groups, points)
+    _check_zones(report, zone_groups)
     if not queries and not zone_queries:
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     fdim = report.dimension - 1
