@@ -48,6 +48,7 @@ from fxcb.pipeline.prechecks import (
     cuts_and_groups,
     early_reference_check,
     file_faces,
+    refinements,
 )
 from fxcb.pipeline.stress_shapes import stress_component
 from fxcb.pipeline.types import (
@@ -107,7 +108,8 @@ def coupling_key(spec: ComponentSpec) -> str:
 
 def prestress_key(spec: ComponentSpec) -> str:
     """Hash of what the prestress states depend on: everything of the spec but the
-    ``[output]`` table and the name (mesh, material, interfaces, reference, reduction).
+    ``[output]`` table, the name and the load cases (mesh, material, interfaces,
+    reference, reduction).
     """
     import hashlib
     import json
@@ -115,7 +117,8 @@ def prestress_key(spec: ComponentSpec) -> str:
     from fxcb.spec import to_dict
 
     d = to_dict(spec)
-    payload = {k: v for k, v in d.items() if k not in ("output", "name", "zones")}
+    payload = {k: v for k, v in d.items() if k not in ("output", "name", "load_cases",
+                                                        "zones")}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -134,6 +137,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     params = spec_params(spec.geometry.kind, spec.geometry.as_dict(), spec.units.system)
     mesh_spec = spec.meshed[0]
     faces = file_faces(spec)
+    refine = refinements(spec)
 
     def build() -> Any:
         # gmsh meshes in a child process (geometry.confine): a file in the confined one
@@ -143,11 +147,11 @@ def assemble_component(spec: ComponentSpec, comm: Any,
             from geometry.confine import build as build_in_child
 
             return build_in_child(spec.geometry.kind, params, mesh_spec.size,
-                                  mesh_spec.order, cuts, {})
+                                  mesh_spec.order, cuts, {}, refine)
         path = Path(str(params.get("path", "")))
         with onelab_values(path, dict(faces.parameters)):
             result = geometry.build(spec.geometry.kind, params, mesh_spec.size,
-                                    mesh_spec.order, cuts)
+                                    mesh_spec.order, cuts, refine)
         return add_groups(result, faces.new_groups)
 
     say("mesh")

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from fxcb.spec.geometry import GEOMETRY_PARAMS
+from fxcb.spec.loads import case_records
 from fxcb.spec.types import INTERFACE_KEYS, TABLE_KEYS, TOP_KEYS, ComponentSpec
 from fxcb.spec.values import is_array
 from fxcb.tomlread import SpecError, show, suggest
@@ -113,8 +114,8 @@ def with_overrides(spec_data: Mapping[str, Any], overrides: Mapping[str, object]
 
 def _query(shape: Any) -> dict[str, Any]:
     """A shape query as its spec keys (``nearest`` or ``cylinder``; {} for None)."""
-    if isinstance(shape, NearestQuery):
-        return {"nearest": list(shape.point)}
+    if isinstance(shape, NearestQuery):                # as many coordinates as given
+        return {"nearest": list(shape.point[:shape.given])}
     if isinstance(shape, CylinderQuery):
         cyl: dict[str, Any] = {"radius": shape.radius, "axis": list(shape.axis),
                                "tolerance": shape.tolerance}
@@ -182,6 +183,10 @@ def to_dict(spec: ComponentSpec) -> dict[str, Any]:
     }
     if spec.mesh is not None:
         out["mesh"] = {"size": spec.mesh.size, "order": spec.mesh.order}
+        if spec.mesh.refine:
+            from fxcb.spec.refine import refine_record
+
+            out["mesh"]["refine"] = [refine_record(r) for r in spec.mesh.refine]
     if spec.material is not None:
         out["material"] = {
             "youngs_modulus": spec.material.youngs_modulus,
@@ -210,4 +215,6 @@ def to_dict(spec: ComponentSpec) -> dict[str, Any]:
         },
         **_zones(spec),
     })
+    if spec.load_cases:
+        out["load_cases"] = case_records(spec.load_cases)
     return out
