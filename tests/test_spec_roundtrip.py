@@ -14,7 +14,7 @@ from fxcb import spec as S
 from fxcb.tomlread import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml")
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("**/*.toml")
                   if "[geometry]" in p.read_text())
 
 
