@@ -268,6 +268,7 @@ def test_pendulum_refuses_a_pivot_at_the_centre_of_mass(model):
     (["--pivot", "small", "--damping", "-1"], "--damping"),
     (["--pivot", "small", "--keep-from", "soon"], "--keep-from"),
     (["--pivot", "small", "--keep-from", "-1"], "--keep-from"),
+    (["--pivot", "small", "--keep-from", "100"], "--keep-from"),     # after the end
     (["--pivot", "small", "--crank", "big"], "--crank"),
     (["--angle", "10"], "--pivot"),
 ])

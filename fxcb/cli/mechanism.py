@@ -133,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
     given = _options(args)
     if not (math.isfinite(args.damping_ratio) and args.damping_ratio >= 0):
         raise ValueError(f"--damping: must be ≥ 0 (got {args.damping_ratio!r})")
+    keep_t = None
     if args.keep_from not in ("auto", "start"):
         try:
             keep_t = float(args.keep_from)
@@ -148,10 +149,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(str(exc)) from None
     if args.kind == "pendulum":
         return _pendulum(args, body, M.Pendulum(**{"angle": 10.0, **given,
-                                                   "damping_ratio": args.damping_ratio}))
+                                                   "damping_ratio": args.damping_ratio}),
+                         keep_t)
     setup = M.SliderCrank(**given, damping_ratio=args.damping_ratio)
     try:
         M.check_setup(body, setup)
+        _keep_within(keep_t, setup.end_time)
         res = M.simulate(body, setup, progress=None if args.quiet else sys.stderr)
         keep, what = M.history_window(res, args.keep_from)
     except ValueError as exc:
@@ -212,13 +215,19 @@ def _wrote(args: argparse.Namespace, out: Path, rows: int, what: str) -> None:
     print(f"next: fxcb fatigue {args.model} {out / 'history.csv'} --sn SN.toml")
 
 
-def _pendulum(args: argparse.Namespace, body: Any, setup: Any) -> int:
+def _keep_within(keep_t: float | None, end: float) -> None:
+    """Refuse a ``--keep-from`` time after the run's end before the run."""
+    if keep_t is not None and keep_t > end:
+        raise ValueError(f"--keep-from: {keep_t:g} s is after the run's end ({end:g} s)")
+
+
+def _pendulum(args: argparse.Namespace, body: Any, setup: Any, keep_t: float | None) -> int:
     """``--kind pendulum``: run, check against the rigid pendulum, write the set."""
     from fxcb.modelio.files import atomic_write_set, bytes_writer, strict_json
     from fxcb.scene import mechanism as M
 
     try:
-        M.pendulum_rigid(body, setup)
+        _keep_within(keep_t, setup.periods * M.pendulum_rigid(body, setup).period)
         res = M.simulate_pendulum(body, setup, progress=None if args.quiet else sys.stderr)
         keep, what = M.history_window(res, args.keep_from)
     except ValueError as exc:
