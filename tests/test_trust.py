@@ -41,7 +41,7 @@ def reduce_ok(spec: dict, d: Path, *extra: str, name: str = "spec.toml") -> dict
 def check_file_set(model: Path, xdmf: Path | None) -> None:
     """A complete, consistent set: the model file loads, its frequencies are the lowest
     eigenvalues of its own (K̄, M̄) (an independent dense solve, scipy.linalg.eigh), the
-    XDMF parses as XML, names an .h5 that exists, and meshio reads it."""
+    XDMF parses as XML, names files of the set that exist, and meshio reads its mesh."""
     import scipy.linalg
 
     from fxcb import modelio
@@ -59,10 +59,15 @@ def check_file_set(model: Path, xdmf: Path | None) -> None:
     root = ET.parse(xdmf).getroot()
     grids = root.findall(".//Grid[@GridType='Collection']/Grid")
     assert len(grids) == nf
+    # each HDF item names the XDMF's own .h5 (which then exists) or, for what the
+    # model file holds (a 3D model's mesh and modes), the model file beside it
     h5 = xdmf.with_suffix(".h5")
-    assert h5.is_file()
-    for item in root.iter("DataItem"):
-        assert item.text.split(":")[0] == h5.name
+    named = {item.text.strip().rsplit(":", 1)[0] for item in root.iter("DataItem")
+             if item.get("Format") == "HDF"}
+    assert named and named <= {h5.name, model.name}, named
+    assert h5.is_file() == (h5.name in named)
+    if body.gdim == 2:
+        assert named == {h5.name}
     import meshio
 
     with meshio.xdmf.TimeSeriesReader(str(xdmf)) as reader:
@@ -134,7 +139,8 @@ def test_every_component_example_is_covered():
 @pytest.mark.parametrize("name", sorted(_COARSE))
 def test_every_method_on_every_example(name, method, tmp_path):
     """9.1: every method through the CLI on every shipped component example gives a
-    complete, consistent file set (model file + .xdmf + its .h5)."""
+    complete, consistent file set (model file + .xdmf + the .h5 of what the XDMF does
+    not read from the model file)."""
     spec = example(name, mesh__size=_COARSE[name], mesh__order=1)
     spec["reduction"]["method"] = method
     spec.setdefault("output", {})["xdmf"] = True
