@@ -23,7 +23,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 RUN_ELSEWHERE = {"base_excitation_scene.toml", "paper_extended_step.toml",
-                 "spinup_beam_scene.toml", "extended_rod3d_step_scene.toml"}   # test_scene.py
+                 "spinup_beam_scene.toml", "extended_rod3d_step_scene.toml",   # test_scene.py
+                 "bracket_pulse_scene.toml"}                      # test_durability_walk.py
 SCENES = sorted(p for p in EXAMPLES.rglob("*.toml") if "\n[model]" in "\n" + p.read_text())
 COARSE = {"mesh": {"size": 1.2e-2, "order": 1}}    # about a thousand DOFs
 

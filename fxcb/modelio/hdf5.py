@@ -460,7 +460,8 @@ def _write_durability(f: Any, body: FlexibleBody, filters: Filters) -> None:
         for name in sorted(body.zones):
             ds = g.create_dataset(name, data=np.asarray(body.zones[name], dtype=np.int64),
                                   **filters.kwargs())
-            ds.attrs["selector"] = json.dumps(selectors.get(name, {}), sort_keys=True)
+            ds.attrs["selector"] = json.dumps(selectors.get(name, {}), sort_keys=True,
+                                           allow_nan=False)
             ds.attrs["length_unit"] = body.units.get("length", "m")
     c = body.static_completeness
     if c is not None:
