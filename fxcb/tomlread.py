@@ -182,13 +182,60 @@ SI_UNITS: dict[str, dict[str, Decimal]] = {
 _QUANTITY = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*")
 
 
+def unit_value(text: str, dimension: str, exponent: int = 0,
+               units: Mapping[str, Mapping[str, Decimal]] | None = None,
+               plain: str = "in SI") -> float:
+    """The value of the string ``"<number> <unit>"`` of ``dimension``, in the unit
+    10^``exponent`` × the SI unit (0: SI; −3: mm for a length): the one conversion of
+    fxcb's inputs, for specs (:class:`fxcb.spec.values.ValueReader`, their unit system)
+    and scenes (:func:`si_value`, SI).
+
+    number × factor_unit / 10^exponent is formed in decimal arithmetic (28 digits) and
+    rounded once to a float: ``"2 ms"`` is exactly the float 0.002, ``"600 rpm"`` the
+    float nearest to 20π, ``"3 mm"`` in mm-t-s exactly 3.0.
+
+    Args:
+        text: the string.
+        dimension: a key of ``units``.
+        exponent: the power of ten of the target unit in SI.
+        units: the accepted units by dimension (default :data:`UNITS`).
+        plain: how a plain number is read, for the message ("in SI", "in the spec's
+            unit system").
+
+    Raises:
+        ValueError: "wrong units: …" (without the key) for a string that is not a
+            number with a unit of ``dimension``.
+    """
+    table = UNITS if units is None else units
+    valid_units = table[dimension]
+    valid = ", ".join(valid_units)
+
+    def a(word: str) -> str:
+        return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
+
+    m = _QUANTITY.fullmatch(text)
+    if m is None:
+        raise ValueError(f"expected a number or {a(dimension)} string such as "
+                         f"'1 {next(iter(valid_units))}' (units: {valid}), got {text!r}")
+    number, unit = m.group(1), " ".join(m.group(2).split())
+    if not unit:
+        raise ValueError(f"wrong units: no unit in {text!r} (write a plain number {plain}, "
+                         f"or {a(dimension)} unit: {valid})")
+    if unit not in valid_units:
+        other = [d for d, us in table.items() if unit in us]
+        what = (f"{unit!r} is {a(other[0])} unit" if other
+                else f"unknown unit {unit!r} in {text!r}")
+        raise ValueError(f"wrong units: {what}, expected {a(dimension)} unit ({valid})"
+                         + suggest(unit, valid_units, list_all=False))
+    with localcontext() as ctx:
+        ctx.prec = 28
+        ctx.traps[Overflow] = False          # "1e999999 s": Infinity, refused as such
+        return float(Decimal(number) * valid_units[unit] / Decimal(10) ** exponent)
+
+
 def si_value(v: Any, dimension: str) -> Any:
     """``v`` unchanged unless it is a string "<number> <unit>" of ``dimension``
-    (:data:`SI_UNITS`), then the number in SI.
-
-    The product is formed in decimal arithmetic (28 digits) and rounded once to a
-    float, as the specs' unit strings are: ``"2 ms"`` is exactly the float 0.002 and
-    ``"600 rpm"`` the float nearest to 20π.
+    (:data:`SI_UNITS`), then the number in SI (:func:`unit_value`).
 
     Raises:
         ValueError: "wrong units: …" (without the key) for a string that is not a
@@ -196,30 +243,7 @@ def si_value(v: Any, dimension: str) -> Any:
     """
     if not isinstance(v, str):
         return v
-    units = SI_UNITS[dimension]
-    valid = ", ".join(units)
-
-    def a(word: str) -> str:
-        return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
-
-    m = _QUANTITY.fullmatch(v)
-    if m is None:
-        raise ValueError(f"expected a number or {a(dimension)} string such as "
-                         f"'1 {next(iter(units))}' (units: {valid}), got {v!r}")
-    number, unit = m.group(1), " ".join(m.group(2).split())
-    if not unit:
-        raise ValueError(f"wrong units: no unit in {v!r} (write a plain number in SI, "
-                         f"or {a(dimension)} unit: {valid})")
-    if unit not in units:
-        other = [d for d, us in SI_UNITS.items() if unit in us]
-        what = (f"{unit!r} is {a(other[0])} unit" if other
-                else f"unknown unit {unit!r} in {v!r}")
-        raise ValueError(f"wrong units: {what}, expected {a(dimension)} unit ({valid})"
-                         + suggest(unit, units, list_all=False))
-    with localcontext() as ctx:
-        ctx.prec = 28
-        ctx.traps[Overflow] = False          # "1e999999 s": Infinity, refused as such
-        return float(Decimal(number) * units[unit])
+    return unit_value(v, dimension, 0, SI_UNITS)
 
 
 class Table:

@@ -417,7 +417,7 @@ CASES = [
     ("density in MPa", lambda d: _set(d, "material.density", "7840 MPa"),
      "material.density: wrong units", "expected a density unit"),
     ("unknown unit", lambda d: _set(d, "mesh.size", "3 furlong"),
-     "mesh.size: wrong units: unknown unit 'furlong'", "valid: m, cm, mm, um"),
+     "mesh.size: wrong units: unknown unit 'furlong'", "expected a length unit (m, cm, mm, um)"),
     ("near-miss unit", lambda d: _set(d, "material.density", "7840 kg/m3"),
      "material.density: wrong units: unknown unit 'kg/m3'", "did you mean 'kg/m^3'"),
     ("no unit", lambda d: _set(d, "geometry.length", "0.4572"),

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from decimal import Decimal
 from typing import Any
 
-from fxcb.tomlread import SPEC_DIMENSIONS, SpecError, error, show, suggest
+from fxcb.tomlread import SPEC_DIMENSIONS, SpecError, error, show, suggest, unit_value
 from fxcb.tomlread import UNITS as TOML_UNITS
 from fxcb.vocabulary import UNITS as SYSTEM_UNIT_NAMES
 
@@ -22,6 +22,8 @@ __all__ = ["NAME_MAX", "PATH_MAX", "SYSTEM_EXP", "UNITS", "ValueReader", "is_arr
 # one unit table, fxcb.tomlread.UNITS (whose factors there are powers of ten)
 UNITS: dict[str, tuple[str, int]] = {
     u: (d, f.adjusted()) for d in SPEC_DIMENSIONS for u, f in TOML_UNITS[d].items()}
+# the spec's dimensions of the unit table, as fxcb.tomlread.unit_value takes them
+SPEC_UNITS: dict[str, dict[str, Decimal]] = {d: TOML_UNITS[d] for d in SPEC_DIMENSIONS}
 
 
 def _system_unit(system: str, dimension: str) -> str:
@@ -162,30 +164,18 @@ class ValueReader:
 
     def unit_string(self, text: str, key: str, dimension: str) -> float:
         """``"<number> <unit>"`` of ``dimension`` in the spec's unit system
-        (number × 10^(e_unit − e_system), exact in decimal arithmetic).
+        (:func:`fxcb.tomlread.unit_value`, the one conversion: number ×
+        10^(e_unit − e_system), exact in decimal arithmetic).
         """
-        m = QUANTITY.fullmatch(text)
-        if m is None:
-            raise self.error(key, f"expected a number or a {dimension} string such as "
-                                  f"{UNIT_EXAMPLE[dimension]!r}, got string {text!r}")
-        number, unit = m.group(1), re.sub(r"\s+", "", m.group(2))
-        valid = [u for u, (d, _) in UNITS.items() if d == dimension]
-        if not unit:
-            raise self.error(key, f"wrong units: no unit in {text!r} (write a plain "
-                                  f"number in the spec's unit system, or a unit: "
-                                  f"{', '.join(valid)})")
-        if unit not in UNITS:
-            raise self.error(key, f"wrong units: unknown unit {unit!r} in {text!r}"
-                                  + suggest(unit, valid))
-        unit_dim, unit_exp = UNITS[unit]
-        if unit_dim != dimension:
-            raise self.error(key, f"wrong units: {unit!r} is a {unit_dim} unit, expected "
-                                  f"a {dimension} unit ({', '.join(valid)})")
-        exp = unit_exp - SYSTEM_EXP[self.system][dimension]
         try:
-            return float(Decimal(number).scaleb(exp))
-        except OverflowError:  # pragma: no cover - Decimal → float gives inf instead
-            return math.inf
+            return unit_value(text, dimension, SYSTEM_EXP[self.system][dimension],
+                              SPEC_UNITS, plain="in the spec's unit system")
+        except ValueError as exc:
+            if not str(exc).startswith("wrong units"):   # not a "<number> <unit>" string
+                raise self.error(key, f"expected a number or a {dimension} string such "
+                                      f"as {UNIT_EXAMPLE[dimension]!r}, got string "
+                                      f"{text!r}") from None
+            raise self.error(key, str(exc)) from None
 
     def point(self, value: Any, key: str) -> tuple[float, ...]:
         """2 or 3 coordinates [length]; every point of a spec has the same number
