@@ -62,7 +62,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                   "fxcb.pipeline")),
     ("study", ("fxcb.study.ranks", "fxcb.study.families",
                "fxcb.study.rows", "fxcb.study.sweep_rows", "fxcb.study.sweep",
-               "fxcb.study.report", "fxcb.study.run", "fxcb.study")),
+               "fxcb.study.report", "fxcb.study.run", "fxcb.study.plan", "fxcb.study")),
     ("scene", ("fxcb.scene.profiles", "fxcb.scene.modal", "fxcb.scene.newmark",
                "fxcb.scene.system", "fxcb.scene.stress", "fxcb.scene.quantities", "fxcb.scene.terms",
                "fxcb.scene.plots", "fxcb.scene.beam", "fxcb.scene.spec", "fxcb.scene.effects",

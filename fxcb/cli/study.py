@@ -169,93 +169,32 @@ def run(args: argparse.Namespace) -> int:
         else args.isolate
     rss_scope = ("mesh-process" if isolate else "group-process" if world.size > 1
                  else "study-process")
-    jobs, grids = [], {}
-    for path, spec in zip(paths, specs, strict=False):
-        g = study.grid_for(spec, args.quick)
-        orders = args.orders or sorted(g.sizes)
-        sizes = {o: tuple(args.sizes) if args.sizes else g.sizes.get(o, g.sizes[2])
-                 for o in orders}
-        ks = tuple(args.k_modes) if args.k_modes else g.k_modes
-        ref = args.reference if args.reference is not None else g.reference
-        finest = min(sizes.get(2, (math.inf,)))
-        if ref > finest:
-            raise ValueError(f"--reference: {ref:g} must not be coarser than the finest P2 "
-                             f"grid point ({finest:g})")
-        grid = study.Grid(sizes, ks, ref)
-        grids[spec.name] = grid.describe(spec.meshed[0].size)
-        for o, fs in sizes.items():
-            for f in fs:
-                jobs.append({"kind": "group", "spec": str(path), "order": o, "factor": f,
-                             "ks": list(ks), "rss_scope": rss_scope,
-                             "_size": (o / f) ** 3})
-        jobs.append({"kind": "reference", "spec": str(path), "factor": ref,
-                     "_size": (2 / ref) ** 3 * 1.01, "_name": spec.name})
-    jobs.sort(key=lambda j: j["_size"])              # increasing size (peak RSS in-process)
+    from fxcb.study.plan import collect, plan_jobs
+
+    jobs, grids = plan_jobs(paths, specs, quick=args.quick, orders=args.orders,
+                            sizes=args.sizes, k_modes=args.k_modes,
+                            reference=args.reference, rss_scope=rss_scope)
     if args.out is None:
         args.out = QUICK_OUT if args.quick else DEFAULT_OUT
     out = ensure_dir(args.out)
     t0 = time.perf_counter()
-    rows: list[Any] = []
-    references: dict[str, Any] = {}
     rpp = args.ranks_per_point
 
-    def one(job: dict[str, Any], sub: Any, n: int) -> Any:
-        clean = {k: v for k, v in job.items() if not k.startswith("_")}
-        label = (f"reference {Path(job['spec']).stem} x{job['factor']:g}"
-                 if job["kind"] == "reference" else
-                 f"{Path(job['spec']).stem} P{job['order']} x{job['factor']:g} k={job['ks']}")
+    def one(job: Any, sub: Any, n: int) -> Any:
         where = (f" (ranks {world.rank}–{world.rank + rpp - 1})" if world.size > rpp
                  else "")
         if sub.rank == 0:
-            print(f"[fxcb {time.perf_counter() - t0:7.1f} s] {n + 1}/{len(jobs)} {label}"
+            print(f"[fxcb {time.perf_counter() - t0:7.1f} s] {n + 1}/{len(jobs)} {job.label}"
                   f"{where}", file=sys.stderr, flush=True)
-        return _spawn(clean) if isolate else _run_job(clean, sub)
+        return _spawn(job.as_worker()) if isolate else _run_job(job.as_worker(), sub)
 
     results = run_on_groups(jobs, one, comm=world, ranks_per_point=rpp,
-                            costs=[j["_size"] for j in jobs])
+                            costs=[j.cost for j in jobs])
     if results is None:                         # ranks other than 0 write nothing
         return 0
-    for job, res in zip(jobs, results, strict=True):
-        if job["kind"] == "reference":
-            references[res["geometry"]] = study.StudyReference.from_dict(res)
-        else:
-            rows.extend(study.StudyRow.from_dict(r) for r in res)
+    rows, references = collect(jobs, results, [s.name for s in specs])
     wall = time.perf_counter() - t0
-    order = {s.name: j for j, s in enumerate(specs)}
-    references = dict(sorted(references.items(), key=lambda kv: order[kv[0]]))
-    for geom, ref in references.items():
-        rows = [r for r in rows if r.geometry != geom] + study.with_reference_error(
-            [r for r in rows if r.geometry == geom], ref.frequencies_hz)
-    rows.sort(key=lambda r: (order[r.geometry], r.order, -r.mesh_size, r.k_modes))
-    rows = study.mark_pareto(rows)
-    argv = ["fxcb", "study", *map(str, args.specs), "--out", str(args.out)]
-    argv += ["--quick"] if args.quick else []
-    for flag, val in (("--orders", args.orders), ("--sizes", args.sizes), ("--k", args.k_modes)):
-        if val:
-            argv += [flag, *map(str, val)]
-    if args.reference is not None:
-        argv += ["--reference", str(args.reference)]
-    if args.isolate is not None:
-        argv += ["--isolate" if args.isolate else "--in-process"]
-    if world.size > 1:
-        argv = ["mpirun", "-n", str(world.size), *argv, "--ranks-per-point", str(rpp)]
-    meta = {
-        "quick": args.quick,
-        "grid_name": ("custom" if (args.orders or args.sizes or args.k_modes
-                                   or args.reference is not None)
-                      else "quick" if args.quick else "full"),
-        "command": shlex.join(argv), "machine": _machine(rpp),
-        "wall_s": wall, "load": ", ".join(f"{x:.2f}" for x in os.getloadavg()), "grids": grids,
-        "rss_note": ("high-water mark (VmHWM) of a process that runs one mesh, all its k in "
-                     "increasing order; it holds the reused K_ii factor while each point's "
-                     "Sturm check factorises K_ii − σM_ii, so it is up to one factor above a "
-                     "lone run" if isolate else
-                     "high-water mark (VmHWM) of the rank-0 process of the group of ranks "
-                     "that ran the mesh, its meshes run in increasing size: an upper "
-                     "bound for each point" if world.size > 1 else
-                     "high-water mark (VmHWM) of the one study process, meshes run in "
-                     "increasing size: an upper bound for each point"),
-    }
+    meta = _meta(args, world.size, isolate, wall, grids)
     records = {k: v.as_dict() for k, v in references.items()}
     fig = study.plot(rows, references)
     atomic_write_set([                   # one set: all new, or the old ones untouched
@@ -273,6 +212,42 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'study.csv'}, {out / 'pareto.png'}, {out / 'summary.md'} "
               f"({wall:.0f} s)")
     return 0
+
+
+def _meta(args: argparse.Namespace, ranks: int, isolate: bool, wall: float,
+          grids: dict[str, str]) -> dict[str, Any]:
+    """The study's record of how it ran: the command line that repeats it, the
+    machine, the wall time, the load, the grids, what the peak memory measures.
+    """
+    argv = ["fxcb", "study", *map(str, args.specs), "--out", str(args.out)]
+    argv += ["--quick"] if args.quick else []
+    for flag, val in (("--orders", args.orders), ("--sizes", args.sizes), ("--k", args.k_modes)):
+        if val:
+            argv += [flag, *map(str, val)]
+    if args.reference is not None:
+        argv += ["--reference", str(args.reference)]
+    if args.isolate is not None:
+        argv += ["--isolate" if args.isolate else "--in-process"]
+    if ranks > 1:
+        argv = ["mpirun", "-n", str(ranks), *argv,
+                "--ranks-per-point", str(args.ranks_per_point)]
+    return {
+        "quick": args.quick,
+        "grid_name": ("custom" if (args.orders or args.sizes or args.k_modes
+                                   or args.reference is not None)
+                      else "quick" if args.quick else "full"),
+        "command": shlex.join(argv), "machine": _machine(args.ranks_per_point),
+        "wall_s": wall, "load": ", ".join(f"{x:.2f}" for x in os.getloadavg()), "grids": grids,
+        "rss_note": ("high-water mark (VmHWM) of a process that runs one mesh, all its k in "
+                     "increasing order; it holds the reused K_ii factor while each point's "
+                     "Sturm check factorises K_ii − σM_ii, so it is up to one factor above a "
+                     "lone run" if isolate else
+                     "high-water mark (VmHWM) of the rank-0 process of the group of ranks "
+                     "that ran the mesh, its meshes run in increasing size: an upper "
+                     "bound for each point" if ranks > 1 else
+                     "high-water mark (VmHWM) of the one study process, meshes run in "
+                     "increasing size: an upper bound for each point"),
+    }
 
 
 def _finite(x: Any) -> Any:
