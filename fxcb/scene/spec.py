@@ -296,6 +296,20 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
     model = _model(mr, base)
     mr.finish(KNOWN["model"])
 
+    loads, gravity = _loads(top, source)
+    damping = _damping(top)
+    motion = _motion(top)
+    end, step = _time(top)
+    output = _output(top, motion)
+    effects = _effects(top)
+    top.finish(KNOWN[""])
+    return Scene(name=name, model=model, loads=loads, gravity=gravity, damping=damping,
+                 motion=motion, end=end, step=step, output=output, effects=effects,
+                 source=source)
+
+
+def _loads(top: Table, source: str) -> tuple[tuple[PointLoad, ...], tuple[float, ...] | None]:
+    """``[[loads]]``: the point loads and the gravity vector (at most one)."""
     loads: list[PointLoad] = []
     gravity = None
     raw_loads = top.raw("loads", [])
@@ -320,7 +334,11 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
             moment = lr.vector("moment", (1, 3), unit="moment") if lr.has("moment") else None
             loads.append(PointLoad(at=at, force=force, moment=moment, profile=_profile(lr)))
         lr.finish(KNOWN["loads"])
+    return tuple(loads), gravity
 
+
+def _damping(top: Table) -> Damping:
+    """``[damping]``: a modal ratio or Rayleigh's (α, β), not both."""
     dr = top.table("damping")
     if dr.has("modal_ratio") and dr.has("rayleigh"):
         raise dr.fail("rayleigh", "give modal_ratio or rayleigh, not both")
@@ -332,7 +350,11 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
     if rayleigh is not None and min(rayleigh) < 0:
         raise dr.fail("rayleigh", f"α and β must not be negative, got {list(rayleigh)}")
     dr.finish(KNOWN["damping"])
+    return Damping(ratio, rayleigh)
 
+
+def _motion(top: Table) -> Motion:
+    """``[motion]``: fixed, rotation about a joint, or base acceleration."""
     mo = top.table("motion")
     kind = mo.string("kind", "fixed", MOTIONS)
     if kind == "rotation":
@@ -366,7 +388,11 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
     else:
         motion = Motion("fixed")
     mo.finish(KNOWN["motion"])
+    return motion
 
+
+def _time(top: Table) -> tuple[float, float]:
+    """``[time]``: end and step [s], a whole number of steps within the budget."""
     tr = top.table("time")
     if not tr.has("end") or not tr.has("step"):
         raise tr.fail("end" if not tr.has("end") else "step", "missing: [time] needs end and step")
@@ -384,7 +410,11 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
     if abs(n - round(n)) > 1e-6 * max(n, 1.0):
         raise tr.fail("step", f"time.end = {end} s is not a whole number of steps of {step} s")
     tr.finish(KNOWN["time"])
+    return end, step
 
+
+def _output(top: Table, motion: Motion) -> Output:
+    """``[output]``: points, quantities (registry names), every, groups."""
     orr = top.table("output")
     pts = orr.raw("points", [])
     if not isinstance(pts, list) or not all(isinstance(p, str) for p in pts):
@@ -411,7 +441,11 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
         raise orr.fail("groups", 'the maximum stress over a group needs "stress" in '
                                  "output.quantities")
     orr.finish(KNOWN["output"])
+    return Output(tuple(pts), tuple(qs), every, tuple(groups))
 
+
+def _effects(top: Table) -> Effects:
+    """``[effects]``: the switches of the registry's terms and the integrator."""
     er = top.table("effects")
     switches = []
     for k in EFFECT_SWITCHES:
@@ -424,11 +458,7 @@ def parse(data: Mapping[str, Any], source: str = "<scene>", base: Path | None = 
             switches.append((k, v))
     integrator = er.string("integrator", "auto", INTEGRATORS)
     er.finish(KNOWN["effects"])
-    top.finish(KNOWN[""])
-    return Scene(name=name, model=model, loads=tuple(loads), gravity=gravity,
-                 damping=Damping(ratio, rayleigh), motion=motion, end=end, step=step,
-                 output=Output(tuple(pts), tuple(qs), every, tuple(groups)),
-                 effects=Effects(tuple(switches), integrator), source=source)
+    return Effects(tuple(switches), integrator)
 
 
 def load(path: str | Path) -> Scene:
