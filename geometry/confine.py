@@ -164,6 +164,9 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
     """Run one request in a confined child; return its result and, for ``op`` "mesh" or
     "build", the bytes of the ``.msh`` it wrote.
 
+    Not split: the child's life in one place: start with its limits, feed the request,
+    watch time and signals, collect or kill; a split would scatter the clean-up paths.
+
     Args:
         op: "mesh", "inspect", "parameters" or "build" (see
             :func:`geometry.confine_child.serve`).

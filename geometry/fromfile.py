@@ -133,6 +133,9 @@ def build_file(
 ) -> GeometryResult:
     """Read a file into a fresh gmsh model and mesh it (``.geo``/STEP) or keep its mesh.
 
+    Not split: the file's path through gmsh (merge, checks, refinement, mesh or keep,
+    groups, scaling) in the order gmsh needs it, inside one gmsh session.
+
     Args:
         params: ``{"path": str}``.
         mesh_size: Characteristic element size [spec length unit] for ``.geo``/STEP (a ``.msh`` mesh is

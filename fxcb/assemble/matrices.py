@@ -140,6 +140,9 @@ def make_model(k: Any, m: Any, grid_ids: Any, coordinates: Any, dof_grid: Any = 
                nodes_source: str | None = None) -> MatrixModel:
     """Check and assemble a :class:`MatrixModel` (see the module docstring's checks).
 
+    Not split: one pass of checks over the matrices in the order the module docstring
+    lists them, each using the sizes, DOF map and grids the previous ones established.
+
     Args:
         k: n × n stiffness (scipy sparse or dense).
         m: n × n mass, likewise.

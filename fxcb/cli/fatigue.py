@@ -229,7 +229,12 @@ def _header(line: str) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``fxcb fatigue``: read and check everything, compute, then write."""
+    """``fxcb fatigue``: read and check everything, compute, then write.
+
+    Not split: its order is the command's guarantee: every input read and checked, then
+    the computation, then every target checked before the first write; one function
+    keeps that order visible.
+    """
     from mpi4py import MPI
 
     from fxcb import modelio

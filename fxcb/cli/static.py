@@ -78,7 +78,11 @@ def _stem(args: argparse.Namespace, spec: Any) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``fxcb static``: reduce, solve the load cases, write and report."""
+    """``fxcb static``: reduce, solve the load cases, write and report.
+
+    Not split: its order is the command's guarantee: inputs checked, reduction, solves,
+    every target checked before the first write; one function keeps that order visible.
+    """
     from mpi4py import MPI
 
     from fxcb import spec as specmod

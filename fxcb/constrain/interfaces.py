@@ -253,6 +253,10 @@ def couple(n_full: int, gdim: int, surfaces: Sequence[InterfaceSurface],
            rotation_rows: IndexArray | None = None) -> Coupling:
     """Build T for the given surfaces (see the module docstring).
 
+    Not split: one pass over the surfaces builds the three arrays of T's dependent rows;
+    the rigid and the averaging branch share the pivot bookkeeping that a split would
+    pass around.
+
     Args:
         n_full: Number of full DOFs (rows of T).
         gdim: 2 or 3.

@@ -273,6 +273,10 @@ def complete_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpe
     """Stage residual: static completeness of the reduced basis and, when the spec
     asks (:attr:`fxcb.spec.ComponentSpec.residual_vectors`), residual vectors.
 
+    Not split: the stage's steps (unit-load responses, the report, residual vectors, re-
+    verification of the augmented basis) share one factorisation and one partition; the
+    steps are each a call.
+
     For unit loads F at the free interface-node DOFs and at the nodes nearest the output
     points, the static responses X = K̂_ff⁻¹ F (supports: the reference conditions) are
     solved on the PETSc backend, distributed, all columns in one blocked solve.  For

@@ -392,6 +392,9 @@ def build_component(spec: ComponentSpec, comm: Any = None,
                     keep_stiffness: bool = False) -> ComponentModel:
     """Run the whole pipeline for ``spec`` on ``comm`` (default: COMM_WORLD).
 
+    Not split: the orchestration: each named, timed stage in order, each one call; its
+    length is the list of stages.
+
     ``cache`` (a dict owned by the caller, e.g. a parametric sweep) reuses the mesh and
     the assembled operators of an earlier call whose :func:`mesh_key` matches, and the
     coupled operators when :func:`coupling_key` matches too; reused stages report

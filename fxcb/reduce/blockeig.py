@@ -190,6 +190,9 @@ def lowest_pairs(solve: BlockSolve, mult: BlockMult, allsum: AllSum, start: Floa
                  accurate: Accurate | None = None) -> BlockResult:
     """The ``count`` smallest eigenpairs of (K, M) by block shift-invert Krylov–Schur.
 
+    Not split: one block Krylov–Schur iteration whose state (the block, the locked
+    pairs, the shift and its factorisation) lives across the loop.
+
     Args:
         solve: R ↦ K⁻¹ R on local rows (one blocked solve per call).
         mult: X ↦ M X on local rows.

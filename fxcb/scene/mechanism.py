@@ -205,6 +205,9 @@ def simulate(body: FlexibleBody, setup: SliderCrank,
              progress: TextIO | None = sys.stderr) -> SliderCrankRun:
     """Run the slider-crank of ``setup`` on ``body`` in Exudyn.
 
+    Not split: the Exudyn system is built in one scope: its user functions close over
+    the items created before them.
+
     The crank interface is a GenericJoint to ground whose offset is the prescribed pin
     motion r (cos θ − 1, sin θ), rotation free about z; the piston interface is joined
     (x, y) to a point mass held in y and z.  Generalized-α (ρ∞ = 0.8), modified Newton.
@@ -767,6 +770,9 @@ def pendulum_rigid(body: FlexibleBody, setup: Pendulum) -> PendulumRigid:
 def simulate_pendulum(body: FlexibleBody, setup: Pendulum,
                       progress: TextIO | None = sys.stderr) -> PendulumRun:
     """Run the pendulum of ``setup`` on ``body`` in Exudyn.
+
+    Not split: the Exudyn system is built in one scope: its user functions close over
+    the items created before them.
 
     The body is turned about z so that its arm d points at θ₀ from −ŷ, the pivot
     interface at the global origin; a GenericJoint to ground holds the pivot's

@@ -175,7 +175,11 @@ def body_of_spec(spec: Any, progress: Callable[[str], None] | None = None) -> Fl
 def run(scene: Scene, body: FlexibleBody | None = None,
         progress: Callable[[str], None] | None = None,
         load_spec_model: Callable[..., FlexibleBody] | None = None) -> SceneResult:
-    """Simulate ``scene`` (with ``body`` if given, else its model source)."""
+    """Simulate ``scene`` (with ``body`` if given, else its model source).
+
+    Not split: the orchestration of the scene's named, timed stages in order, each one
+    call.
+    """
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

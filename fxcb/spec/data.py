@@ -35,6 +35,9 @@ def with_overrides(spec_data: Mapping[str, Any], overrides: Mapping[str, object]
     (``"interfaces.C": {"at": [...]}``). Keys are checked against the schema (geometry
     keys against the final kind; interface names against the existing ones); unknown
     ones raise SpecError with a suggestion. Values are validated by :func:`parse`.
+
+    Not split: one walk down each dotted key, with the checks (unknown key, not a table,
+    type) at the step where they apply.
     """
     data = plain(spec_data)
     if not isinstance(data, dict):

@@ -92,6 +92,8 @@ def summary_markdown(rows: Sequence[StudyRow], references: dict[str, StudyRefere
                      meta: dict[str, Any]) -> str:
     """``summary.md``: the cheapest settings per accuracy level, the Pareto front, the
     references and how the figures were measured.
+
+    Not split: the report's sections in reading order; each is a few lines of one table.
     """
     lines = [f"# Accuracy/time study ({meta.get('grid_name', 'full')} grid)", "",
              f"Command: `{meta.get('command', 'fxcb study')}`  ",
