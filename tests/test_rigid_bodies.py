@@ -202,3 +202,33 @@ def test_free_plate_craig_bampton_with_a_lever_arm_of_ten_metres(tmp_path, metho
     # an upper bound, but not a loose one: the rigidly tied edge face and 12 cantilever
     # modes stiffen the first free mode by 9.0 % (measured); 12 % leaves room for meshing
     assert elastic[0] < 1.12 * ref[0]
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_free_pencil_whose_coordinates_differ_in_scale_by_1e12_in_mass(scale):
+    """A free beam with its translations in a unit ``scale`` times the rotations' (a
+    reduced pencil of a part 1000× smaller has interface masses 1e-12 of its modal ones,
+    issue 19): the dense solve equilibrates the pencil (D = diag(M)^(-1/2), a change of
+    units), so the rigid modes, the elastic frequencies (closed-form free-free beam to
+    1e-5, as above; the independent unscaled LAPACK solve to 5e-8, as above) and the
+    Sturm count do not depend on it.  Unscaled, the rigid complement's Euclidean QR
+    loses the small coordinates."""
+    from fxcb.reduce.verify import dense_count_below
+
+    section, beam = _free_beam()
+    k, m = beam.stiffness.toarray(), beam.mass.toarray()
+    d = np.ones(k.shape[0])
+    d[0::3] = d[1::3] = scale
+    ks, ms = d[:, None] * k * d[None, :], d[:, None] * m * d[None, :]
+    sol = dense_modes(ks, ms, 8, _lapack, beam.rigid_modes() / d[:, None])
+    assert sol.pairs.n_rigid == 3
+    f = np.sqrt(sol.pairs.omega2[3:6]) / (2 * np.pi)
+    independent = np.sqrt(sla.eigh(k, m, eigvals_only=True)[3:6]) / (2 * np.pi)
+    np.testing.assert_allclose(f, independent, rtol=5e-8)
+    np.testing.assert_allclose(f, _beam_hz(section, BETA_L), rtol=1e-5)
+    assert sol.mean_axis_error < 1e-12
+    gram = sol.pairs.vectors.T @ ms @ sol.pairs.vectors
+    np.testing.assert_allclose(gram, np.eye(8), atol=1e-10)
+    # Sturm: half way between elastic modes 3 and 4 → 3 rigid + 3 elastic below
+    sigma = 0.5 * (sol.pairs.omega2[5] + sol.pairs.omega2[6])
+    assert dense_count_below(ks, ms, sigma) == 6

@@ -13,7 +13,7 @@ is :mod:`fxcb.reduce.scipy`, the PETSc/SLEPc one :mod:`fxcb.reduce.petsc`.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -360,11 +360,38 @@ def dense_modes(k: np.ndarray, m: np.ndarray, count: int, gep: DenseGEP,
     singular K whose rigid motions were not given by :func:`hybrid_dense_modes`
     (which has to tell rigid round-off from elastic eigenvalues by a threshold).
     """
+    d = mass_scaling(m)
+    k_s, m_s = _sym(d[:, None] * k * d[None, :]), _sym(d[:, None] * m * d[None, :])
     if rigid is not None and rigid.shape[1]:
-        return rigid_dense_modes(k, m, count, gep, rigid)
-    if _is_spd(k):
-        return DenseModes(spd_dense_modes(k, m, count, gep), k)
-    return DenseModes(hybrid_dense_modes(k, m, count, gep), k)
+        sol = rigid_dense_modes(k_s, m_s, count, gep, rigid / d[:, None])
+    elif _is_spd(k_s):
+        sol = DenseModes(spd_dense_modes(k_s, m_s, count, gep), k_s)
+    else:
+        sol = DenseModes(hybrid_dense_modes(k_s, m_s, count, gep), k_s)
+    # back to the caller's coordinates: φ = D φ', K = D⁻¹ K' D⁻¹ (ρ and the mean-axis
+    # error are invariant: Pᵀ M φ and L⁻¹ K P do not change under x = D x')
+    pairs = replace(sol.pairs, vectors=d[:, None] * sol.pairs.vectors)
+    return replace(sol, pairs=pairs, stiffness=_sym(sol.stiffness / d[:, None] / d[None, :]))
+
+
+def mass_scaling(m: np.ndarray) -> np.ndarray:
+    """D = diag(M)^(-1/2) (n,): the coordinate scaling x = D x' that gives D M D a unit
+    diagonal.
+
+    A reduced pencil mixes coordinates of different kinds and units (interface
+    translations [m or mm], rotations [rad], mass-normalised modal amplitudes): in a
+    part 1000× smaller M's interface diagonal is 1e-12 of its modal one.  Euclidean
+    orthogonal transformations (the rigid complement's QR) and Cholesky tests of the
+    unscaled pencil then lose every digit of the small coordinates.  (D K D, D M D)
+    has the same eigenvalues, its eigenvectors are D⁻¹ φ, and its coordinates are all
+    of unit modal mass: the dense solve no longer depends on the units or the size of
+    the part (scaling the part only scales D K D by a constant).  M is SPD, so D is
+    real.
+    """
+    diag = np.asarray(np.diag(m), dtype=float)
+    if diag.size and not np.all(diag > 0):
+        raise ValueError("the reduced mass matrix has a non-positive diagonal entry")
+    return 1.0 / np.sqrt(diag)
 
 
 def check_count(count: int, n: int) -> None:

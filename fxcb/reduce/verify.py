@@ -273,8 +273,15 @@ def with_rigid(check: ModeCheck, n_rigid: int, mean_axis_error: float,
 
 
 def dense_count_below(k: np.ndarray, m: np.ndarray, shift: float) -> int:
-    """Eigenvalues of (K, M) below σ: negative eigenvalues of K − σM (Sylvester)."""
-    a = np.asarray(k) - shift * np.asarray(m)
+    """Eigenvalues of (K, M) below σ: negative eigenvalues of K − σM (Sylvester), of
+    D (K − σM) D with D = diag(M)^(-1/2) (a congruence: the same inertia), so that the
+    count does not depend on the units of the coordinates
+    (:func:`fxcb.reduce.backend.mass_scaling`).
+    """
+    mm = np.asarray(m, dtype=float)
+    diag = np.diag(mm)
+    d = 1.0 / np.sqrt(diag) if diag.size and np.all(diag > 0) else np.ones(diag.size)
+    a = d[:, None] * (np.asarray(k) - shift * mm) * d[None, :]
     return int(np.count_nonzero(np.linalg.eigvalsh(0.5 * (a + a.T)) < 0.0))
 
 
