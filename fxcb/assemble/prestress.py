@@ -20,13 +20,23 @@ from typing import Any
 import numpy as np
 
 from fxcb.assemble.elasticity import Material
-from fxcb.la_petsc import add_ghosts, allsum, factorize, matmul, owned_is, solve_restricted
+from fxcb.la_petsc import (
+    add_ghosts,
+    allsum,
+    factorize,
+    iterative_solver,
+    matmul,
+    owned_is,
+    solve_restricted,
+)
+from fxcb.vocabulary import ITERATIVE
 
 
 def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat: Any,
                         t_mat: Any, kept: np.ndarray, modes: np.ndarray,
                         loads: Sequence[tuple[str, np.ndarray, np.ndarray]],
-                        solver: str = "mumps-cholesky") -> dict[str, np.ndarray]:
+                        solver: str = "mumps-cholesky",
+                        rigid: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """K̄_G = Φᵀ K_G(σ⁰(u_b)) Φ for each unit body force of ``loads`` (collective under
     MPI; every process returns the same arrays).
 
@@ -41,6 +51,12 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
         loads: (key, E (gdim × gdim), c (gdim,)) of each body force per unit mass
             b(x) = E x + c.
         solver: factorisation of K̂_r, one of :data:`fxcb.vocabulary.SOLVERS`.
+        rigid: the body's rigid-body motions, local rows of K̂'s coordinates
+            (n_local × n_r); with ``solver = "iterative"`` their rows of the kept
+            coordinates are the near-nullspace of the CG + GAMG solver of K̂_r.
+            Without them GAMG coarsens elasticity as a scalar problem (its default
+            near-nullspace is the constant vector) and CG stalls: on a clamped P1
+            rod3d 2000 iterations left ‖r‖/‖b‖ above 1e-10 (issue 19).
 
     Returns:
         key → K̄_G (r × r), symmetric.
@@ -59,7 +75,14 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
     # Static solves on the coupled operator with the reference DOFs removed.
     iset = owned_is(k_hat, kept)
     k_r = k_hat.createSubMatrix(iset, iset)
-    ksp = factorize(k_r, solver, prefix="fxcb_kg_")
+    if solver == ITERATIVE:
+        near = None
+        if rigid is not None and rigid.shape[1]:
+            lo = k_hat.getOwnershipRange()[0]
+            near = np.ascontiguousarray(np.asarray(rigid)[iset.getIndices() - lo])
+        ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near)
+    else:
+        ksp = factorize(k_r, solver, prefix="fxcb_kg_")
 
     e_c = fem.Constant(mesh, np.zeros((gdim, gdim)))
     c_c = fem.Constant(mesh, np.zeros(gdim))

@@ -374,7 +374,8 @@ def prestress_component(cm: ComponentModel,
         states = prestress_stiffness(
             cm.space, material_of(cm.spec), coupled.assembled.thickness, coupled.k_hat,
             coupled.t_mat, coupled.reference.basis().kept, cm.full_modes,
-            unit_loads(cm.gdim), cm.reduced.solver_used(cm.spec.reduction.solver))
+            unit_loads(cm.gdim), cm.reduced.solver_used(cm.spec.reduction.solver),
+            rigid=coupled.rigid)
     return replace(cm, prestress=states, timings_s={**cm.timings_s, **clock.t})
 
 
