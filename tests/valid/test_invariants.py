@@ -134,13 +134,12 @@ def test_si_and_mm_t_s_agree_on_a_msh_part(tmp_path, capsys):
     np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=EIGEN_RTOL)
 
 
-@pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: a "
-                   "free-free cb model of a 0.2 mm part (bar.msh read as mm in mm-t-s) "
-                   "fails its second-stage check ('a zero-energy motion besides the 6 "
-                   "rigid-body motions'), the same numbers in SI pass")
 def test_a_msh_read_as_mm_scales_as_a_thousand_times_smaller_part(tmp_path, capsys):
     """A .msh has no unit: bar.msh (written in metres) read in mm-t-s is a bar 1000×
-    smaller of the same material, so f ∝ 1/L exactly on the same mesh (1e-8)."""
+    smaller of the same material, so f ∝ 1/L exactly on the same mesh (1e-8).  Its
+    free-free second stage mixes interface masses 1e-12 of the modal ones: the dense
+    solve must not depend on that scale (it failed before: "a zero-energy motion
+    besides the 6 rigid-body motions", then a mode-relative residual of 0.2)."""
     spec = _base("msh-p1", "paper", method="cb", units="SI", tmp=tmp_path)
     a = _reduce(tmp_path, spec, "si", capsys)
     spec["units"] = {"system": "mm-t-s"}
@@ -258,6 +257,33 @@ def test_direct_and_iterative_solvers_agree(tmp_path, capsys):
     spec["reduction"]["solver"] = "iterative"
     b = _reduce(tmp_path, spec, "iterative", capsys)
     np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=1e-6)
+
+
+def test_direct_and_iterative_prestress_states_agree(tmp_path, capsys):
+    """The prestress stage's static solves of the unit body-force states with
+    reduction.solver = "iterative" (CG + GAMG, given the body's rigid motions as the
+    near-nullspace) against MUMPS on the same clamped rod3d, cb-orthogonal, P1: the
+    same K̄_G of every state.  The modes themselves agree to ~1e-9 (test above); K̄_G
+    is linear in the static solution, which CG leaves with a relative residual of
+    1e-10, so 1e-6 of the largest entry of each K̄_G.  Before the near-nullspace was
+    given, CG stalled (2000 iterations, issue 19)."""
+    from fxcb import modelio
+
+    spec = spec_of(Case("rod3d", 2, "rigid", "clamped", "cb-orthogonal", 1, "mumps-cholesky",
+                        "prestress", "SI"), tmp_path)
+    a = modelio.load(_reduce(tmp_path, spec, "direct", capsys)["output"])
+    spec["reduction"]["solver"] = "iterative"
+    b = modelio.load(_reduce(tmp_path, spec, "iterative", capsys)["output"])
+    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-6)
+    assert a.geometric_stiffness and set(a.geometric_stiffness) == set(b.geometric_stiffness)
+    for key, kg in a.geometric_stiffness.items():
+        # the two solvers' modes may differ by signs and, in the round rod's repeated
+        # bending pairs, by a rotation: Φ_b = Φ_a Q, Q orthogonal, so K̄_G,b = Qᵀ K̄_G,a Q
+        # and the eigenvalues of K̄_G are what both must share
+        scale = float(np.max(np.abs(kg)))
+        assert scale > 0, key
+        np.testing.assert_allclose(np.linalg.eigvalsh(b.geometric_stiffness[key]),
+                                   np.linalg.eigvalsh(kg), atol=1e-6 * scale, err_msg=key)
 
 
 @pytest.mark.mpi
