@@ -169,15 +169,18 @@ def rigid_nullspace(a: Any, vectors: np.ndarray) -> Any:
 
 
 def iterative_solver(a: Any, prefix: str = "fxcb_", rtol: float = ITERATIVE_RTOL,
-                     near_null: np.ndarray | None = None) -> Any:
+                     near_null: np.ndarray | None = None, pmat: Any = None) -> Any:
     """A KSP of conjugate gradients preconditioned by GAMG (smoothed aggregation) on
     the SPD ``a``, stopping at ‖r‖₂ ≤ ``rtol`` ‖b‖₂; ``near_null`` (local rows,
     n_local × n_r) are the rigid-body motions given to GAMG (:func:`rigid_nullspace`;
-    without them a near-nullspace already attached to ``a`` is used).  PETSc options
-    with ``prefix`` apply (``-<prefix>ksp_max_it``, ``-<prefix>pc_gamg_threshold``).
+    without them a near-nullspace already attached to ``a`` is used).  ``pmat``: an
+    SPD matrix of ``a``'s layout GAMG is built on instead of ``a`` (CG still solves
+    with ``a``).  PETSc options with ``prefix`` apply (``-<prefix>ksp_max_it``,
+    ``-<prefix>pc_gamg_threshold``).
     """
+    p = a if pmat is None else pmat
     if near_null is not None and near_null.shape[1]:
-        rigid_nullspace(a, near_null)
+        rigid_nullspace(p, near_null)
     a.setOption(PETSc.Mat.Option.SPD, True)
     ksp = PETSc.KSP().create(comm=a.getComm())
     ksp.setOptionsPrefix(prefix)
@@ -188,8 +191,124 @@ def iterative_solver(a: Any, prefix: str = "fxcb_", rtol: float = ITERATIVE_RTOL
     pc = ksp.getPC()
     pc.setType("gamg")
     ksp.setFromOptions()
+    if pmat is not None:
+        shell = LowRankCorrected.build(a, pmat, prefix)
+        if shell is not None:
+            pc.setType(PETSc.PC.Type.PYTHON)
+            pc.setPythonContext(shell)
     ksp.setUp()
     return ksp
+
+
+#: Randomised range finder of A − P (:meth:`LowRankCorrected.build`): the first sample
+#: width, the columns kept spare to tell a complete range from a truncated one, and the
+#: largest rank handled (beyond it the difference is not low-rank: plain GAMG on A).
+LOW_RANK_START = 32
+LOW_RANK_SPARE = 8
+LOW_RANK_MAX = 512
+# Singular values of the sample below this (relative to the largest) are round-off of
+# A − P: the Gram-matrix orthonormalisation resolves them to ~1e-8 only.
+LOW_RANK_RTOL = 1e-7
+
+
+class LowRankCorrected:
+    """A PETSc Python PC: GAMG of a sparse P, corrected by Woodbury for A = P + Q B Qᵀ.
+
+    The preconditioner is
+
+        M⁻¹ = G − G Q B (I + Qᵀ G Q B)⁻¹ Qᵀ G,     G = GAMG(P) ≈ P⁻¹,
+
+    the exact inverse of G⁻¹ + Q B Qᵀ, so that M⁻¹A has the spectrum of G P however
+    large the low-rank part is.  Q (n × r, orthonormal, local rows) and B (r × r,
+    replicated) factor A − P.  Used for the coupled stiffness of an averaging coupling
+    (:func:`fxcb.constrain.petsc.preconditioning_stiffness`: A − P has rank ≤ 2 nd per
+    surface, 24 for two 3D interfaces).  Measured on the K_ii of a P1 conrod3d with two
+    averaging bores (1044 DOFs, a random right-hand side, rtol 1e-10): GAMG on A 202
+    CG iterations, GAMG on P alone 433 (the large outlying eigenvalues of G A stall CG
+    in floating point), this 18; GAMG on P solving P itself 31.
+    """
+
+    def __init__(self, comm: MPI.Comm, g: Any, q: np.ndarray, b: np.ndarray) -> None:
+        """``g``: the set-up GAMG PC of P; ``q``, ``b``: A − P = Q B Qᵀ."""
+        self.comm, self.g, self.q, self.b = comm, g, q, b
+        self._x, self._y = g.getOperators()[1].createVecs()
+        self.gq = np.column_stack([self.apply_g(q[:, j]) for j in range(q.shape[1])]) \
+            if q.shape[1] else np.zeros_like(q)
+        self.core = np.eye(b.shape[0]) + allsum(comm, q.T @ self.gq) @ b
+
+    @classmethod
+    def build(cls, a: Any, p: Any, prefix: str) -> LowRankCorrected | None:
+        """GAMG on ``p`` (options ``prefix``) and the low-rank factors of A − P, or None
+        when A − P is not of low rank (≥ :data:`LOW_RANK_MAX`).
+        """
+        comm = comm_of(a)
+        factors = low_rank_difference(a, p, comm)
+        if factors is None:
+            return None
+        q, b = factors
+        g = PETSc.PC().create(comm=a.getComm())
+        g.setOptionsPrefix(prefix)
+        g.setOperators(p, p)
+        g.setType("gamg")
+        g.setFromOptions()
+        g.setUp()
+        return cls(comm, g, q, b)
+
+    def apply_g(self, v: np.ndarray) -> np.ndarray:
+        """G v (local rows): one GAMG cycle on P."""
+        self._x.setArray(np.ascontiguousarray(v))
+        self.g.apply(self._x, self._y)
+        return np.array(self._y.getArray(), copy=True)
+
+    def apply(self, _pc: Any, x: Any, y: Any) -> None:
+        """Y = M⁻¹ x (the PC's action)."""
+        g = self.apply_g(x.getArray(readonly=True))
+        if self.q.shape[1]:
+            t = np.linalg.solve(self.core, allsum(self.comm, self.q.T @ g))
+            g = g - self.gq @ (self.b @ t)
+        y.setArray(g)
+
+    def destroy(self, _pc: Any) -> None:
+        """Release the GAMG hierarchy and the work vectors with the PC."""
+        for obj in (self.g, self._x, self._y):
+            obj.destroy()
+
+
+def low_rank_difference(a: Any, p: Any, comm: MPI.Comm) -> tuple[np.ndarray, np.ndarray] | None:
+    """(Q, B) with A − P = Q B Qᵀ (Q local rows, orthonormal; B replicated, symmetric)
+    by a randomised range finder: Y = (A − P) Ω for Gaussian Ω of growing width until
+    the numerical rank of Y leaves :data:`LOW_RANK_SPARE` columns unused (then range(Y)
+    = range(A − P) with probability one), Q = orth(Y), B = Qᵀ (A − P) Q.  None when
+    the rank reaches :data:`LOW_RANK_MAX`.  Ω's rows are seeded by the row range, so
+    a run is reproducible for a given process count.
+    """
+    lo, hi = a.getOwnershipRange()
+    width = LOW_RANK_START
+    while True:
+        omega = np.random.default_rng([lo, hi, width]).standard_normal((hi - lo, width))
+        q = _orthonormal(comm, matmul(a, omega) - matmul(p, omega))
+        if q.shape[1] <= width - LOW_RANK_SPARE:
+            break
+        if width >= LOW_RANK_MAX:
+            return None
+        width *= 2
+    b = allsum(comm, q.T @ (matmul(a, q) - matmul(p, q)))
+    return q, 0.5 * (b + b.T)
+
+
+def _orthonormal(comm: MPI.Comm, y: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (local rows) of the numerical range of the distributed Y:
+    the eigenvectors of the Gram matrix above LOW_RANK_RTOL of its largest singular
+    value, then once more Cholesky-orthonormalised (the Gram step loses half the
+    digits).
+    """
+    w, v = np.linalg.eigh(allsum(comm, y.T @ y))
+    if w.size == 0 or w[-1] <= 0:
+        return np.zeros((y.shape[0], 0))
+    keep = w > (LOW_RANK_RTOL ** 2) * w[-1]
+    q = y @ (v[:, keep] / np.sqrt(w[keep]))
+    chol = np.linalg.cholesky(allsum(comm, q.T @ q))
+    return np.linalg.solve(chol, q.T).T
 
 
 def is_iterative(ksp: Any) -> bool:

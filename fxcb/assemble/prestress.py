@@ -36,7 +36,8 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
                         t_mat: Any, kept: np.ndarray, modes: np.ndarray,
                         loads: Sequence[tuple[str, np.ndarray, np.ndarray]],
                         solver: str = "mumps-cholesky",
-                        rigid: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                        rigid: np.ndarray | None = None,
+                        k_precond: Any = None) -> dict[str, np.ndarray]:
     """K̄_G = Φᵀ K_G(σ⁰(u_b)) Φ for each unit body force of ``loads`` (collective under
     MPI; every process returns the same arrays).
 
@@ -57,6 +58,10 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
             Without them GAMG coarsens elasticity as a scalar problem (its default
             near-nullspace is the constant vector) and CG stalls: on a clamped P1
             rod3d 2000 iterations left ‖r‖/‖b‖ above 1e-10 (issue 19).
+        k_precond: K̂_P of an averaging coupling
+            (:func:`fxcb.constrain.petsc.preconditioning_stiffness`): with
+            ``solver = "iterative"`` GAMG is built on its kept rows, corrected for
+            K̂_r's dense surface blocks (:class:`fxcb.la_petsc.LowRankCorrected`).
 
     Returns:
         key → K̄_G (r × r), symmetric.
@@ -80,7 +85,10 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
         if rigid is not None and rigid.shape[1]:
             lo = k_hat.getOwnershipRange()[0]
             near = np.ascontiguousarray(np.asarray(rigid)[iset.getIndices() - lo])
-        ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near)
+        p_r = None if k_precond is None else k_precond.createSubMatrix(iset, iset)
+        ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near, pmat=p_r)
+        if p_r is not None:
+            p_r.destroy()       # the PC holds its own reference
     else:
         ksp = factorize(k_r, solver, prefix="fxcb_kg_")
 

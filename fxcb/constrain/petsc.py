@@ -14,10 +14,14 @@ if TYPE_CHECKING:
     from fxcb.constrain.interfaces import Coupling
 
 
-def coupling_matrix(coupling: Coupling, like: Any) -> Any:
+def coupling_matrix(coupling: Coupling, like: Any, node_columns_only: bool = False) -> Any:
     """T (n_full × n_reduced) of an interface coupling, with the row layout of the
     operator ``like`` and columns [kept DOFs of each process | interface-node DOFs on
     the last process].  Built from local CSR arrays in one call.
+
+    ``node_columns_only``: T_P, the dependent rows without their entries in kept
+    columns (an averaging pivot DOF then follows its interface node alone,
+    u_p = A_p⁻¹ q_n; see :func:`preconditioning_stiffness`).
     """
     comm = comm_of(like)
     lo, hi = like.getOwnershipRange()
@@ -27,6 +31,8 @@ def coupling_matrix(coupling: Coupling, like: Any) -> Any:
     if comm.rank == comm.size - 1:
         n_cols_local += coupling.n_reduced - kept.size
     sel = (coupling.dep_rows >= lo) & (coupling.dep_rows < hi)
+    if node_columns_only:
+        sel &= coupling.dep_cols >= kept.size
     rows = np.concatenate([kept[mine], coupling.dep_rows[sel]]) - lo
     cols = np.concatenate([np.flatnonzero(mine), coupling.dep_cols[sel]])
     vals = np.concatenate([np.ones(int(mine.sum())), coupling.dep_vals[sel]])
@@ -45,6 +51,37 @@ def couple_operators(k: Any, m: Any, coupling: Coupling) -> tuple[Any, Any, Any]
     """K̂ = Tᵀ K T and M̂ = Tᵀ M T (:func:`triple_product`); returns (K̂, M̂, T)."""
     t = coupling_matrix(coupling, k)
     return triple_product(k, t), triple_product(m, t), t
+
+
+def has_surface_fill(coupling: Coupling) -> bool:
+    """Whether a dependent DOF depends on kept DOFs (an averaging coupling's pivots,
+    u_p = A_p⁻¹ (q_n − A_o u_o)): then K̂ = Tᵀ K T has a dense block over each such
+    surface, among the interior coordinates of Craig–Bampton.
+    """
+    return bool(np.any(coupling.dep_cols < coupling.kept.size))
+
+
+def preconditioning_stiffness(k: Any, coupling: Coupling) -> Any | None:
+    """K̂_P = T_Pᵀ K T_P (:func:`coupling_matrix` with ``node_columns_only``), the
+    sparse operator GAMG is built on for CG on K̂ (None when K̂ has no surface fill).
+
+    Under an averaging (RBE3-like) coupling each of the nd pivot DOFs of a surface
+    depends on every other DOF of it, so K̂'s interior block K̂_ii holds a dense
+    (3 n_s)² block per surface, which smoothed aggregation coarsens badly (on a P1
+    conrod3d CG took ~150 iterations per solve against ~18 with rigid couplings; a P2
+    part in mm-t-s did not finish in 10 min).  T_P drops exactly those dependencies,
+    so K̂_P's interior block is K[kept, kept] (the pivots held by the interface
+    nodes): the mesh's own sparse, SPD elasticity operator.  The two differ by
+    K_kp C + Cᵀ K_pk + Cᵀ K_pp C (C the pivots' rows on the kept DOFs), of rank
+    ≤ 2 nd per averaging surface, which :class:`fxcb.la_petsc.LowRankCorrected`
+    adds back to GAMG of K̂_P exactly (Woodbury).
+    """
+    if not has_surface_fill(coupling):
+        return None
+    t_p = coupling_matrix(coupling, k, node_columns_only=True)
+    out = triple_product(k, t_p)
+    t_p.destroy()
+    return out
 
 
 def triple_product(a: Any, t: Any) -> Any:

@@ -59,7 +59,7 @@ from fxcb.pipeline.types import (
 from fxcb.reduce import ReducedModel, reduce
 from fxcb.spec import ComponentSpec
 from fxcb.timing import Clock
-from fxcb.vocabulary import NODE_DOFS, RIGID_MOTIONS, Method
+from fxcb.vocabulary import ITERATIVE, NODE_DOFS, RIGID_MOTIONS, Method
 
 __all__ = [
     "Assembled", "ComponentModel", "Coupled", "InterfaceInfo", "Invariants",
@@ -191,7 +191,7 @@ def couple_component(assembled: Assembled, spec: ComponentSpec,
     the nodal reference conditions on the coupled coordinates.
     """
     from fxcb.assemble.surfaces import surface_centroid, surface_nodes, surface_weights
-    from fxcb.constrain.petsc import couple_operators
+    from fxcb.constrain.petsc import couple_operators, preconditioning_stiffness
 
     clock = Clock()
     md, ops = assembled.mesh_data, assembled.operators
@@ -225,13 +225,15 @@ def couple_component(assembled: Assembled, spec: ComponentSpec,
                                        area, tuple(f"{iface.name}.{c}" for c in NODE_DOFS[gdim])))
         coupling = couple(n_full, gdim, surfaces)
         k_hat, m_hat, t_mat = couple_operators(ops.stiffness, ops.mass, coupling)
+        k_precond = preconditioning_stiffness(ops.stiffness, coupling) \
+            if spec.reduction.solver == ITERATIVE else None
     if_idx, if_labels = coupling.interface_dofs()
     partition = Partition.from_boundary(coupling.n_reduced, if_idx, if_labels)
     infos_t = tuple(infos)
     reference = _nodal_reference(coupling, infos_t, spec)
     rigid = _rigid_motions(coupling, space, k_hat, ops.stiffness, md.mesh.comm)
     return Coupled(assembled, coupling, infos_t, k_hat, m_hat, t_mat, partition, reference,
-                   dict(clock.t), rigid)
+                   dict(clock.t), rigid, k_precond)
 
 
 def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
@@ -304,6 +306,8 @@ def reduce_component(coupled: Coupled, spec: ComponentSpec, comm: Any,
         n_modes += RIGID_MOTIONS[gdim]
     backend = backend or PetscBackend(spec.reduction.solver, comm=comm,
                                       eigensolver=spec.reduction.eigensolver)
+    if coupled.k_precond is not None:
+        backend.precondition_with(coupled.k_hat, coupled.k_precond)
     say(f"reduce ({method.value})")
     clock = Clock()
     with clock.stage("reduce"), timing.collect() as inner:
@@ -375,7 +379,7 @@ def prestress_component(cm: ComponentModel,
             cm.space, material_of(cm.spec), coupled.assembled.thickness, coupled.k_hat,
             coupled.t_mat, coupled.reference.basis().kept, cm.full_modes,
             unit_loads(cm.gdim), cm.reduced.solver_used(cm.spec.reduction.solver),
-            rigid=coupled.rigid)
+            rigid=coupled.rigid, k_precond=coupled.k_precond)
     return replace(cm, prestress=states, timings_s={**cm.timings_s, **clock.t})
 
 

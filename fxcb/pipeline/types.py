@@ -86,6 +86,10 @@ class Coupled:
     reference: ReferenceConditions | None
     timings_s: dict[str, float]
     rigid: FloatArray
+    #: K̂_P, the sparse operator the iterative solver's GAMG is built on when an
+    #: averaging coupling fills K̂ (:func:`fxcb.constrain.petsc.preconditioning_stiffness`;
+    #: None otherwise, and for a direct solver).
+    k_precond: Any = None
 
 
 @dataclass(frozen=True)

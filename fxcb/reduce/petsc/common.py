@@ -168,6 +168,28 @@ class PetscCore:
         self.sturm_skipped: str | None = None
         # (K, its rigid motions' local rows) of the last iterative reduction
         self._rigid: tuple[Any, np.ndarray] | None = None
+        # (K, K_P): the sparse operator GAMG is built on for CG solves with K's
+        # submatrices (:meth:`precondition_with`)
+        self._pmat: tuple[Any, Any] | None = None
+
+    def precondition_with(self, k: Any, k_p: Any) -> None:
+        """Build the iterative solver's GAMG for K's submatrices on the same
+        submatrices of ``k_p`` (same size and layout as K) instead of K's own: CG
+        still solves with K.  For the coupled stiffness of an averaging coupling,
+        whose dense surface blocks GAMG coarsens badly
+        (:func:`fxcb.constrain.petsc.preconditioning_stiffness`).
+        """
+        if k_p.getSize() != k.getSize() or \
+                k_p.getOwnershipRange() != k.getOwnershipRange():
+            raise ValueError("internal: the preconditioning operator's layout differs from K's")
+        self._pmat = (k, k_p)
+
+    def preconditioning_submatrix(self, k: Any, rows: Any) -> Any | None:
+        """K_P[rows, rows] when :meth:`precondition_with` gave a K_P for this K, else None."""
+        held = self._pmat
+        if held is None or held[0] is not k:
+            return None
+        return held[1].createSubMatrix(rows, rows)
 
     def size(self, a: Any) -> int:
         """Global number of rows of a square matrix."""

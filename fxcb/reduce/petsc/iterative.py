@@ -52,7 +52,9 @@ class IterativePath(Checks):
             self._rigid = (k, np.asarray(rigid))
         k_ii = k.createSubMatrix(is_i, is_i)
         with timing.stage("preconditioner"):
-            ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near)
+            # an averaging coupling's dense surface blocks: GAMG on the sparse K_P
+            p_ii = self.preconditioning_submatrix(k, is_i)
+            ksp = iterative_solver(k_ii, "fxcb_kii_", near_null=near, pmat=p_ii)
         with timing.stage("static modes"):
             static = self._iterative_static(k, ksp, is_i, is_b, partition.n_boundary)
         m_ii = m.createSubMatrix(is_i, is_i)
@@ -76,6 +78,8 @@ class IterativePath(Checks):
             self._respond(k, partition, ksp, static)
         ksp.destroy()
         k_ii.destroy()
+        if p_ii is not None:
+            p_ii.destroy()
         return StaticAndFixed(static, pairs, check, k.getOwnershipRange(), k_r, m_r)
 
     def _iterative_static(self, k: Any, ksp: Any, is_i: Any, is_b: Any, nb: int) -> np.ndarray:
