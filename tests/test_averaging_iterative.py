@@ -92,9 +92,9 @@ def _reduce(tmp_path: Path, coupling: str, solver: str, capsys) -> tuple[dict, f
     """fxcb reduce of the P1 conrod3d (two bores), clamped, cb-orthogonal: its JSON
     summary and the mean CG iterations per K_ii solve."""
     from adversarial.helpers import dump_toml
+    from valid.cases import Case, spec_of
 
     from fxcb.cli import main
-    from valid.cases import Case, spec_of
 
     spec = spec_of(Case("conrod3d", 2, coupling, "clamped", "cb-orthogonal", 1, solver,
                         "none", "SI"), tmp_path)
