@@ -93,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
     if not pipeline_for(spec).has_elements:
         raise ValueError(f"geometry.kind: fxcb static needs a meshed part (a "
                          f"{spec.geometry.kind!r} model has no stress recovery)")
-    if spec.reference.mean_axis:
+    if not spec.reference.supported:
         raise ValueError("reference.conditions: a static load case needs supports; a "
-                         "mean-axis (free-free) model has none")
+                         + ("mean-axis (free-free) model" if spec.reference.mean_axis else
+                            "model without reference conditions") + " has none")
     cases = _cases(args, spec)
     spec = static_spec(spec, cases)
     stem = _stem(args, spec)

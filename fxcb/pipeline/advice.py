@@ -70,7 +70,7 @@ def spec_warnings(spec: ComponentSpec) -> list[str]:
                        f"with {depth / spec.mesh.size:.2g} P2 elements across the section: "
                        f"volumetric locking stiffens it; use mesh.size ≤ "
                        f"{depth / COARSE_LAYERS:.3g}")
-    if spec.reduction.method is Method.CB and not spec.reference.mean_axis:
+    if spec.reduction.method is Method.CB and spec.reference.supported:
         modes = spec.reduction.modes
         kept = (f"; reduction.modes = {modes}: {modes} elastic modes are stored beside the "
                 "rigid ones") if modes is not None else ""

@@ -281,9 +281,10 @@ def _union(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]
 def _nodal_reference(coupling: Coupling, interfaces: tuple[InterfaceInfo, ...],
                      spec: ComponentSpec) -> ReferenceConditions | None:
     """The spec's nodal reference conditions on the coupled coordinates (None for
-    mean-axis); an error names any rigid motion they leave free.
+    mean-axis and for none, ``conditions = []``); an error names any rigid motion they
+    leave free.
     """
-    if spec.reference.mean_axis:
+    if not spec.reference.supported:
         return None
     return nodal_reference(coupling, {i.name: i.position for i in interfaces},
                            spec.reference.conditions)

@@ -250,18 +250,19 @@ def early_reference_check(spec: ComponentSpec) -> None:
                                  f"the body (x from {lo:g} to {hi:g})")
     method = spec.reduction.method
     if spec.reduction.residual_vectors:
-        residual_vectors_allowed(method, spec.reference.mean_axis)
-    if spec.output.prestress and spec.reference.mean_axis:
+        residual_vectors_allowed(method, not spec.reference.supported)
+    if spec.output.prestress and not spec.reference.supported:
         # the prestress states are static solutions under the supports: none exist for
         # a free-free model, and asking for them must not pass silently
-        raise ValueError("output.prestress: a mean-axis (free-free) model has no supports "
-                         "for the static problem of the prestress states; give nodal "
-                         "reference conditions")
+        what = "a mean-axis (free-free)" if spec.reference.mean_axis else \
+            "a model without reference conditions (reference.conditions = [])"
+        raise ValueError(f"output.prestress: {what} has no supports for the static "
+                         "problem of the prestress states; give nodal reference conditions")
     if spec.reference.mean_axis and method.needs_nodal_reference:
         raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
                          "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
                          "normal-modes")
-    if spec.reference.mean_axis or spec.dim is None:
+    if not spec.reference.supported or spec.dim is None:
         return
     pos = {}
     for iface in spec.interfaces:

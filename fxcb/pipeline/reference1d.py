@@ -60,6 +60,8 @@ def why_not(spec: ComponentSpec) -> str:
         return f"geometry.kind {spec.geometry.kind!r} is not a rod"
     if spec.reference.mean_axis:
         return "mean-axis (free-free) reference conditions"
+    if spec.reference.none:
+        return "no reference conditions (reference.conditions = [])"
     other = [i.name for i in spec.interfaces if i.at is None and i.group not in _END_GROUPS]
     if other:
         return f"interface(s) {', '.join(other)} are not cross-sections"

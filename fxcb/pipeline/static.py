@@ -169,7 +169,7 @@ def solve_reduced(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
 
     if cm.coupled.reference is None:
         raise ValueError("reference.conditions: a static load case needs supports; a "
-                         "mean-axis (free-free) model has none")
+                         "free-free (mean-axis, or no conditions) model has none")
     comm = cm.space.mesh.comm
     psi = cm.reduced.transform
     k_bar = np.asarray(cm.reduced.stiffness, float)
@@ -204,7 +204,7 @@ def solve_full(cm: ComponentModel, loads: list[tuple[str, np.ndarray]]
     coupled = cm.coupled
     if coupled.reference is None:
         raise ValueError("reference.conditions: a static load case needs supports; a "
-                         "mean-axis (free-free) model has none")
+                         "free-free (mean-axis, or no conditions) model has none")
     if not loads:
         return []
     k_hat = coupled.k_hat

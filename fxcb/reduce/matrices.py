@@ -155,7 +155,8 @@ def reduce_matrices(model: MatrixModel, interfaces: Sequence[GridInterface],
         interfaces: The interfaces (grid-id sets).
         conditions: Reference conditions "<interface>.<dof>", dof in ux uy uz rx ry rz,
             or "mean-axis" (free-free: no reference conditions; the rigid-body modes
-            are among the results).
+            are among the results), or none (empty: method cb, the same free-free
+            basis).
         method: normal-modes | cb | cb-orthogonal | improved-cb-1 | improved-cb-2.
         fixed_interface_modes: k of Eq. 22.
         modes: Retained modes (required for normal-modes).
@@ -170,7 +171,7 @@ def reduce_matrices(model: MatrixModel, interfaces: Sequence[GridInterface],
     coupled = couple_matrices(model, interfaces)
     n_hat = coupled.stiffness.shape[0]
     reference = None
-    if conditions != MEAN_AXIS:
+    if conditions != MEAN_AXIS and len(conditions):
         free = unconstrained_rigid_motions(coupled.positions, list(conditions), 3)
         if free:
             raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")

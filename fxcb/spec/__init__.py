@@ -37,7 +37,8 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     # node = [0, 0, 0]                 # interface node; default: surface centroid
 
     [reference]
-    conditions = ["O.ux", "O.uy"]      # <INTERFACE>.<DOF>, or the string "mean-axis"
+    conditions = ["O.ux", "O.uy"]      # <INTERFACE>.<DOF>, or the string "mean-axis",
+                                       # or [] (none; method cb only)
 
     [reduction]
     method = "improved-cb-2"           # normal-modes | cb | cb-orthogonal |
@@ -123,7 +124,15 @@ Reference conditions
 ``"<INTERFACE>.<DOF>"`` with DOF in ux, uy, uz, rx, ry, rz (2D kinds: ux, uy, rz; the
 dimension of a ``file`` geometry is not known here, so all six are accepted), naming
 an existing interface, without duplicates; or ``conditions = "mean-axis"`` (free-free,
-mean-axis frame). At least one interface is required, except for ``normal-modes`` with
+mean-axis frame); or, for ``method = "cb"`` only, the empty list ``conditions = []``
+(none: plain Craig–Bampton, whose basis keeps every interface DOF physical and is the
+same whatever conditions are given, since cb applies none; the model file then records
+no condition, and a scene or multibody code supports the body through its interface
+DOFs). The key itself stays required: an empty list says "no conditions" explicitly.
+The empty list is refused, with the reason, for normal-modes and cb-orthogonal (their
+free-free model is written ``"mean-axis"``) and the improved methods (they impose nodal
+conditions), and with ``output.prestress`` or ``reduction.residual_vectors`` (no
+supports). At least one interface is required, except for ``normal-modes`` with
 ``"mean-axis"``.
 
 ``reduction.modes`` is optional: ``None`` means ``normal-modes`` computes
@@ -274,7 +283,7 @@ class _Parser(GeometryReader):
                 raise self.error("interfaces", "at least one interface is required "
                                  "(only normal-modes with reference.conditions = "
                                  "\"mean-axis\" needs none)")
-        reference = self.reference(ref_table, interfaces, geometry)
+        reference = self.reference(ref_table, interfaces, geometry, reduction.method)
         output = self.output(data.get("output", {}), name, interfaces)
         self.points_inside(geometry, output.points)
         damping = self.damping(data.get("damping", {}))
@@ -466,7 +475,7 @@ class _Parser(GeometryReader):
         return ids
 
     def reference(self, tbl: Mapping, interfaces: Sequence[InterfaceSpec],
-                  geometry: GeometrySpec) -> ReferenceSpec:
+                  geometry: GeometrySpec, method: Method = DEFAULT_METHOD) -> ReferenceSpec:
         self.check_keys(tbl, TABLE_KEYS["reference"], "reference")
         conds = self.required(tbl, "conditions", "reference")
         key = "reference.conditions"
@@ -480,8 +489,12 @@ class _Parser(GeometryReader):
             raise self.error(key, f"expected an array of '<INTERFACE>.<DOF>' strings or "
                                   f"\"{MEAN_AXIS}\", got {show(conds)}")
         if not conds:
-            raise self.error(key, f"must not be empty (use \"{MEAN_AXIS}\" for a "
-                                  f"free-free body)")
+            # none: plain Craig–Bampton, whose basis keeps every interface DOF physical
+            # and is the same whatever conditions are given (they are not applied)
+            if method is Method.CB:
+                return ReferenceSpec(conditions=())
+            raise self.error(key, f"must not be empty for {method.value}: "
+                                  f"{NO_CONDITIONS_REASON[method]}")
         names = [i.name for i in interfaces]
         dofs = DOFS_2D if geometry.dim == 2 else DOFS_3D
         seen: set[str] = set()
@@ -642,6 +655,21 @@ PHYSICAL_RANGE: dict[str, tuple[float, float, str]] = {
 (22 590 kg/m³).  Outside, the spec is taken for a typing or unit slip."""
 
 # --------------------------------------------------------------------------- public API
+
+
+#: Why an empty ``reference.conditions`` (none) is refused for each method but cb.
+NO_CONDITIONS_REASON: dict[Method, str] = {
+    Method.NORMAL_MODES: "the modes of the free body are its free-free normal modes, "
+                        f"written \"{MEAN_AXIS}\" (the rigid-body modes left out of the "
+                        "coordinates, the mean-axis frame)",
+    Method.CB_ORTHOGONAL: "its coordinates are modal amplitudes only, and the conditions "
+                          "it keeps are what a scene imposes on them; give nodal "
+                          f"conditions, or \"{MEAN_AXIS}\" for a free-free body",
+    Method.IMPROVED_CB_1: "it imposes nodal reference conditions on the boundary "
+                          "coordinates (paper Eq. 33); give them",
+    Method.IMPROVED_CB_2: "it imposes nodal reference conditions on K and M (paper "
+                          "Eq. 38); give them",
+}
 
 def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
     """Validate a spec mapping (as read from TOML) into a :class:`ComponentSpec`.

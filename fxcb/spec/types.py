@@ -113,8 +113,10 @@ class InterfaceSpec:
 
 @dataclass(frozen=True)
 class ReferenceSpec:
-    """Reference conditions: a tuple of ``"<INTERFACE>.<DOF>"`` strings, or the string
-    ``"mean-axis"`` (free-free, mean-axis frame).
+    """Reference conditions: a tuple of ``"<INTERFACE>.<DOF>"`` strings, the string
+    ``"mean-axis"`` (free-free, mean-axis frame), or the empty tuple (none: plain
+    Craig–Bampton, method cb only, whose basis keeps every interface DOF physical and
+    needs no reference condition).
     """
 
     conditions: tuple[str, ...] | str
@@ -123,6 +125,18 @@ class ReferenceSpec:
     def mean_axis(self) -> bool:
         """Whether the conditions are the mean-axis (free-free) frame."""
         return self.conditions == MEAN_AXIS
+
+    @property
+    def none(self) -> bool:
+        """Whether there are no reference conditions at all (``conditions = []``)."""
+        return self.conditions == ()
+
+    @property
+    def supported(self) -> bool:
+        """Whether the conditions support the body (nodal conditions): neither
+        mean-axis nor none.
+        """
+        return not (self.mean_axis or self.none)
 
     def nodal(self) -> tuple[tuple[str, str], ...]:
         """((interface, dof), ...) for nodal conditions; () for mean-axis."""

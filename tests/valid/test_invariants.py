@@ -112,6 +112,73 @@ def test_cb_orthogonal_free_free_against_the_mean_axis_normal_modes(tmp_path, ca
     assert errors and max(errors) <= 1e-8
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("geometry", ["msh-p1", "conrod2d"])
+def test_cb_without_reference_conditions_is_plain_craig_bampton(tmp_path, capsys, geometry):
+    """reference.conditions = [] with method cb (plain Craig–Bampton: constraint modes
+    and fixed-interface modes, interface DOFs physical, paper Eqs. 16–25).  Φ_CB depends
+    only on the boundary/interior partition (Eqs. 20, 22, 24), not on any reference
+    condition, so cb with none, with the paper's conditions, clamped and mean-axis
+    give the same K̂, M̂ and the same free-free spectrum — equal to the round-off of
+    the same computation (1e-8, EIGEN_RTOL); the model file records no condition.
+    Rayleigh–Ritz against the full free-free problem (mean-axis normal modes on the
+    same mesh): the first 3 (2D) or 6 (3D) solutions are the rigid-body modes
+    (ω = 0), each elastic ω² lies above the full one, and the error falls from k = 4
+    to k = 16 fixed-interface modes (nested spans)."""
+    from fxcb import modelio
+
+    n_rigid = 3 if geometry == "conrod2d" else 6
+    spec = _base(geometry, "none", method="cb", tmp=tmp_path)
+    spec["reduction"] = {"method": "cb", "fixed_interface_modes": 8}
+    none = _reduce(tmp_path, spec, "none", capsys)
+    assert modelio.load(none["output"]).reference_conditions == ()
+    f_none = np.asarray(none["frequencies_hz"])
+    for ref in ("paper", "clamped", "mean-axis"):
+        other = _base(geometry, ref, method="cb", tmp=tmp_path)
+        other["reduction"] = dict(spec["reduction"])
+        f = np.asarray(_reduce(tmp_path, other, ref, capsys)["frequencies_hz"])
+        assert f.size == f_none.size, ref
+        np.testing.assert_allclose(f[n_rigid:], f_none[n_rigid:], rtol=EIGEN_RTOL,
+                                   err_msg=ref)
+    full = _base(geometry, "mean-axis", tmp=tmp_path)
+    full["reduction"] = {"method": "normal-modes", "modes": 6}
+    w_full = _omega2(_reduce(tmp_path, full, "full", capsys))      # elastic only
+    errs = []
+    for k in (4, 16):
+        spec["reduction"] = {"method": "cb", "fixed_interface_modes": k}
+        w = _omega2(_reduce(tmp_path, spec, f"k{k}", capsys))
+        np.testing.assert_array_equal(w[:n_rigid], 0.0)
+        w_el = w[n_rigid:n_rigid + w_full.size]
+        assert w_el.size == w_full.size
+        assert np.all(w_el >= w_full * (1 - EIGEN_RTOL)), (k, w_el / w_full - 1)
+        errs.append(w_el / w_full - 1)
+    assert np.all(errs[1] <= errs[0] + EIGEN_RTOL), errs
+
+
+@pytest.mark.parametrize("method,output,key", [
+    ("cb", "prestress", "output.prestress"),
+    ("cb", "residual-vectors", "reduction.residual_vectors"),
+    ("normal-modes", "none", "reference.conditions"),
+    ("cb-orthogonal", "none", "reference.conditions"),
+    ("improved-cb-2", "none", "reference.conditions"),
+])
+def test_what_needs_supports_refuses_no_reference_conditions(tmp_path, capsys, method,
+                                                             output, key):
+    """Without reference conditions there are no supports: the prestress states'
+    static problem and residual vectors' static corrections cannot be posed, and every
+    method but cb needs conditions (or "mean-axis"): exit 2, one line naming the key,
+    nothing written."""
+    spec = spec_of(Case("rod3d", 2, "rigid", "none", method, 1, "mumps-cholesky", output,
+                        "SI"), tmp_path / "model")
+    path = tmp_path / "spec.toml"
+    path.write_text(dump_toml(spec))
+    code = main(["reduce", str(path), "--json"])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("fxcb: error:")]
+    assert code == 2 and len(lines) == 1 and key in lines[0], err[-1000:]
+    assert not (tmp_path / "model").exists() or not any((tmp_path / "model").iterdir())
+
+
 @pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: the "
                    "rod3d built in mm-t-s gets another mesh than in SI (different DOF "
                    "counts), and at P1, h = 2r, frequencies 14 % apart (109.9 against "
@@ -259,6 +326,7 @@ def test_direct_and_iterative_solvers_agree(tmp_path, capsys):
     np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_direct_and_iterative_prestress_states_agree(tmp_path, capsys):
     """The prestress stage's static solves of the unit body-force states with
     reduction.solver = "iterative" (CG + GAMG, given the body's rigid motions as the
