@@ -12,15 +12,17 @@ full product.
 The rules of :func:`expected_refusal` (the README's "refused combinations"):
 
 * ``reference.conditions``: mean-axis (free-free) with improved-cb-1/-2, which impose
-  nodal reference conditions (paper Eqs. 33, 38); an empty list (a free-free model is
-  written "mean-axis"); conditions naming an interface the part does not have (the
-  paper's conditions need two interfaces); conditions that leave a rigid-body motion
-  (pinned-pinned on one interface).
+  nodal reference conditions (paper Eqs. 33, 38); an empty list (none) with any method
+  but cb (plain Craig–Bampton keeps every interface DOF physical and needs no
+  reference condition; the free-free normal modes and cb-orthogonal model are written
+  "mean-axis", the improved methods impose nodal conditions); conditions naming an
+  interface the part does not have (the paper's conditions need two interfaces);
+  conditions that leave a rigid-body motion (pinned-pinned on one interface).
 * ``reduction.residual_vectors``: residual vectors need supports and an orthogonal
   basis: refused with cb and cb-orthogonal (free-free: they do not impose the
   reference conditions), improved-cb-1 (physical boundary coordinates) and mean-axis.
-* ``output.prestress``: a mean-axis (free-free) model has no supports for the static
-  problem of the prestress states.
+* ``output.prestress``: a mean-axis (free-free) model, or one without reference
+  conditions (none), has no supports for the static problem of the prestress states.
 * ``output.stress`` / ``output.prestress``: a matrix model has no elements to recover
   stresses in or to assemble a prestress on; nor static completeness, so no residual
   vectors (``reduction.residual_vectors``).
@@ -129,8 +131,6 @@ def pairwise(seed: int = 19, candidates: int = 40) -> list[Case]:
             values[k] = max(scores)[2]
         if expected_refusal(Case(*values)) is not None and valid:
             return None
-        if slow(Case(*values)):
-            return None
         return values
 
     for valid in (True, False):
@@ -156,24 +156,12 @@ def pairwise(seed: int = 19, candidates: int = 40) -> list[Case]:
 # --------------------------------------------------------------------------- rules
 
 
-def slow(case: Case) -> bool:
-    """Whether the case is too slow for the sampled tier (it stays in the product run):
-    the iterative solver (CG + GAMG) with averaging couplings on anything but a P1 2D
-    part.  Measured (2026-12-22, loaded 2-core machine): the P1 conrod3d's
-    fixed-interface eigen stage takes 22.5 s averaging against 0.7 s rigid, the P2
-    conrod2d's 9.1 s against 1.0 s at P1; the P2 conrod3d in mm-t-s did not finish in
-    10 min.  The averaging rows make K̂_ii's near-null space differ from the rigid-body
-    vectors GAMG is given (a defect recorded, not yet fixed)."""
-    return (case.solver == "iterative" and case.coupling == "averaging"
-            and (case.gdim == 3 or case.order == 2) and expected_refusal(case) is None)
-
-
 def expected_refusal(case: Case) -> tuple[str, ...] | None:
     """The keys of which the one error line must name one when ``case`` is genuinely
     invalid (see the module docstring; a case may break several rules), else None
     (the case must reduce, exit 0)."""
     keys: list[str] = []
-    if case.reference == "none":
+    if case.reference == "none" and case.method != "cb":
         keys.append("reference.conditions")
     if case.reference == "mean-axis" and case.method in ("improved-cb-1", "improved-cb-2"):
         keys.append("reference.conditions")
@@ -188,7 +176,7 @@ def expected_refusal(case: Case) -> tuple[str, ...] | None:
     if case.geometry == "matrices" and case.output in ("stress", "strain"):
         keys.append("output.stress")
     if case.output == "prestress" and (case.geometry == "matrices"
-                                       or case.reference == "mean-axis"):
+                                       or case.reference in ("mean-axis", "none")):
         keys.append("output.prestress")
     return tuple(dict.fromkeys(keys)) or None
 
