@@ -23,6 +23,7 @@ from fxcb.la_petsc import (
     allsum,
     comm_of,
     factorize,
+    iterative_solver,
     matmul,
     owned_is,
     rigid_nullspace,
@@ -172,6 +173,8 @@ class PetscCore:
         # (K, K_P): the sparse operator GAMG is built on for CG solves with K's
         # submatrices (:meth:`precondition_with`)
         self._pmat: tuple[Any, Any] | None = None
+        # (K_ff, K_P,ff) of the last :meth:`project` of that K on the iterative path
+        self._psub: tuple[Any, Any] | None = None
 
     def precondition_with(self, k: Any, k_p: Any) -> None:
         """Build the iterative solver's GAMG for K's submatrices on the same
@@ -219,7 +222,13 @@ class PetscCore:
             # the body's rigid motions on the kept rows: GAMG's near-nullspace for
             # solves with this submatrix (static completeness)
             lo, _ = a.getOwnershipRange()
-            rigid_nullspace(sub, held[1][np.asarray(iset.getIndices(), dtype=np.int64) - lo])
+            near = held[1][np.asarray(iset.getIndices(), dtype=np.int64) - lo]
+            rigid_nullspace(sub, near)
+            p_sub = self.preconditioning_submatrix(a, iset)
+            if p_sub is not None:
+                # an averaging coupling's dense surface blocks: GAMG on K_P's rows
+                rigid_nullspace(p_sub, near)
+                self._psub = (sub, p_sub)
         if table is not None:
             table[key] = (a, sub)       # holding ``a`` keeps its id unique
         return sub
@@ -236,8 +245,13 @@ class PetscCore:
     def factorize(self, a: Any, prefix: str = "fxcb_") -> Any:
         """A KSP (preonly + MUMPS) holding the factorisation of ``a``
         (:func:`fxcb.la_petsc.factorize`); on the iterative path (chosen or taken) a
-        CG + GAMG solver instead, with the near-nullspace :meth:`project` attached.
+        CG + GAMG solver instead, with the near-nullspace :meth:`project` attached
+        (and, for a projection of a K given a K_P by :meth:`precondition_with`, GAMG
+        built on K_P's rows, :func:`fxcb.la_petsc.iterative_solver`).
         """
+        held = self._psub
+        if self.used_solver == ITERATIVE and held is not None and held[0] is a:
+            return iterative_solver(a, prefix, pmat=held[1])
         return factorize(a, self.used_solver, prefix)
 
     def _eps(self, k: Any, m: Any, count: int, shift: float, ksp: Any | None,
