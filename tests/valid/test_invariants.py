@@ -339,9 +339,11 @@ def test_direct_and_iterative_prestress_states_agree(tmp_path, capsys):
 
     spec = spec_of(Case("rod3d", 2, "rigid", "clamped", "cb-orthogonal", 1, "mumps-cholesky",
                         "prestress", "SI"), tmp_path)
+    spec["reduction"]["modes"] = 12         # the 6 rigid-body modes and 6 elastic ones
     a = modelio.load(_reduce(tmp_path, spec, "direct", capsys)["output"])
     spec["reduction"]["solver"] = "iterative"
     b = modelio.load(_reduce(tmp_path, spec, "iterative", capsys)["output"])
+    assert np.count_nonzero(np.asarray(a.frequencies_hz) > 0) == 6
     np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-6)
     assert a.geometric_stiffness and set(a.geometric_stiffness) == set(b.geometric_stiffness)
     for key, kg in a.geometric_stiffness.items():
