@@ -21,6 +21,17 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     [mesh]
     size = 3.175e-3                    # target element size (length, > 0)
     order = 2                          # 1 or 2 (default 2)
+    refine = []                        # local sizes, [[mesh.refine]] tables (default
+                                       # none), each a size (0 < size <= mesh.size)
+                                       # and one region: box = {min = [..], max =
+                                       # [..]}, ball = {centre = [..], radius = r},
+                                       # cylinder = {centre = [..], axis = [..],
+                                       # radius = r, length = l (default unbounded)},
+                                       # or near = {group = "hole"} (kind file also
+                                       # near = {cylinder = {...}} or {nearest =
+                                       # [..]}, the interfaces' shape queries) with
+                                       # distance = d: the size grows linearly from
+                                       # size at the boundary to mesh.size at d
 
     [material]
     youngs_modulus = "206.8 GPa"       # E (pressure), within 1 kPa … 1e13 Pa
@@ -76,6 +87,21 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
                                        # completeness below 99 % is a warning at
                                        # these, a report line at the other unit loads
                                        # (default: every unit load is such a load)
+
+    [zones.shank]                      # a stress zone: a named set of mesh nodes for a
+                                       # scene's output.groups, the maxima table of
+                                       # `fxcb static` and `fxcb fatigue --zone`; one
+                                       # selector each; names of letters, digits, _
+                                       # and -, never a physical group's name
+    box = {min = [0.1, -1, -1], max = [0.2, 1, 1]}   # the nodes inside the box
+                                       # (lengths in the spec's units; its faces
+                                       # included, 1e-9 of the body's size) ... or
+                                       # group = "name" (a facet or cell physical
+                                       # group: the nodes of its facets or cells),
+                                       # surface = true (every node on the boundary)
+                                       # or, kind file, cylinder = {radius, axis, ...}
+                                       # or nearest = [x, y, z] (the nodes on the faces
+                                       # chosen as for an interface)
 
 Geometry parameters per kind (all lengths; omitted ones take the geometry builder's
 defaults, except ``path``, which ``file`` requires)::
@@ -167,6 +193,7 @@ from typing import Any
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
 from fxcb.spec.loads import LoadCase, parse_cases
+from fxcb.spec.refine import parse_refine
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
@@ -177,6 +204,8 @@ from fxcb.spec.types import (
     SURFACE_WHAT,
     TABLE_KEYS,
     TOP_KEYS,
+    ZONE_NAME,
+    ZONE_SELECTORS,
     ComponentSpec,
     DampingSpec,
     GeometrySpec,
@@ -187,6 +216,7 @@ from fxcb.spec.types import (
     ReductionSpec,
     ReferenceSpec,
     UnitsSpec,
+    ZoneSpec,
 )
 from fxcb.spec.values import SYSTEM_EXP, is_array, path_problem
 from fxcb.tomlread import SpecError, read_toml, show, suggest
@@ -220,6 +250,7 @@ __all__ = [
     "OutputSpec",
     "UnitsSpec",
     "DampingSpec",
+    "ZoneSpec",
     "load",
     "parse",
     "default_spec_path",
@@ -291,10 +322,68 @@ class _Parser(GeometryReader):
         if "load_cases" in data:
             load_cases = parse_cases(data["load_cases"], [i.name for i in interfaces],
                                      geometry.dim, self.source)
+        zones = self.zones(data["zones"]) if "zones" in data else ()
         return ComponentSpec(name=name, geometry=geometry, mesh=mesh, material=material,
                              interfaces=interfaces, reference=reference,
                              reduction=reduction, output=output, units=units,
-                             source=self.source, damping=damping, load_cases=load_cases)
+                             source=self.source, damping=damping, load_cases=load_cases,
+                             zones=zones)
+
+    def zones(self, value: Any) -> tuple[ZoneSpec, ...]:
+        """``[zones.NAME]`` tables: exactly one selector each (:class:`ZoneSpec`);
+        ``cylinder``/``nearest`` through the interfaces' :meth:`shape_query`.
+        """
+        tbl = self.table(value, "zones")
+        if self.kind == MATRICES_KIND and tbl:
+            raise self.error("zones", "not used by geometry.kind = \"matrices\" (a matrix "
+                                      "model has no stress shapes to limit to a zone)")
+        out: list[ZoneSpec] = []
+        for name, body in tbl.items():
+            prefix = f"zones.{name}"
+            if not ZONE_NAME.match(name):
+                raise self.error(prefix, f"invalid zone name {name!r} (letters, digits, "
+                                         f"'_' and '-' only)")
+            if name == "body":
+                raise self.error(prefix, "the name 'body' is the whole body's row of the "
+                                         "maxima tables; choose another")
+            body = self.table(body, prefix)
+            self.check_keys(body, ZONE_SELECTORS, prefix)
+            given = [k for k in ZONE_SELECTORS if k in body]
+            if len(given) != 1:
+                got = "none" if not given else ", ".join(given)
+                raise self.error(prefix, f"give exactly one of {', '.join(ZONE_SELECTORS)}, "
+                                         f"got {got}")
+            key = given[0]
+            if key in ("cylinder", "nearest") and self.kind != "file":
+                raise self.error(f"{prefix}.{key}", f"a shape query needs CAD faces, "
+                                 f"geometry.kind = \"file\" (here {self.kind!r}: give "
+                                 f"group, box or surface)")
+            if key == "group":
+                out.append(ZoneSpec(name, group=self.string(
+                    body["group"], f"{prefix}.group", "a physical group name (non-empty "
+                                                      "string)")))
+            elif key in ("cylinder", "nearest"):
+                out.append(ZoneSpec(name, shape=self.shape_query(body, prefix)))
+            elif key == "box":
+                out.append(ZoneSpec(name, box=self.box(body["box"], f"{prefix}.box")))
+            else:
+                if body["surface"] is not True:
+                    raise self.error(f"{prefix}.surface", f"expected true (every boundary "
+                                     f"node), got {show(body['surface'])}")
+                out.append(ZoneSpec(name, surface=True))
+        return tuple(out)
+
+    def box(self, value: Any, key: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``{min = [..], max = [..]}`` [length], min ≤ max in every coordinate."""
+        tbl = self.table(value, key)
+        self.check_keys(tbl, ("min", "max"), key)
+        lo = self.point(self.required(tbl, "min", key), f"{key}.min")
+        hi = self.point(self.required(tbl, "max", key), f"{key}.max")
+        for j, (a, b) in enumerate(zip(lo, hi, strict=True)):
+            if not a <= b:
+                raise self.error(f"{key}.max[{j}]", f"must not be below min[{j}] "
+                                                    f"({b:g} < {a:g})")
+        return lo, hi
 
     def damping(self, value: Any) -> DampingSpec:
         tbl = self.table(value, "damping")
@@ -361,7 +450,8 @@ class _Parser(GeometryReader):
         order = self.integer(tbl.get("order", 2), "mesh.order")
         if order not in (1, 2):
             raise self.error("mesh.order", f"must be 1 or 2, got {order}")
-        return MeshSpec(size=size, order=order)
+        refine = parse_refine(self, tbl.get("refine", []), size, geometry.kind)
+        return MeshSpec(size=size, order=order, refine=refine)
 
     def material(self, value: Any) -> MaterialSpec:
         tbl = self.table(value, "material")
