@@ -99,6 +99,7 @@ def _reduce(tmp_path: Path, coupling: str, solver: str, capsys) -> tuple[dict, f
     spec = spec_of(Case("conrod3d", 2, coupling, "clamped", "cb-orthogonal", 1, solver,
                         "none", "SI"), tmp_path)
     spec["output"] |= {"file": str(tmp_path / f"{coupling}-{solver}.h5"), "xdmf": False}
+    spec["reduction"]["modes"] = 12        # the 6 rigid-body modes and 6 elastic ones
     path = tmp_path / f"{coupling}-{solver}.toml"
     path.write_text(dump_toml(spec))
     KRYLOV.clear()
@@ -121,3 +122,28 @@ def test_averaging_couplings_iterate_like_rigid_ones_and_match_the_direct_path(
     _, its_rigid = _reduce(tmp_path, "rigid", "iterative", capsys)
     np.testing.assert_allclose(avg["frequencies_hz"], direct["frequencies_hz"], rtol=1e-6)
     assert its_rigid > 0 and its_avg <= 2 * its_rigid, (its_avg, its_rigid)
+
+
+@pytest.mark.mpi
+@pytest.mark.slow
+def test_averaging_couplings_iterate_on_two_ranks(tmp_path, capsys):
+    """The low-rank correction is distributed (Q's rows on their ranks, Qᵀx summed):
+    ``mpirun -n 2`` against the serial direct path on the same averaging-coupled spec,
+    the same frequencies to 1e-6 (the iterative path's tolerance, tests/test_iterative.py;
+    measured 1.5e-9)."""
+    from adversarial.helpers import dump_toml
+    from test_mpi import mpirun
+    from valid.cases import Case, spec_of
+
+    direct, _ = _reduce(tmp_path, "averaging", "mumps-cholesky", capsys)
+    spec = spec_of(Case("conrod3d", 2, "averaging", "clamped", "cb-orthogonal", 1,
+                        "iterative", "none", "SI"), tmp_path)
+    spec["output"]["xdmf"] = False
+    spec["reduction"]["modes"] = 12
+    path = tmp_path / "mpi.toml"
+    path.write_text(dump_toml(spec))
+    root = Path(__file__).resolve().parents[1]
+    out = mpirun(2, root / "fxcb" / "__main__.py", "reduce", str(path), "--json", "--out",
+                 str(tmp_path / "mpi.h5"))
+    par = json.loads(out)
+    np.testing.assert_allclose(par["frequencies_hz"], direct["frequencies_hz"], rtol=1e-6)
