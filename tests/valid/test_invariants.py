@@ -179,6 +179,18 @@ def test_what_needs_supports_refuses_no_reference_conditions(tmp_path, capsys, m
     assert not (tmp_path / "model").exists() or not any((tmp_path / "model").iterdir())
 
 
+def test_static_load_cases_refuse_no_reference_conditions(tmp_path, capsys):
+    """fxcb static solves load cases under the supports; cb without reference
+    conditions has none: exit 2, one line naming reference.conditions."""
+    spec = spec_of(Case("rod3d", 2, "rigid", "none", "cb", 1, "mumps-cholesky", "none",
+                        "SI"), tmp_path / "model")
+    path = tmp_path / "spec.toml"
+    path.write_text(dump_toml(spec))
+    code = main(["static", str(path), "--out", str(tmp_path / "static")])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("fxcb: error:")]
+    assert code == 2 and len(lines) == 1 and "reference.conditions" in lines[0], lines
+
+
 @pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: the "
                    "rod3d built in mm-t-s gets another mesh than in SI (different DOF "
                    "counts), and at P1, h = 2r, frequencies 14 % apart (109.9 against "
