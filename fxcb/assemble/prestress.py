@@ -21,13 +21,24 @@ import numpy as np
 
 from fxcb.arrays import FloatArray, IndexArray
 from fxcb.assemble.elasticity import Material
-from fxcb.la_petsc import add_ghosts, allsum, factorize, matmul, owned_is, solve_restricted
+from fxcb.la_petsc import (
+    add_ghosts,
+    allsum,
+    factorize,
+    iterative_solver,
+    matmul,
+    owned_is,
+    solve_restricted,
+)
+from fxcb.vocabulary import ITERATIVE
 
 
 def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat: Any,
                         t_mat: Any, kept: IndexArray, modes: FloatArray,
                         loads: Sequence[tuple[str, FloatArray, FloatArray]],
-                        solver: str = "mumps-cholesky") -> dict[str, FloatArray]:
+                        solver: str = "mumps-cholesky",
+                        rigid: FloatArray | None = None,
+                        k_precond: Any = None) -> dict[str, FloatArray]:
     """K̄_G = Φᵀ K_G(σ⁰(u_b)) Φ for each unit body force of ``loads`` (collective under
     MPI; every process returns the same arrays).
 
@@ -42,6 +53,16 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
         loads: (key, E (gdim × gdim), c (gdim,)) of each body force per unit mass
             b(x) = E x + c.
         solver: factorisation of K̂_r, one of :data:`fxcb.vocabulary.SOLVERS`.
+        rigid: the body's rigid-body motions, local rows of K̂'s coordinates
+            (n_local × n_r); with ``solver = "iterative"`` their rows of the kept
+            coordinates are the near-nullspace of the CG + GAMG solver of K̂_r.
+            Without them GAMG coarsens elasticity as a scalar problem (its default
+            near-nullspace is the constant vector) and CG stalls: on a clamped P1
+            rod3d 2000 iterations left ‖r‖/‖b‖ above 1e-10 (issue 19).
+        k_precond: K̂_P of an averaging coupling
+            (:func:`fxcb.constrain.petsc.preconditioning_stiffness`): with
+            ``solver = "iterative"`` GAMG is built on its kept rows, corrected for
+            K̂_r's dense surface blocks (:class:`fxcb.la_petsc.LowRankCorrected`).
 
     Returns:
         key → K̄_G (r × r), symmetric.
@@ -60,7 +81,17 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
     # Static solves on the coupled operator with the reference DOFs removed.
     iset = owned_is(k_hat, kept)
     k_r = k_hat.createSubMatrix(iset, iset)
-    ksp = factorize(k_r, solver, prefix="fxcb_kg_")
+    if solver == ITERATIVE:
+        near = None
+        if rigid is not None and rigid.shape[1]:
+            lo = k_hat.getOwnershipRange()[0]
+            near = np.ascontiguousarray(np.asarray(rigid)[iset.getIndices() - lo])
+        p_r = None if k_precond is None else k_precond.createSubMatrix(iset, iset)
+        ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near, pmat=p_r)
+        if p_r is not None:
+            p_r.destroy()       # the PC holds its own reference
+    else:
+        ksp = factorize(k_r, solver, prefix="fxcb_kg_")
 
     e_c = fem.Constant(mesh, np.zeros((gdim, gdim)))
     c_c = fem.Constant(mesh, np.zeros(gdim))

@@ -112,6 +112,85 @@ def test_cb_orthogonal_free_free_against_the_mean_axis_normal_modes(tmp_path, ca
     assert errors and max(errors) <= 1e-8
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("geometry", ["msh-p1", "conrod2d"])
+def test_cb_without_reference_conditions_is_plain_craig_bampton(tmp_path, capsys, geometry):
+    """reference.conditions = [] with method cb (plain Craig–Bampton: constraint modes
+    and fixed-interface modes, interface DOFs physical, paper Eqs. 16–25).  Φ_CB depends
+    only on the boundary/interior partition (Eqs. 20, 22, 24), not on any reference
+    condition, so cb with none, with the paper's conditions, clamped and mean-axis
+    give the same K̂, M̂ and the same free-free spectrum — equal to the round-off of
+    the same computation (1e-8, EIGEN_RTOL); the model file records no condition.
+    Rayleigh–Ritz against the full free-free problem (mean-axis normal modes on the
+    same mesh): the first 3 (2D) or 6 (3D) solutions are the rigid-body modes
+    (ω = 0), each elastic ω² lies above the full one, and the error falls from k = 4
+    to k = 16 fixed-interface modes (nested spans)."""
+    from fxcb import modelio
+
+    n_rigid = 3 if geometry == "conrod2d" else 6
+    spec = _base(geometry, "none", method="cb", tmp=tmp_path)
+    spec["reduction"] = {"method": "cb", "fixed_interface_modes": 8}
+    none = _reduce(tmp_path, spec, "none", capsys)
+    assert modelio.load(none["output"]).reference_conditions == ()
+    f_none = np.asarray(none["frequencies_hz"])
+    for ref in ("paper", "clamped", "mean-axis"):
+        other = _base(geometry, ref, method="cb", tmp=tmp_path)
+        other["reduction"] = dict(spec["reduction"])
+        f = np.asarray(_reduce(tmp_path, other, ref, capsys)["frequencies_hz"])
+        assert f.size == f_none.size, ref
+        np.testing.assert_allclose(f[n_rigid:], f_none[n_rigid:], rtol=EIGEN_RTOL,
+                                   err_msg=ref)
+    full = _base(geometry, "mean-axis", tmp=tmp_path)
+    full["reduction"] = {"method": "normal-modes", "modes": 6}
+    w_full = _omega2(_reduce(tmp_path, full, "full", capsys))      # elastic only
+    errs = []
+    for k in (4, 16):
+        spec["reduction"] = {"method": "cb", "fixed_interface_modes": k}
+        w = _omega2(_reduce(tmp_path, spec, f"k{k}", capsys))
+        np.testing.assert_array_equal(w[:n_rigid], 0.0)
+        w_el = w[n_rigid:n_rigid + w_full.size]
+        assert w_el.size == w_full.size
+        assert np.all(w_el >= w_full * (1 - EIGEN_RTOL)), (k, w_el / w_full - 1)
+        errs.append(w_el / w_full - 1)
+    assert np.all(errs[1] <= errs[0] + EIGEN_RTOL), errs
+
+
+@pytest.mark.parametrize("method,output,key", [
+    ("cb", "prestress", "output.prestress"),
+    ("cb", "residual-vectors", "reduction.residual_vectors"),
+    ("normal-modes", "none", "reference.conditions"),
+    ("cb-orthogonal", "none", "reference.conditions"),
+    ("improved-cb-2", "none", "reference.conditions"),
+])
+def test_what_needs_supports_refuses_no_reference_conditions(tmp_path, capsys, method,
+                                                             output, key):
+    """Without reference conditions there are no supports: the prestress states'
+    static problem and residual vectors' static corrections cannot be posed, and every
+    method but cb needs conditions (or "mean-axis"): exit 2, one line naming the key,
+    nothing written."""
+    spec = spec_of(Case("rod3d", 2, "rigid", "none", method, 1, "mumps-cholesky", output,
+                        "SI"), tmp_path / "model")
+    path = tmp_path / "spec.toml"
+    path.write_text(dump_toml(spec))
+    code = main(["reduce", str(path), "--json"])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("fxcb: error:")]
+    assert code == 2 and len(lines) == 1 and key in lines[0], err[-1000:]
+    assert not (tmp_path / "model").exists() or not any((tmp_path / "model").iterdir())
+
+
+def test_static_load_cases_refuse_no_reference_conditions(tmp_path, capsys):
+    """fxcb static solves load cases under the supports; cb without reference
+    conditions has none: exit 2, one line naming reference.conditions."""
+    spec = spec_of(Case("rod3d", 2, "rigid", "none", "cb", 1, "mumps-cholesky", "none",
+                        "SI"), tmp_path / "model")
+    path = tmp_path / "spec.toml"
+    path.write_text(dump_toml(spec))
+    code = main(["static", str(path), "--out", str(tmp_path / "static")])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("fxcb: error:")]
+    assert code == 2 and len(lines) == 1 and "reference.conditions" in lines[0], lines
+
+
 @pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: the "
                    "rod3d built in mm-t-s gets another mesh than in SI (different DOF "
                    "counts), and at P1, h = 2r, frequencies 14 % apart (109.9 against "
@@ -134,13 +213,12 @@ def test_si_and_mm_t_s_agree_on_a_msh_part(tmp_path, capsys):
     np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=EIGEN_RTOL)
 
 
-@pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: a "
-                   "free-free cb model of a 0.2 mm part (bar.msh read as mm in mm-t-s) "
-                   "fails its second-stage check ('a zero-energy motion besides the 6 "
-                   "rigid-body motions'), the same numbers in SI pass")
 def test_a_msh_read_as_mm_scales_as_a_thousand_times_smaller_part(tmp_path, capsys):
     """A .msh has no unit: bar.msh (written in metres) read in mm-t-s is a bar 1000×
-    smaller of the same material, so f ∝ 1/L exactly on the same mesh (1e-8)."""
+    smaller of the same material, so f ∝ 1/L exactly on the same mesh (1e-8).  Its
+    free-free second stage mixes interface masses 1e-12 of the modal ones: the dense
+    solve must not depend on that scale (it failed before: "a zero-energy motion
+    besides the 6 rigid-body motions", then a mode-relative residual of 0.2)."""
     spec = _base("msh-p1", "paper", method="cb", units="SI", tmp=tmp_path)
     a = _reduce(tmp_path, spec, "si", capsys)
     spec["units"] = {"system": "mm-t-s"}
@@ -258,6 +336,36 @@ def test_direct_and_iterative_solvers_agree(tmp_path, capsys):
     spec["reduction"]["solver"] = "iterative"
     b = _reduce(tmp_path, spec, "iterative", capsys)
     np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_direct_and_iterative_prestress_states_agree(tmp_path, capsys):
+    """The prestress stage's static solves of the unit body-force states with
+    reduction.solver = "iterative" (CG + GAMG, given the body's rigid motions as the
+    near-nullspace) against MUMPS on the same clamped rod3d, cb-orthogonal, P1: the
+    same K̄_G of every state.  The modes themselves agree to ~1e-9 (test above); K̄_G
+    is linear in the static solution, which CG leaves with a relative residual of
+    1e-10, so 1e-6 of the largest entry of each K̄_G.  Before the near-nullspace was
+    given, CG stalled (2000 iterations, issue 19)."""
+    from fxcb import modelio
+
+    spec = spec_of(Case("rod3d", 2, "rigid", "clamped", "cb-orthogonal", 1, "mumps-cholesky",
+                        "prestress", "SI"), tmp_path)
+    spec["reduction"]["modes"] = 12         # the 6 rigid-body modes and 6 elastic ones
+    a = modelio.load(_reduce(tmp_path, spec, "direct", capsys)["output"])
+    spec["reduction"]["solver"] = "iterative"
+    b = modelio.load(_reduce(tmp_path, spec, "iterative", capsys)["output"])
+    assert np.count_nonzero(np.asarray(a.frequencies_hz) > 0) == 6
+    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-6)
+    assert a.geometric_stiffness and set(a.geometric_stiffness) == set(b.geometric_stiffness)
+    for key, kg in a.geometric_stiffness.items():
+        # the two solvers' modes may differ by signs and, in the round rod's repeated
+        # bending pairs, by a rotation: Φ_b = Φ_a Q, Q orthogonal, so K̄_G,b = Qᵀ K̄_G,a Q
+        # and the eigenvalues of K̄_G are what both must share
+        scale = float(np.max(np.abs(kg)))
+        assert scale > 0, key
+        np.testing.assert_allclose(np.linalg.eigvalsh(b.geometric_stiffness[key]),
+                                   np.linalg.eigvalsh(kg), atol=1e-6 * scale, err_msg=key)
 
 
 @pytest.mark.mpi
