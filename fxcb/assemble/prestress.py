@@ -33,6 +33,32 @@ from fxcb.la_petsc import (
 from fxcb.vocabulary import ITERATIVE
 
 
+def _restricted_solver(k_hat: Any, kept: IndexArray, solver: str, rigid: FloatArray | None,
+                       k_precond: Any) -> tuple[Any, Any, Any]:
+    """(index set of ``kept``, K̂_r, its solver): a factorisation, or CG + GAMG with the
+    rigid motions' kept rows as near-nullspace and, for an averaging coupling, GAMG
+    built on K̂_P's kept rows, corrected for K̂_r's dense surface blocks
+    (:class:`fxcb.la_petsc.LowRankCorrected`).
+
+    Without the near-nullspace GAMG coarsens elasticity as a scalar problem (its
+    default near-nullspace is the constant vector) and CG stalls: on a clamped P1 rod3d
+    2000 iterations left ‖r‖/‖b‖ above 1e-10.
+    """
+    iset = owned_is(k_hat, kept)
+    k_r = k_hat.createSubMatrix(iset, iset)
+    if solver != ITERATIVE:
+        return iset, k_r, factorize(k_r, solver, prefix="fxcb_kg_")
+    near = None
+    if rigid is not None and rigid.shape[1]:
+        lo = k_hat.getOwnershipRange()[0]
+        near = np.ascontiguousarray(np.asarray(rigid)[iset.getIndices() - lo])
+    p_r = None if k_precond is None else k_precond.createSubMatrix(iset, iset)
+    ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near, pmat=p_r)
+    if p_r is not None:
+        p_r.destroy()       # the PC holds its own reference
+    return iset, k_r, ksp
+
+
 def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat: Any,
                         t_mat: Any, kept: IndexArray, modes: FloatArray,
                         loads: Sequence[tuple[str, FloatArray, FloatArray]],
@@ -54,15 +80,11 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
             b(x) = E x + c.
         solver: factorisation of K̂_r, one of :data:`fxcb.vocabulary.SOLVERS`.
         rigid: the body's rigid-body motions, local rows of K̂'s coordinates
-            (n_local × n_r); with ``solver = "iterative"`` their rows of the kept
-            coordinates are the near-nullspace of the CG + GAMG solver of K̂_r.
-            Without them GAMG coarsens elasticity as a scalar problem (its default
-            near-nullspace is the constant vector) and CG stalls: on a clamped P1
-            rod3d 2000 iterations left ‖r‖/‖b‖ above 1e-10 (issue 19).
+            (n_local × n_r): the iterative solver's near-nullspace
+            (:func:`_restricted_solver`).
         k_precond: K̂_P of an averaging coupling
-            (:func:`fxcb.constrain.petsc.preconditioning_stiffness`): with
-            ``solver = "iterative"`` GAMG is built on its kept rows, corrected for
-            K̂_r's dense surface blocks (:class:`fxcb.la_petsc.LowRankCorrected`).
+            (:func:`fxcb.constrain.petsc.preconditioning_stiffness`), for the
+            iterative solver's preconditioner.
 
     Returns:
         key → K̄_G (r × r), symmetric.
@@ -79,19 +101,7 @@ def prestress_stiffness(space: Any, material: Material, thickness: float, k_hat:
         lam = 2 * lam * mu / (lam + 2 * mu)
 
     # Static solves on the coupled operator with the reference DOFs removed.
-    iset = owned_is(k_hat, kept)
-    k_r = k_hat.createSubMatrix(iset, iset)
-    if solver == ITERATIVE:
-        near = None
-        if rigid is not None and rigid.shape[1]:
-            lo = k_hat.getOwnershipRange()[0]
-            near = np.ascontiguousarray(np.asarray(rigid)[iset.getIndices() - lo])
-        p_r = None if k_precond is None else k_precond.createSubMatrix(iset, iset)
-        ksp = iterative_solver(k_r, "fxcb_kg_", near_null=near, pmat=p_r)
-        if p_r is not None:
-            p_r.destroy()       # the PC holds its own reference
-    else:
-        ksp = factorize(k_r, solver, prefix="fxcb_kg_")
+    iset, k_r, ksp = _restricted_solver(k_hat, kept, solver, rigid, k_precond)
 
     e_c = fem.Constant(mesh, np.zeros((gdim, gdim)))
     c_c = fem.Constant(mesh, np.zeros(gdim))
