@@ -15,7 +15,7 @@ import numpy as np
 from fxcb.arrays import FloatArray
 from fxcb.constrain.interfaces import unconstrained_rigid_motions
 from fxcb.spec import ComponentSpec
-from fxcb.vocabulary import UNITS
+from fxcb.vocabulary import ITERATIVE, UNITS, Method
 
 __all__ = [
     "FileFaces", "add_groups", "check_at_inside", "cuts_and_groups", "early_reference_check",
@@ -332,19 +332,23 @@ def early_reference_check(spec: ComponentSpec) -> None:
                 raise ValueError(f"interfaces.{iface.name}.at: x = {iface.at[0]:g} lies outside "
                                  f"the body (x from {lo:g} to {hi:g})")
     method = spec.reduction.method
+    if spec.reduction.solver == ITERATIVE and method is Method.NORMAL_MODES:
+        raise ValueError('reduction.solver: "iterative" solves K_ii of the Craig–Bampton '
+                         "methods; normal-modes needs a factorisation (mumps-cholesky "
+                         "or mumps-lu)")
+    if spec.reference.mean_axis and method.needs_nodal_reference:
+        raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
+                         "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
+                         "normal-modes")
     if spec.reduction.residual_vectors:
         residual_vectors_allowed(method, not spec.reference.supported)
     if spec.output.prestress and not spec.reference.supported:
         # the prestress states are static solutions under the supports: none exist for
         # a free-free model, and asking for them must not pass silently
-        what = "a mean-axis (free-free)" if spec.reference.mean_axis else \
+        what = "a mean-axis (free-free) model" if spec.reference.mean_axis else \
             "a model without reference conditions (reference.conditions = [])"
         raise ValueError(f"output.prestress: {what} has no supports for the static "
                          "problem of the prestress states; give nodal reference conditions")
-    if spec.reference.mean_axis and method.needs_nodal_reference:
-        raise ValueError(f"reference.conditions: {method.value} needs nodal reference "
-                         "conditions; mean-axis (free-free) goes with cb, cb-orthogonal or "
-                         "normal-modes")
     if not spec.reference.supported or spec.dim is None:
         return
     pos = {}
@@ -358,12 +362,17 @@ def early_reference_check(spec: ComponentSpec) -> None:
         raise ValueError(f"reference.conditions: {'; '.join(free)} is unconstrained")
 
 
+def _a(word: str) -> str:
+    """``word`` with its indefinite article."""
+    return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
+
+
 def residual_vectors_allowed(method: Any, free_free: bool) -> None:
     """Raise (naming reduction.residual_vectors) where residual vectors cannot apply."""
     from fxcb.reduce.methods import METHODS
 
     if free_free or METHODS[method].reference == "kept":     # a free-free basis
-        raise ValueError(f"reduction.residual_vectors: a {method.value} model with these "
+        raise ValueError(f"reduction.residual_vectors: {_a(method.value)} model with these "
                          "reference conditions has a free-free basis, without supports for "
                          "the static corrections; use improved-cb-2 or normal-modes with "
                          "nodal reference conditions")

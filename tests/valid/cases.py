@@ -181,6 +181,26 @@ def expected_refusal(case: Case) -> tuple[str, ...] | None:
     return tuple(dict.fromkeys(keys)) or None
 
 
+def premesh_verdict(spec: dict, source: str) -> str | None:
+    """None when the checks fxcb makes before meshing accept ``spec`` (its parser and
+    :func:`fxcb.pipeline.prechecks.early_reference_check`), else the first error line."""
+    from fxcb import spec as specmod
+    from fxcb.pipeline.prechecks import early_reference_check
+
+    try:
+        early_reference_check(specmod.parse(spec, source))
+    except ValueError as exc:              # SpecError is a ValueError
+        return str(exc).splitlines()[0]
+    return None
+
+
+def names_a_key(line: str, keys: tuple[str, ...]) -> bool:
+    """Whether an error line names one of ``keys`` (``key:`` or ``key[i]:``)."""
+    import re
+
+    return any(re.search(rf"(^|\s){re.escape(k)}(\[\d+\])?:", line) for k in keys)
+
+
 # --------------------------------------------------------------------------- specs
 
 _STEEL = {"youngs_modulus": 2.1e11, "poissons_ratio": 0.3, "density": 7850.0}
