@@ -56,6 +56,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("pipeline", ("fxcb.pipeline.types", "fxcb.pipeline.prechecks",
                   "fxcb.pipeline.zones", "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
                   "fxcb.pipeline.stress_shapes", "fxcb.pipeline.matrix_component",
+                  "fxcb.pipeline.keys", "fxcb.pipeline.stages",
                   "fxcb.pipeline.gather", "fxcb.pipeline.component", "fxcb.pipeline.body",
                   "fxcb.pipeline.static",
                   "fxcb.pipeline.advice",
