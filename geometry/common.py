@@ -13,6 +13,16 @@ slivers are straightened).  gmsh steps that can fail mid-mesh go through
 
 Lengths are in the length unit of the parameters the builder receives (the spec's;
 the defaults are in metres).  The cell group is always named ``"body"``.
+
+The builders are scale-free: gmsh and OpenCASCADE have absolute tolerances (the
+OpenCASCADE shape tolerance 1e-7, ``Geometry.Tolerance`` 1e-8, the mesher's own), so a
+body built in millimetres would get another mesh than the same body in metres.  Each
+builder therefore models and meshes its body in coordinates divided by its size (the
+unit of :class:`Frame`, so that the body spans about [0, 1]) and
+:func:`finish_body` multiplies the mesh nodes back by it: the same body in any length
+unit gets the same mesh, up to that unit and round-off.  Only the mesh is scaled back;
+the CAD entities of the gmsh model stay in the normalised coordinates
+(:attr:`GeometryResult.cad_unit`).
 """
 from __future__ import annotations
 
@@ -28,7 +38,7 @@ from .cuts import (
     fragment_at_cuts,
     geometric_tolerance,
 )
-from .highorder import generate, inverted_elements, mesh_order, straighten_inverted
+from .highorder import generate, inverted_elements, mesh_order, scale_nodes, straighten_inverted
 from .params import (
     as_float,
     check_mesh_size,
@@ -44,8 +54,8 @@ __all__ = [
     "check_cuts", "check_mesh_size", "check_order", "check_positive", "close_session",
     "cut_group_name", "ensure_session", "entities_on_cylinder", "entities_on_plane",
     "fragment_at_cuts", "generate", "geometric_tolerance", "inverted_elements",
-    "mesh_order", "resolve_params", "run_gmsh", "set_mesh_options", "start_model",
-    "straighten_inverted",
+    "Frame", "mesh_order", "resolve_params", "run_gmsh", "scale_nodes",
+    "set_mesh_options", "start_model", "straighten_inverted",
 ]
 
 CELL_GROUP = "body"
@@ -79,6 +89,11 @@ class GeometryResult:
             second time.
         straightened: Order 2 only: number of curved elements that came out inverted
             and were given straight sides (normally 0; see ``common.generate``).
+        cad_unit: Length [length unit] of one unit of the coordinates in which the
+            CAD entities of the gmsh model were built (a generated body is modelled
+            in coordinates divided by its size, see the module docstring; 1 for a
+            file): an entity's measure (``occ.getMass``) × cad_unit^dim is in the
+            length unit.  The mesh nodes are always in the length unit.
     """
 
     gdim: int
@@ -92,6 +107,7 @@ class GeometryResult:
     x_extent: tuple[float, float] = (0.0, 0.0)
     subdomains: dict[str, tuple[int, ...]] = field(default_factory=dict)
     straightened: int = 0
+    cad_unit: float = 1.0
 
     def group(self, name: str) -> tuple[int, int]:
         """(dim, physical tag) of a group; ValueError listing the groups if unknown."""
@@ -135,24 +151,75 @@ class GroupRegistry:
         """Group "body" on all gdim-entities of the current model."""
         self.add(CELL_GROUP, gdim, [tag for _, tag in gmsh.model.getEntities(gdim)])
 
-    def add_cuts(self, gdim: int, cuts: Sequence[float], tol: float) -> None:
-        """One group ``f"x={c:g}"`` per cut: the (gdim-1)-entities in the plane x = c."""
+    def add_cuts(self, gdim: int, cuts: Sequence[float], frame: Frame) -> None:
+        """One group ``f"x={c:g}"`` per cut: the (gdim-1)-entities in the plane x = c.
+
+        Args:
+            gdim: the body's dimension.
+            cuts: the x positions [length unit].
+            frame: the normalised coordinates the CAD lies in.
+        """
         for c in cuts:
-            tags = entities_on_plane(gdim, c, tol)
+            tags = entities_on_plane(gdim, frame(c), frame(frame.tol))
             if not tags:
                 raise ValueError(f"geometry.cuts: the plane x = {c:g} does not intersect the body")
             self.add(cut_group_name(c), gdim - 1, tags)
 
 
+@dataclass(frozen=True)
+class Frame:
+    """The normalised coordinates a generated body is modelled and meshed in.
+
+    Attributes:
+        unit: Length [length unit] of one normalised unit: the body's size, so that it
+            spans about [0, 1].
+        tol: Tolerance of "lies on a plane" [length unit], 1e-6 of the size.
+    """
+
+    unit: float
+    tol: float
+
+    @classmethod
+    def of(cls, size: float) -> Frame:
+        """The frame of a body of the given size [length unit]; unit and tolerance are
+        proportional to it, so the same body in another length unit is modelled in the
+        same normalised coordinates (see the module docstring).
+        """
+        unit = float(size)
+        return cls(unit, geometric_tolerance((0.0, 1.0), 1.0) * unit)
+
+    def __call__(self, x: float) -> float:
+        """The length x [length unit] in normalised coordinates: x / unit, rounded to 12
+        significant digits.  The mesher's decisions change with the last bit of its
+        input (a length 1 ulp longer can give another node count), so the round-off
+        of a unit conversion (0.15 m / 0.212 m against 150 mm / 212 mm) is rounded
+        away before gmsh sees it.
+        """
+        return float(f"{x / self.unit:.12g}")
+
+
 def finish_body(kind: str, gdim: int, registry: GroupRegistry, axis_cuts: tuple[float, ...],
                 params: dict[str, float | str], mesh_size: float, order: int,
-                extent: tuple[float, float], tol: float) -> GeometryResult:
+                extent: tuple[float, float], frame: Frame) -> GeometryResult:
     """The tail every generated body shares: the cut groups, the mesh of dimension
-    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`) and the result.
+    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`), the nodes scaled from
+    the normalised coordinates back to the length unit (x ← unit · x), and the result.
+
+    Args:
+        kind: the builder's kind.
+        gdim: the body's dimension.
+        registry: the groups defined so far.
+        axis_cuts: the cuts' x positions [length unit].
+        params: the resolved parameters [length unit].
+        mesh_size: the element size asked for [length unit].
+        order: 1 or 2.
+        extent: the body's x-extent [length unit].
+        frame: the normalised coordinates the CAD was built in (:class:`Frame`).
     """
-    registry.add_cuts(gdim, axis_cuts, tol)
+    registry.add_cuts(gdim, axis_cuts, frame)
     straightened = generate(gdim, order)
+    scale_nodes(frame.unit)
     return GeometryResult(gdim=gdim, groups=dict(registry.groups), cell_group="body",
                           axis_cuts=axis_cuts, kind=kind, parameters=params,
                           mesh_size=mesh_size, order=order, x_extent=extent,
-                          straightened=straightened)
+                          straightened=straightened, cad_unit=frame.unit)

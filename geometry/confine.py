@@ -393,7 +393,7 @@ def build(kind: str, params: Any, mesh_size: float, order: int, cuts: Any,
             mesh_size=float(rec["mesh_size"]), order=int(rec["order"]),
             x_extent=(float(rec["x_extent"][0]), float(rec["x_extent"][1])),
             subdomains={str(k): tuple(int(t) for t in v) for k, v in rec["subdomains"].items()},
-            straightened=int(rec["straightened"]))
+            straightened=int(rec["straightened"]), cad_unit=float(rec["cad_unit"]))
     except (KeyError, TypeError, ValueError, IndexError):
         raise ValueError(f"{label}: the gmsh process handed back an unreadable result") from None
     read_mesh(label, data)

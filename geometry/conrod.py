@@ -21,6 +21,7 @@ from fxcb.tomlread import error
 
 from .common import (
     CURVATURE_ELEMENTS,
+    Frame,
     GeometryResult,
     GroupRegistry,
     check_cuts,
@@ -28,7 +29,6 @@ from .common import (
     entities_on_cylinder,
     finish_body,
     fragment_at_cuts,
-    geometric_tolerance,
     resolve_params,
     start_model,
 )
@@ -90,17 +90,20 @@ def build_conrod3d(
     return _build("conrod3d", 3, params, mesh_size, order, cuts)
 
 
-def _profile(p: Mapping[str, float], z: float) -> list[tuple[int, int]]:
-    """OCC surface(s) of the profile in the plane at height z [L]."""
+def _profile(p: Mapping[str, float], z: float, n: Frame) -> list[tuple[int, int]]:
+    """OCC surface(s) of the profile in the plane at height z [L], in the normalised
+    coordinates ``n``.
+    """
     occ = gmsh.model.occ
-    c = p["centre_distance"]
-    small = occ.addDisk(0.0, 0.0, z, p["small_boss_radius"], p["small_boss_radius"])
-    big = occ.addDisk(c, 0.0, z, p["big_boss_radius"], p["big_boss_radius"])
-    shank = occ.addRectangle(0.0, -p["shank_width"] / 2, z, c, p["shank_width"])
+    q = {k: n(v) for k, v in p.items()}
+    c, z = q["centre_distance"], n(z)
+    small = occ.addDisk(0.0, 0.0, z, q["small_boss_radius"], q["small_boss_radius"])
+    big = occ.addDisk(c, 0.0, z, q["big_boss_radius"], q["big_boss_radius"])
+    shank = occ.addRectangle(0.0, -q["shank_width"] / 2, z, c, q["shank_width"])
     solid, _ = occ.fuse([(2, small)], [(2, big), (2, shank)])
     holes = [
-        (2, occ.addDisk(0.0, 0.0, z, p["small_hole_radius"], p["small_hole_radius"])),
-        (2, occ.addDisk(c, 0.0, z, p["big_hole_radius"], p["big_hole_radius"])),
+        (2, occ.addDisk(0.0, 0.0, z, q["small_hole_radius"], q["small_hole_radius"])),
+        (2, occ.addDisk(c, 0.0, z, q["big_hole_radius"], q["big_hole_radius"])),
     ]
     profile, _ = occ.cut(solid, holes)
     return profile
@@ -119,25 +122,29 @@ def _build(
     c, t = p["centre_distance"], p["thickness"]
     extent = (-p["small_boss_radius"], c + p["big_boss_radius"])
     size = max(extent[1] - extent[0], 2 * p["big_boss_radius"], t)
-    tol = geometric_tolerance(extent, size)
-    axis_cuts = check_cuts(cuts, extent, tol, ends_are_faces=False)
+    n = Frame.of(size)
+    axis_cuts = check_cuts(cuts, extent, n.tol, ends_are_faces=False)
 
-    start_model(kind, mesh_size, CURVATURE_ELEMENTS)
+    # the CAD and the mesh in the normalised coordinates of n (the body's size is their
+    # unit); finish_body scales the mesh back
+    start_model(kind, n(mesh_size), CURVATURE_ELEMENTS)
     occ = gmsh.model.occ
     if gdim == 2:
-        body = _profile(p, 0.0)
+        body = _profile(p, 0.0, n)
     else:
-        faces = _profile(p, -t / 2)
-        extruded = occ.extrude(faces, 0.0, 0.0, t)
+        faces = _profile(p, -t / 2, n)
+        extruded = occ.extrude(faces, 0.0, 0.0, n(t))
         body = [dt for dt in extruded if dt[0] == 3]
-    fragment_at_cuts(gdim, body, axis_cuts, extent, tol)
+    tol = n(n.tol)
+    fragment_at_cuts(gdim, body, [n(x) for x in axis_cuts], (n(extent[0]), n(extent[1])), tol)
 
-    half = t / 2 if gdim == 3 else 0.0
+    half = n(t / 2) if gdim == 3 else 0.0
     registry = GroupRegistry()
     registry.add_body(gdim)
     for name, x, r in (
         ("small_end", 0.0, p["small_hole_radius"]),
         ("big_end", c, p["big_hole_radius"]),
     ):
-        registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (x, 0.0), r, (-half, half), tol))
-    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)
+        registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (n(x), 0.0), n(r),
+                                                          (-half, half), tol))
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, n)

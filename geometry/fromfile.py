@@ -56,6 +56,7 @@ from .common import (
     geometric_tolerance,
     mesh_order,
     run_gmsh,
+    scale_nodes,
     set_mesh_options,
     start_model,
     straighten_inverted,
@@ -309,7 +310,7 @@ def mesh_here(path: Path, out: Path, values: Mapping[str, float], mesh_size: flo
     gmsh.model.mesh.clear()
     straightened = generate(gdim, order)
     if scale != 1.0:
-        _scale_nodes(scale)
+        scale_nodes(scale)
     _check_nodes(path)
     from .confine import write_mesh
 
@@ -337,18 +338,6 @@ def _merge(path: Path, is_step: bool) -> None:
             gmsh.option.setString("Geometry.OCCTargetUnit", "")
     if errors:
         raise ValueError(f"{path}: gmsh could not read the file: {_first(errors[0])}")
-
-
-def _scale_nodes(scale: float) -> None:
-    """Multiply every mesh node's coordinates by ``scale`` (the CAD stays as read: only
-    the mesh is used after this).
-    """
-    import numpy as np
-
-    tags, xyz, _ = gmsh.model.mesh.getNodes(returnParametricCoord=False)
-    x = np.asarray(xyz, float).reshape(-1, 3) * scale
-    for t, p in zip(tags.tolist(), x.tolist(), strict=True):
-        gmsh.model.mesh.setNode(t, p, [])
 
 
 def _first(text: str) -> str:

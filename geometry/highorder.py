@@ -128,6 +128,16 @@ def inverted_elements(gdim: int) -> dict[int, np.ndarray]:
     return bad
 
 
+def scale_nodes(scale: float) -> None:
+    """Multiply every mesh node's coordinates by ``scale`` (x ← scale · x; the CAD stays
+    as it was: only the mesh is used after this).
+    """
+    tags, xyz, _ = gmsh.model.mesh.getNodes(returnParametricCoord=False)
+    x = np.asarray(xyz, float).reshape(-1, 3) * scale
+    for t, p in zip(tags.tolist(), x.tolist(), strict=True):
+        gmsh.model.mesh.setNode(t, p, [])
+
+
 def mesh_order(gdim: int) -> int:
     """Geometric order of the cells of dimension gdim in the current model (0 if none)."""
     orders = {gmsh.model.mesh.getElementProperties(t)[2] for t in gmsh.model.mesh.getElementTypes(gdim)}

@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 import gmsh
 
 from .common import (
+    Frame,
     GeometryResult,
     GroupRegistry,
     check_cuts,
@@ -18,7 +19,6 @@ from .common import (
     entities_on_plane,
     finish_body,
     fragment_at_cuts,
-    geometric_tolerance,
     resolve_params,
     start_model,
 )
@@ -41,8 +41,9 @@ def build_rod2d(
     check_positive(p)
     length, height = p["length"], p["height"]
 
-    def shape() -> list[tuple[int, int]]:
-        return [(2, gmsh.model.occ.addRectangle(0.0, -height / 2, 0.0, length, height))]
+    def shape(n: Frame) -> list[tuple[int, int]]:
+        return [(2, gmsh.model.occ.addRectangle(0.0, -n(height / 2), 0.0, n(length),
+                                                n(height)))]
 
     return _build("rod2d", 2, shape, p, length, max(length, height), mesh_size, order, cuts)
 
@@ -63,8 +64,9 @@ def build_rod3d(
     check_positive(p)
     length, radius = p["length"], p["radius"]
 
-    def shape() -> list[tuple[int, int]]:
-        return [(3, gmsh.model.occ.addCylinder(0.0, 0.0, 0.0, length, 0.0, 0.0, radius))]
+    def shape(n: Frame) -> list[tuple[int, int]]:
+        return [(3, gmsh.model.occ.addCylinder(0.0, 0.0, 0.0, n(length), 0.0, 0.0,
+                                               n(radius)))]
 
     return _build("rod3d", 3, shape, p, length, max(length, 2 * radius), mesh_size, order, cuts)
 
@@ -72,7 +74,7 @@ def build_rod3d(
 def _build(
     kind: str,
     gdim: int,
-    shape: Callable[[], list[tuple[int, int]]],
+    shape: Callable[[Frame], list[tuple[int, int]]],
     p: dict[str, float],
     length: float,
     size: float,
@@ -80,16 +82,20 @@ def _build(
     order: int,
     cuts: Sequence[float],
 ) -> GeometryResult:
-    """Shared rod pipeline: CAD from shape(), cuts, groups, mesh."""
+    """Shared rod pipeline: CAD from ``shape`` in the coordinates of
+    :class:`geometry.common.Frame` (the rod's size is their unit;
+    :func:`geometry.common.finish_body` scales the mesh back), cuts, groups, mesh.
+    """
     extent = (0.0, length)
-    tol = geometric_tolerance(extent, size)
-    axis_cuts = check_cuts(cuts, extent, tol, ends_are_faces=True)
-    start_model(kind, mesh_size)
-    body = shape()
-    fragment_at_cuts(gdim, body, axis_cuts, extent, tol)
+    n = Frame.of(size)
+    axis_cuts = check_cuts(cuts, extent, n.tol, ends_are_faces=True)
+    start_model(kind, n(mesh_size))
+    body = shape(n)
+    tol = n(n.tol)
+    fragment_at_cuts(gdim, body, [n(c) for c in axis_cuts], (0.0, n(length)), tol)
     registry = GroupRegistry()
     registry.add_body(gdim)
     registry.add("end_x0", gdim - 1, entities_on_plane(gdim, 0.0, tol))
-    registry.add("end_xL", gdim - 1, entities_on_plane(gdim, length, tol))
-    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, tol)
+    registry.add("end_xL", gdim - 1, entities_on_plane(gdim, n(length), tol))
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, n)
 

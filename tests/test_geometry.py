@@ -44,9 +44,11 @@ def mesh_measure(dim: int) -> float:
     return total
 
 
-def cad_measure(dim: int) -> float:
-    """Exact (OpenCASCADE) measure of all dim-entities of the current model."""
-    return sum(gmsh.model.occ.getMass(dim, tag) for _, tag in gmsh.model.getEntities(dim))
+def cad_measure(dim: int, result: geometry.GeometryResult) -> float:
+    """Exact (OpenCASCADE) measure of all dim-entities of the current model [length
+    unit^dim]: the builders model the CAD in coordinates divided by ``cad_unit``."""
+    return result.cad_unit ** dim * sum(gmsh.model.occ.getMass(dim, tag)
+                                        for _, tag in gmsh.model.getEntities(dim))
 
 
 def node_count() -> int:
@@ -100,7 +102,7 @@ def test_rod2d_area_and_groups():
     assert result.gdim == 2 and result.cell_group == "body"
     assert {"body", "end_x0", "end_xL"} <= set(result.groups)
     assert result.groups["body"][0] == 2 and result.groups["end_x0"][0] == 1
-    assert cad_measure(2) == pytest.approx(L * h, rel=1e-12)
+    assert cad_measure(2, result) == pytest.approx(L * h, rel=1e-12)
     assert mesh_measure(2) == pytest.approx(L * h, rel=1e-10)
     assert np.allclose(group_nodes(result, "end_x0")[:, 0], 0.0, atol=1e-12)
     assert np.allclose(group_nodes(result, "end_xL")[:, 0], L, atol=1e-12)
@@ -110,8 +112,8 @@ def test_rod2d_area_and_groups():
 
 def test_rod3d_cad_volume():
     """OpenCASCADE volume of the cylinder = π r² L."""
-    geometry.build("rod3d", {}, mesh_size=R, order=1)
-    assert cad_measure(3) == pytest.approx(math.pi * R**2 * L, rel=1e-6)
+    result = geometry.build("rod3d", {}, mesh_size=R, order=1)
+    assert cad_measure(3, result) == pytest.approx(math.pi * R**2 * L, rel=1e-6)
 
 
 def test_rod3d_mesh_volume_curved_p2():
@@ -153,7 +155,8 @@ def test_rod_cut_section_is_conforming(kind, size):
     assert np.allclose(nodes[:, 0], c, atol=1e-12)
     dim, tag = result.groups["x=0.3048"]
     assert dim == result.gdim - 1
-    section = sum(gmsh.model.occ.getMass(dim, t) for t in gmsh.model.getEntitiesForPhysicalGroup(dim, tag))
+    section = result.cad_unit ** dim * sum(
+        gmsh.model.occ.getMass(dim, t) for t in gmsh.model.getEntitiesForPhysicalGroup(dim, tag))
     if kind == "rod3d":
         assert section == pytest.approx(math.pi * R**2, rel=1e-6)
     else:
@@ -180,7 +183,7 @@ def test_conrod2d_area_and_holes(order):
     """Area = closed form (conrod_area); hole nodes at the hole radius."""
     result = geometry.build("conrod2d", {}, mesh_size=0.01, order=order, cuts=(0.075,))
     exact = conrod_area(CONROD)
-    assert cad_measure(2) == pytest.approx(exact, rel=1e-9)
+    assert cad_measure(2, result) == pytest.approx(exact, rel=1e-9)
     assert mesh_measure(2) == pytest.approx(exact, rel=2e-2 if order == 1 else 1e-3)
     c = CONROD["centre_distance"]
     for name, xc, r in (("small_end", 0.0, CONROD["small_hole_radius"]),
@@ -198,7 +201,7 @@ def test_conrod3d_volume_holes_and_valid_p2():
     t = CONROD["thickness"]
     result = geometry.build("conrod3d", {}, mesh_size=0.01, order=2, cuts=(0.0, 0.075))
     exact = conrod_area(CONROD) * t
-    assert cad_measure(3) == pytest.approx(exact, rel=1e-9)
+    assert cad_measure(3, result) == pytest.approx(exact, rel=1e-9)
     assert mesh_measure(3) == pytest.approx(exact, rel=1e-3)
     for name, xc, r in (("small_end", 0.0, CONROD["small_hole_radius"]),
                         ("big_end", CONROD["centre_distance"], CONROD["big_hole_radius"])):
@@ -402,3 +405,70 @@ def test_meshing_failure_does_not_poison_the_session():
         assert "mesh.size" in str(error)
     geometry.build("rod2d", {}, mesh_size=2.0e-3, order=1)
     assert node_count() > 100
+
+
+# ------------------------------------------------------------------ scale-free builders
+
+
+def _mesh_state(result: geometry.GeometryResult) -> tuple[np.ndarray, np.ndarray,
+                                                          dict[str, np.ndarray]]:
+    """(node tags sorted, their coordinates (n, 3), group name → sorted node tags)."""
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    groups = {name: np.sort(gmsh.model.mesh.getNodesForPhysicalGroup(dim, tag)[0])
+              for name, (dim, tag) in result.groups.items()}
+    return np.asarray(tags)[order], np.reshape(xyz, (-1, 3))[order], groups
+
+
+def _generated_kinds() -> list[str]:
+    from geometry.kinds import KINDS
+
+    return [name for name, k in KINDS.items() if k.defaults and k.builder is not None]
+
+
+def test_every_generated_kind_is_listed():
+    """The loop below covers every kind gmsh generates from parameters (all but the
+    user's files and matrices); a new kind joins it by its registry entry."""
+    from fxcb.vocabulary import MESHED_KINDS
+
+    assert set(_generated_kinds()) == set(MESHED_KINDS) - {"file"}
+
+
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("kind", _generated_kinds())
+def test_a_generated_body_in_mm_is_the_same_mesh_as_in_m(kind, order):
+    """The same body in metres and in millimetres (every length × 1e3) gets the same
+    mesh: the same node count, the same tags, the same groups, and coordinates × 1e3 to
+    round-off.  The builders model the body in coordinates divided by its size
+    (geometry.common.Frame), so gmsh meshes the same numbers in both; before that, gmsh
+    and OpenCASCADE's absolute tolerances gave other meshes (the rod3d at P1, h = 2r:
+    460 nodes in m against 314 in mm).  Round-off: the mesh is scaled back by the body's size, 0.212 m against
+    212 mm, which differ in the last bits (a few ulp of the coordinates; 1e-12 of the
+    body's size is far above that and far below any mesh spacing).  A cut inside the
+    body (40 % along x) is included: its group name follows the unit."""
+    from geometry.kinds import KINDS
+
+    entry = KINDS[kind]
+    si = dict(entry.defaults)
+    assert entry.extent is not None
+    lo, hi = entry.extent(si)
+    cut = lo + 0.4 * (hi - lo)
+    size = 0.5 * entry.depth(si) if entry.depth is not None else 0.01
+    a = geometry.build(kind, si, size, order, (cut,))
+    tags_a, x_a, groups_a = _mesh_state(a)
+    b = geometry.build(kind, {k: 1e3 * v for k, v in si.items()}, 1e3 * size, order,
+                       (1e3 * cut,))
+    tags_b, x_b, groups_b = _mesh_state(b)
+    assert len(tags_a) == len(tags_b) > 0
+    np.testing.assert_array_equal(tags_a, tags_b)
+    np.testing.assert_allclose(x_b, 1e3 * x_a, rtol=0, atol=1e-12 * 1e3 * (hi - lo))
+    rename = {geometry.cut_group_name(cut): geometry.cut_group_name(1e3 * cut)}
+    assert {rename.get(n, n) for n in groups_a} == set(groups_b)
+    for name, nodes in groups_a.items():
+        np.testing.assert_array_equal(nodes, groups_b[rename.get(name, name)])
+    assert b.axis_cuts == pytest.approx(tuple(1e3 * c for c in a.axis_cuts), rel=1e-12)
+    assert b.x_extent == pytest.approx(tuple(1e3 * x for x in a.x_extent), rel=1e-12)
+    assert b.mesh_size == pytest.approx(1e3 * a.mesh_size, rel=1e-12)
+    assert b.cad_unit == pytest.approx(1e3 * a.cad_unit, rel=1e-12)
+    for key, value in a.parameters.items():
+        assert b.parameters[key] == pytest.approx(1e3 * float(value), rel=1e-12)

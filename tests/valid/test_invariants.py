@@ -112,18 +112,19 @@ def test_cb_orthogonal_free_free_against_the_mean_axis_normal_modes(tmp_path, ca
     assert errors and max(errors) <= 1e-8
 
 
-@pytest.mark.xfail(strict=True, reason="defect found by the generated suite, not fixed: the "
-                   "rod3d built in mm-t-s gets another mesh than in SI (different DOF "
-                   "counts), and at P1, h = 2r, frequencies 14 % apart (109.9 against "
-                   "125.3 Hz); some gmsh or builder tolerance is absolute")
 def test_si_and_mm_t_s_on_a_gmsh_built_rod(tmp_path, capsys):
     """The rod built by gmsh in SI and in mm-t-s (lengths × 1e3, E × 1e-6, ρ × 1e-12)
-    must be the same model: a scale-free mesher gives the same mesh, and then the same
-    frequencies (the exact identity on one mesh is the .msh test below); allowing for
-    a mesher's own round-off, 1 %."""
+    is the same model: the builders mesh in coordinates divided by the body's size
+    (geometry.common.Frame), so both get the same mesh up to the factor 1e3 (same DOF
+    count), and the same elements give the same frequencies to the eigen tolerance
+    (1e-8, EIGEN_RTOL: two verified solves of matrices that differ by round-off only).
+    Before the builders were scale-free the two meshes differed (1380 DOFs in SI, 942
+    in mm-t-s at P1, h = 2r) and the first frequencies by 14 % (109.9 against
+    125.3 Hz)."""
     a = _reduce(tmp_path, _base(units="SI", tmp=tmp_path), "si", capsys)
     b = _reduce(tmp_path, _base(units="mm-t-s", tmp=tmp_path), "mm", capsys)
-    np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=1e-2)
+    assert a["dofs"]["full"] == b["dofs"]["full"]
+    np.testing.assert_allclose(b["frequencies_hz"], a["frequencies_hz"], rtol=EIGEN_RTOL)
 
 
 def test_si_and_mm_t_s_agree_on_a_msh_part(tmp_path, capsys):
