@@ -201,8 +201,10 @@ def estimated_dofs(extents: tuple[float, ...], fill: float, size: float, gdim: i
 
 
 def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, order: int,
-               size_key: str = "mesh.size") -> None:
-    """Refuse a mesh that this machine cannot hold, or a size below gmsh's tolerance.
+               size_key: str = "mesh.size",
+               coarsest: tuple[str, float] | None = None) -> None:
+    """Refuse a mesh that this machine cannot hold, a size below gmsh's tolerance, or a
+    size coarser than gmsh can mesh the body with.
 
     Args:
         extents: the body's bounding-box extents [length unit], keyed by the spec key
@@ -212,6 +214,8 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
         gdim: 2 or 3.
         order: 1 or 2.
         size_key: the key naming the element size.
+        coarsest: (the key that sets it, the coarsest element size [length unit] gmsh
+            meshes the body with), e.g. a rod's diameter; None: no such bound.
 
     Raises:
         ValueError: naming ``size_key`` (and the largest extent's key when that extent
@@ -229,6 +233,13 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
         raise ValueError(f"{smallest_key}: {extents[smallest_key]:g} is below gmsh's "
                          f"geometric tolerance ({GMSH_RELATIVE_TOLERANCE:g} of the body's "
                          f"extent {largest:g}, {largest_key}): a degenerate body")
+    if coarsest is not None and size > coarsest[1] * (1.0 + 1e-9):
+        key, most = coarsest
+        at_most = estimated_dofs(tuple(values), fill, most, gdim, order)
+        raise ValueError(f"{size_key}: {size:g} is coarser than gmsh can mesh this body "
+                         f"with (at most {most:g}, set by {key}; coarser elements make "
+                         "it refine the surface by itself or never finish); at "
+                         f"{size_key} = {most:g} the mesh has about {at_most:.3g} DOFs")
     dofs = estimated_dofs(tuple(values), fill, size, gdim, order)
     # 3D: the iterative path (no factor) is taken when the factor would not fit
     need = dofs * ITERATIVE_BYTES_PER_DOF.get((gdim, order), BYTES_PER_DOF[(gdim, order)])

@@ -54,6 +54,9 @@ class Kind:
         doc: its docs entry.
         depth: resolved parameters → the thinnest section depth [spec length] (the
             advice on slenderness and mesh layers), or None when not known before meshing.
+        coarsest: resolved parameters → (the key that bounds it, the coarsest
+            ``mesh.size`` [spec length] gmsh meshes the body with), or None when any
+            size within the budget meshes.
     """
 
     name: str
@@ -68,6 +71,7 @@ class Kind:
     check: Callable[[Params], tuple[str, str] | None]
     doc: str
     depth: Callable[[Mapping[str, float]], float] | None = None
+    coarsest: Callable[[Mapping[str, float]], tuple[str, float]] | None = None
 
 
 def _no_rules(_params: Params) -> None:
@@ -88,6 +92,17 @@ def _rod2d_inside(p: Mapping[str, float], x: tuple[float, ...], tol: float) -> b
 
 def _rod3d_inside(p: Mapping[str, float], x: tuple[float, ...], tol: float) -> bool:
     return math.hypot(x[1], x[2] if len(x) > 2 else 0.0) <= p["radius"] + tol
+
+
+def _rod3d_coarsest(p: Mapping[str, float]) -> tuple[str, float]:
+    """The rod's diameter: gmsh needs about four elements around the cylinder.
+    Measured on this stack (gmsh 4.8, the default rod, L/r = 144, P1): h = 2r meshes
+    cleanly (453 nodes); from h = 3r on, the cylinder's surface mesher fails to project
+    points and refines by itself (931 nodes at 3r, 4880 at 32r, more than at h = 2r);
+    on a slender rod (r = 1e-5 m, L/r = 45 720) at h = 317 r it did not finish in
+    150 s.
+    """
+    return "geometry.radius", 2.0 * p["radius"]
 
 
 def _rod2d_budget(p: Mapping[str, float], _ext: tuple[float, float]
@@ -186,7 +201,7 @@ KINDS: MappingProxyType[str, Kind] = check_kinds((
     Kind("rod3d", 3, ("length", "radius"), (), DEFAULTS["rod3d"],
          ("rod", "build_rod3d"), _rod_extent, _rod3d_inside, _rod3d_budget, _no_rules,
          "a solid circular cylinder of radius r along x, length L",
-         lambda p: 2.0 * p["radius"]),
+         lambda p: 2.0 * p["radius"], _rod3d_coarsest),
     Kind("conrod2d", 2, CONROD_PARAMS, (), DEFAULTS["conrod2d"],
          ("conrod", "build_conrod2d"), _conrod_extent, None, _conrod_budget(False),
          _conrod_rules, "a plane-stress connecting rod: two bosses with holes and a shank",

@@ -143,7 +143,7 @@ def test_campbell_bad_input(tmp_path):
 
 
 def _minimal() -> dict:
-    return {"geometry": {"kind": "rod3d"}, "mesh": {"size": 0.01},
+    return {"geometry": {"kind": "rod3d"}, "mesh": {"size": 6e-3},
             "material": {"youngs_modulus": 2e11, "poissons_ratio": 0.3, "density": 7800},
             "interfaces": {"O": {"at": [0, 0, 0]}},
             "reference": {"conditions": ["O.ux", "O.uy", "O.uz", "O.rx", "O.ry", "O.rz"]}}

@@ -186,9 +186,12 @@ def test_file_geometry_points_must_agree_in_dimension(tmp_path):
 # --------------------------------------------------------------------- units
 
 def _in_any_system(d: dict) -> dict:
-    """The base's mesh size and material as unit strings, valid in every unit system
-    (plain SI numbers in an mm-t-s spec are refused as unit slips: E = 2e11 MPa)."""
+    """The base's mesh size, section radius and material as unit strings, valid in
+    every unit system (plain SI numbers in an mm-t-s spec are refused as unit slips:
+    E = 2e11 MPa; a radius of 3.175e-3 mm would be a thousandth of the mesh size)."""
     d["mesh"]["size"] = f"{d['mesh']['size']} m"
+    if "radius" in d["geometry"]:
+        d["geometry"]["radius"] = f"{d['geometry']['radius']} m"
     d["material"].update(youngs_modulus="206.8 GPa", density="7840 kg/m^3")
     return d
 

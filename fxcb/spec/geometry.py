@@ -138,7 +138,8 @@ class GeometryReader(ValueReader):
                                      or (0.0, 0.0))
         gdim = entry.gdim
         try:
-            budget.check_mesh(extents, fill, mesh.size, gdim, mesh.order)
+            budget.check_mesh(extents, fill, mesh.size, gdim, mesh.order,
+                              coarsest=entry.coarsest(par) if entry.coarsest else None)
         except ValueError as exc:
             text = str(exc).replace("geometry.radius ", "geometry.radius")
             key, _, detail = text.partition(": ")
