@@ -12,8 +12,9 @@ first).
 What the child is given and denied:
 
 * its own new, empty scratch directory as the working directory (removed afterwards,
-  whatever happened); an untrusted ``.geo`` or a STEP file is copied into it and read
-  from there;
+  whatever happened; named after fxcb's process, so that the next run removes one
+  left by a SIGKILL of fxcb, :mod:`fxcb.scratch`); an untrusted ``.geo`` or a STEP
+  file is copied into it and read from there;
 * resource limits set with ``setrlimit`` before gmsh starts: address space
   (``RLIMIT_AS``, :data:`MEMORY_ENV`), CPU time (``RLIMIT_CPU``), size of a file it
   writes (``RLIMIT_FSIZE``, also its captured output), open files (``RLIMIT_NOFILE``),
@@ -56,6 +57,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fxcb.scratch import directory as scratch_directory
+from fxcb.scratch import make as make_scratch
+
 TIMEOUT_ENV = "FXCB_GEO_TIMEOUT_S"
 """Wall-clock limit of one gmsh child [s] (default :data:`DEFAULT_TIMEOUT_S`); also its
 CPU-time limit."""
@@ -69,6 +73,12 @@ MIN_MEMORY_MB = 4096
 MAX_OPEN_FILES = 256
 MAX_PROCESSES = 16
 NOBODY = 65534
+
+SCRATCH_PREFIX = "fxcb-gmsh-"
+"""The child's scratch directories: ``fxcb-gmsh-<pid>-XXXXXXXX`` (:mod:`fxcb.scratch`:
+those a killed run left are removed by the next)."""
+MESH_PREFIX = "fxcb-mesh-"
+"""Where the parent reads a child's mesh: ``fxcb-mesh-<pid>-XXXXXXXX``."""
 
 INPUT = "user-file"
 RESULT = "result.json"
@@ -182,7 +192,7 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
     path = Path(path).absolute()
     own = op == "build"
     confine = not own and (not trust or path.suffix.lower() != ".geo")
-    scratch = Path(tempfile.mkdtemp(prefix="fxcb-gmsh-"))
+    scratch = make_scratch(SCRATCH_PREFIX)
     proc: subprocess.Popen[bytes] | None = None
     try:
         if own:
@@ -340,8 +350,8 @@ def read_mesh(path: Path, data: bytes) -> None:
     from .filecheck import check_msh_header
     from .session import run_gmsh, start_model
 
-    with tempfile.TemporaryDirectory(prefix="fxcb-mesh-") as tmp:
-        msh = Path(tmp) / MESH
+    with scratch_directory(MESH_PREFIX) as tmp:
+        msh = tmp / MESH
         msh.write_bytes(data)
         try:
             check_msh_header(msh)

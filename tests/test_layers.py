@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: import only modules listed before it.  A new module gets its place here.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("shared", ("fxcb", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
+                "fxcb.scratch",
                 "fxcb.timing", "fxcb.la_petsc", "fxcb.data")),
     # numpy/fatpack only, no other fxcb module but the shared ones
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",

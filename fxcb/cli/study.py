@@ -8,11 +8,12 @@ import os
 import shlex
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from fxcb import scratch
 
 DEFAULT_OUT = Path("results/study")
 QUICK_OUT = Path("results/study_quick")
@@ -69,7 +70,7 @@ def _default_specs() -> list[Path]:
     return [base / "extended_rod3d.toml", base / "conrod3d.toml"]
 
 
-def _writer(tmp: str) -> Callable[[Any], None]:
+def _writer(tmp: str | Path) -> Callable[[Any], None]:
     from fxcb import modelio
 
     def write(body: Any) -> None:
@@ -101,7 +102,7 @@ def _run_job(job: dict[str, Any]) -> Any:
     spec = specmod.load(job["spec"])
     if job["kind"] == "reference":
         return study.reference_solution(spec, job["factor"]).as_dict()
-    with tempfile.TemporaryDirectory(prefix="fxcb_study_") as tmp:
+    with scratch.directory("fxcb_study_") as tmp:
         rows = study.run_group(spec, job["order"], job["factor"], job["ks"],
                                write=_writer(tmp), rss_scope=job["rss_scope"])
     return [r.as_dict() for r in rows]

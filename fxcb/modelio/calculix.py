@@ -40,7 +40,6 @@ import os
 import re
 import shutil
 import subprocess
-import tempfile
 import threading
 import time
 from collections.abc import Mapping
@@ -50,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from fxcb import scratch
 from fxcb.modelio.body import FlexibleBody
 
 #: The executable; ``FXCB_CCX`` overrides the name found on PATH.
@@ -367,7 +367,7 @@ def run(mesh: TetMesh, material: Elastic, step: Frequency | Static, *, timeout: 
     if exe is None:
         raise CalculixError(f"ccx is not installed (Debian calculix-ccx; or set {CCX_ENV})")
     text = deck(mesh, material, step)
-    with tempfile.TemporaryDirectory(prefix="fxcb_ccx_") as tmp:
+    with scratch.directory("fxcb_ccx_") as tmp:
         where = Path(workdir) if workdir is not None else Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
         (where / "job.inp").write_text(text)

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,6 +34,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from fxcb import scratch
 from fxcb.modelio.body import FlexibleBody
 
 __all__ = ["SliderCrank", "SliderCrankRun", "crank_angle", "cut_loads", "history_csv",
@@ -229,7 +229,7 @@ def simulate(body: FlexibleBody, setup: SliderCrank,
     # global = R body: e₁ → −x̂, e₂ → −ŷ, e₃ → ẑ
     rot = np.diag([-1.0, -1.0, 1.0]) @ frame
     small0 = np.array([r + length, 0.0, 0.0])
-    with tempfile.TemporaryDirectory(prefix="fxcb-mechanism-") as tmp:
+    with scratch.directory("fxcb-mechanism-") as tmp:
         h5, _js = export(body, Path(tmp), stem="rod")
         cms = fem.ObjectFFRFreducedOrderInterface()
         cms.LoadFromFile(str(h5))
