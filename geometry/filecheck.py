@@ -40,6 +40,10 @@ GEO_UNSAFE: dict[str, str] = {
 language's commands from gmsh 4.8's parser that execute programs, touch other files,
 set process-wide or solver options, or end the process)."""
 
+TRUST_HINT = "set geometry.trust_geo_code = true to run it"
+"""How a refused ``.geo`` is trusted: the end of its error line (``fxcb inspect``, which
+reads a file without a spec, names its option instead)."""
+
 GEO_NEVER = ("exit", "abort")
 """Refused even with ``trust_geo_code``: they end the process with nothing written."""
 
@@ -371,7 +375,7 @@ def check_geo(path: Path, trust: bool, depth: int = 0) -> None:
                              "(nothing would be written)")
         if not trust:
             raise ValueError(f"{path}:{line}: '{name}' {GEO_UNSAFE[name]}; a .geo is a gmsh "
-                             "program: set geometry.trust_geo_code = true to run it")
+                             f"program: {TRUST_HINT}")
         if name in _READS:
             if arg is None:
                 raise ValueError(f"{path}:{line}: '{name}' of a computed file name; fxcb "
@@ -385,8 +389,8 @@ def check_geo(path: Path, trust: bool, depth: int = 0) -> None:
                 check_geo(other, trust, depth + 1)
     if outside is not None:
         what, line, why = outside
-        raise ValueError(f"{path}:{line}: '{what}' {why}; a .geo is a gmsh program: set "
-                         "geometry.trust_geo_code = true to run it")
+        raise ValueError(f"{path}:{line}: '{what}' {why}; a .geo is a gmsh program: "
+                         f"{TRUST_HINT}")
 
 
 def check_file(path: Path, trust: bool = False, allow_empty: bool = False) -> None:

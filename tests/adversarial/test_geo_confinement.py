@@ -194,6 +194,50 @@ def test_trust_geo_code_works_with_groups_points_and_parameters(tmp_path):
     assert f2 / f1 == pytest.approx(0.5, rel=1e-2)
 
 
+# ------------------------------------------------------- fxcb inspect on a bare .geo
+
+
+def test_inspect_refuses_an_untrusted_geo_and_names_its_option(tmp_path):
+    """``fxcb inspect`` reads a bare file (no spec, so no geometry.trust_geo_code): a
+    .geo with a System call is refused by the check of the source, exit 2, one line
+    naming the file, the line and the option that trusts it (--trust-geo-code); the
+    command never ran (no marker).  Before the option existed the line told the user
+    to set a spec key that inspect has no way to read."""
+    marker = tmp_path / "MARKER"
+    p = _geo(tmp_path, f'System "touch {marker}";\n', "part.geo")
+    before = snapshot(tmp_path)
+    r = run_fxcb(["inspect", p, "--json"], tmp_path)
+    check_failure(r, ("part.geo:5:", "'system'", "--trust-geo-code"), watched=[tmp_path],
+                  before=before)
+    assert r.stdout == "" and not marker.exists()
+
+
+def test_inspect_with_trust_geo_code_runs_the_geo(tmp_path):
+    """``fxcb inspect --trust-geo-code`` trusts the .geo as the spec key does for
+    ``reduce``: its System call runs (the marker appears, written beside the file:
+    outside any scratch directory, with the user's rights) and the report is the file's
+    (GOOD_GEO's groups, its rectangle's area 0.4572 × 5.499e-3 m², OpenCASCADE's
+    measure, to 1e-9).  Before the option, inspect could not read such a file at all
+    (argparse refused the option, exit 2)."""
+    marker = tmp_path / "MARKER"
+    p = _geo(tmp_path, f'System "touch {marker}";\n', "part.geo")
+    r = run_fxcb(["inspect", p, "--json", "--trust-geo-code"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert marker.exists()
+    report = json.loads(r.stdout)
+    names = {g["name"] for g in report["groups"]}
+    assert {"body", "left"} <= names, names
+    area = sum(c["measure"] for c in report["cells"])
+    assert area == pytest.approx(0.4572 * 5.499e-3, rel=1e-9)
+
+
+def test_inspect_help_says_a_trusted_geo_runs_outside_the_confinement():
+    r = run_fxcb(["inspect", "--help"], Path("."))
+    assert r.returncode == 0
+    text = " ".join(r.stdout.split())
+    assert "--trust-geo-code" in text and "outside the confinement" in text
+
+
 # ----------------------------------------------------------------- the confinement
 
 
