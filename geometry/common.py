@@ -27,7 +27,7 @@ the CAD entities of the gmsh model stay in the normalised coordinates
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import gmsh
 
@@ -47,6 +47,7 @@ from .params import (
     cut_group_name,
     resolve_params,
 )
+from .refine import Refinement
 from .session import close_session, ensure_session, run_gmsh, set_mesh_options, start_model
 
 __all__ = [
@@ -197,13 +198,27 @@ class Frame:
         """
         return float(f"{x / self.unit:.12g}")
 
+    def refinement(self, ref: Refinement) -> Refinement:
+        """A local size (``[[mesh.refine]]``) with every length in normalised
+        coordinates (each rounded as by :meth:`__call__`).
+        """
+        def pts(p: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(self(v) for v in p)
+
+        return replace(ref, size=self(ref.size), lo=pts(ref.lo), hi=pts(ref.hi),
+                       centre=pts(ref.centre), radius=self(ref.radius),
+                       length=self(ref.length), distance=self(ref.distance))
+
 
 def finish_body(kind: str, gdim: int, registry: GroupRegistry, axis_cuts: tuple[float, ...],
                 params: dict[str, float | str], mesh_size: float, order: int,
-                extent: tuple[float, float], frame: Frame) -> GeometryResult:
-    """The tail every generated body shares: the cut groups, the mesh of dimension
-    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`), the nodes scaled from
-    the normalised coordinates back to the length unit (x ← unit · x), and the result.
+                extent: tuple[float, float], frame: Frame,
+                refine: Sequence[Refinement] = ()) -> GeometryResult:
+    """The tail every generated body shares: the cut groups, the local sizes of
+    ``refine`` (:func:`geometry.refine.prepare`: budget, fields), the mesh of dimension
+    ``gdim`` at ``order`` (:func:`geometry.highorder.generate`), the refined mesh's
+    node count (:func:`geometry.refine.check_meshed`), the nodes scaled from the
+    normalised coordinates back to the length unit (x ← unit · x), and the result.
 
     Args:
         kind: the builder's kind.
@@ -215,9 +230,14 @@ def finish_body(kind: str, gdim: int, registry: GroupRegistry, axis_cuts: tuple[
         order: 1 or 2.
         extent: the body's x-extent [length unit].
         frame: the normalised coordinates the CAD was built in (:class:`Frame`).
+        refine: the local sizes [length unit]; set in the normalised coordinates.
     """
+    from .refine import check_meshed, prepare
+
     registry.add_cuts(gdim, axis_cuts, frame)
+    prepare(tuple(frame.refinement(r) for r in refine), frame(mesh_size), gdim, 1.0, order)
     straightened = generate(gdim, order)
+    check_meshed(refine, gdim, order)
     scale_nodes(frame.unit)
     return GeometryResult(gdim=gdim, groups=dict(registry.groups), cell_group="body",
                           axis_cuts=axis_cuts, kind=kind, parameters=params,

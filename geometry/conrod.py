@@ -14,6 +14,7 @@ the cylindrical surface in 3D), "big_end" (hole boundary at x = c) and one secti
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 import gmsh
 
@@ -33,6 +34,7 @@ from .common import (
     start_model,
 )
 from .params import CONROD_DEFAULTS
+from .refine import Refinement
 
 
 def check_conrod(p: Mapping[str, float]) -> None:
@@ -63,7 +65,8 @@ def check_conrod(p: Mapping[str, float]) -> None:
 
 
 def build_conrod2d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the conrod profile with triangles (gdim = 2); thickness is only carried.
 
@@ -72,12 +75,14 @@ def build_conrod2d(
         mesh_size: Characteristic element size [L], already validated.
         order: 1 or 2, already validated.
         cuts: x positions [L] strictly inside (−R_s, c + R_b).
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
-    return _build("conrod2d", 2, params, mesh_size, order, cuts)
+    return _build("conrod2d", 2, params, mesh_size, order, cuts, refine)
 
 
 def build_conrod3d(
-    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float]
+    params: Mapping[str, float | str], mesh_size: float, order: int, cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     """Mesh the conrod profile extruded over z ∈ [−t/2, t/2] with tetrahedra (gdim = 3).
 
@@ -86,8 +91,9 @@ def build_conrod3d(
         mesh_size: Characteristic element size [L], already validated.
         order: 1 or 2, already validated.
         cuts: x positions [L] strictly inside (−R_s, c + R_b).
+        refine: Local sizes (:mod:`geometry.refine`) [L].
     """
-    return _build("conrod3d", 3, params, mesh_size, order, cuts)
+    return _build("conrod3d", 3, params, mesh_size, order, cuts, refine)
 
 
 def _profile(p: Mapping[str, float], z: float, n: Frame) -> list[tuple[int, int]]:
@@ -106,7 +112,7 @@ def _profile(p: Mapping[str, float], z: float, n: Frame) -> list[tuple[int, int]
         (2, occ.addDisk(c, 0.0, z, q["big_hole_radius"], q["big_hole_radius"])),
     ]
     profile, _ = occ.cut(solid, holes)
-    return profile
+    return cast(list[tuple[int, int]], profile)
 
 
 def _build(
@@ -116,6 +122,7 @@ def _build(
     mesh_size: float,
     order: int,
     cuts: Sequence[float],
+    refine: Sequence[Refinement] = (),
 ) -> GeometryResult:
     p = resolve_params(kind, params, CONROD_DEFAULTS)
     check_conrod(p)
@@ -147,4 +154,5 @@ def _build(
     ):
         registry.add(name, gdim - 1, entities_on_cylinder(gdim - 1, (n(x), 0.0), n(r),
                                                           (-half, half), tol))
-    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, n)
+    return finish_body(kind, gdim, registry, axis_cuts, dict(p), mesh_size, order, extent, n,
+                       refine)

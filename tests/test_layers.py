@@ -19,14 +19,14 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The layers bottom to top, and inside each its modules bottom to top.  A module may
 #: import only modules listed before it.  A new module gets its place here.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("shared", ("fxcb", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
+    ("shared", ("fxcb", "fxcb.arrays", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
                 "fxcb.scratch",
                 "fxcb.timing", "fxcb.la_petsc", "fxcb.data")),
     # numpy/fatpack only, no other fxcb module but the shared ones
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",
                     "fxcb.durability.fatigue", "fxcb.durability.superpose",
                     "fxcb.durability")),
-    ("geometry", ("geometry.params", "geometry.filecheck", "geometry.session",
+    ("geometry", ("geometry.params", "geometry.filecheck", "geometry.session", "geometry.refine",
                   "geometry.highorder", "geometry.cuts", "geometry.common", "geometry.confine",
                   "geometry.rod", "geometry.conrod", "geometry.parameters", "geometry.fromfile",
                   "geometry.inspect", "geometry.select", "geometry.kinds", "geometry",
@@ -50,8 +50,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                  "fxcb.modelio.hdf5", "fxcb.modelio.xdmf", "fxcb.modelio.exudyn",
                  "fxcb.modelio.exporters",
                  "fxcb.modelio")),
-    ("spec", ("fxcb.spec.loads", "fxcb.spec.values", "fxcb.spec.types", "fxcb.spec.geometry",
-              "fxcb.spec.data", "fxcb.spec")),
+    ("spec", ("fxcb.spec.loads", "fxcb.spec.values", "fxcb.spec.refine", "fxcb.spec.types",
+              "fxcb.spec.geometry", "fxcb.spec.data", "fxcb.spec")),
     # result types at the bottom, the stages above them, the orchestration on top
     ("pipeline", ("fxcb.pipeline.types", "fxcb.pipeline.prechecks",
                   "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
@@ -60,7 +60,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                   "fxcb.pipeline.static",
                   "fxcb.pipeline.advice",
                   "fxcb.pipeline")),
-    ("study", ("fxcb.study.families", "fxcb.study.rows", "fxcb.study.sweep_rows", "fxcb.study.sweep",
+    ("study", ("fxcb.study.ranks", "fxcb.study.families",
+               "fxcb.study.rows", "fxcb.study.sweep_rows", "fxcb.study.sweep",
                "fxcb.study.report", "fxcb.study.run", "fxcb.study")),
     ("scene", ("fxcb.scene.profiles", "fxcb.scene.modal", "fxcb.scene.newmark",
                "fxcb.scene.system", "fxcb.scene.stress", "fxcb.scene.quantities", "fxcb.scene.terms",

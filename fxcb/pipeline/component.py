@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from fxcb import timing
+from fxcb.arrays import FloatArray, IndexArray
 from fxcb.assemble.inertia import Invariants
 from fxcb.constrain import Partition, ReferenceConditions
 from fxcb.constrain.interfaces import (
@@ -46,6 +47,7 @@ from fxcb.pipeline.prechecks import (
     cuts_and_groups,
     early_reference_check,
     file_faces,
+    refinements,
 )
 from fxcb.pipeline.stress_shapes import stress_component
 from fxcb.pipeline.types import (
@@ -131,6 +133,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
     params = spec_params(spec.geometry.kind, spec.geometry.as_dict(), spec.units.system)
     mesh_spec = spec.meshed[0]
     faces = file_faces(spec)
+    refine = refinements(spec)
 
     def build() -> Any:
         # gmsh meshes in a child process (geometry.confine): a file in the confined one
@@ -140,11 +143,11 @@ def assemble_component(spec: ComponentSpec, comm: Any,
             from geometry.confine import build as build_in_child
 
             return build_in_child(spec.geometry.kind, params, mesh_spec.size,
-                                  mesh_spec.order, cuts, {})
+                                  mesh_spec.order, cuts, {}, refine)
         path = Path(str(params.get("path", "")))
         with onelab_values(path, dict(faces.parameters)):
             result = geometry.build(spec.geometry.kind, params, mesh_spec.size,
-                                    mesh_spec.order, cuts)
+                                    mesh_spec.order, cuts, refine)
         return add_groups(result, faces.new_groups)
 
     say("mesh")
@@ -235,7 +238,7 @@ def couple_component(assembled: Assembled, spec: ComponentSpec,
 
 
 def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
-                   comm: Any) -> np.ndarray:
+                   comm: Any) -> FloatArray:
     """Local rows of R̂ (:func:`fxcb.constrain.interfaces.coupled_rigid_motions`) in
     the coupled operators' row layout: the kept full DOFs this process owns, ascending,
     then (last process) the interface-node DOFs; rotations about the centre of the
@@ -261,8 +264,8 @@ def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
 
 
 
-def _union(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def _union(parts: list[tuple[IndexArray, FloatArray, FloatArray, float]]
+           ) -> tuple[IndexArray, FloatArray, FloatArray, float]:
     """One surface of several facet groups: nodes (sorted, unique), their coordinates,
     the area-weighted centroid and the total area.
     """

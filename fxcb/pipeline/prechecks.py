@@ -12,13 +12,14 @@ from typing import Any
 
 import numpy as np
 
+from fxcb.arrays import FloatArray
 from fxcb.constrain.interfaces import unconstrained_rigid_motions
 from fxcb.spec import ComponentSpec
 from fxcb.vocabulary import UNITS
 
 __all__ = [
     "FileFaces", "add_groups", "check_at_inside", "cuts_and_groups", "early_reference_check",
-    "file_faces", "residual_vectors_allowed",
+    "file_faces", "refinements", "residual_vectors_allowed",
 ]
 
 
@@ -166,6 +167,40 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                      new_groups=tuple(new_groups))
 
 
+def refinements(spec: ComponentSpec) -> tuple[Any, ...]:
+    """``mesh.refine`` with the faces of each ``near`` shape query resolved on the
+    merged file (:func:`geometry.select.select_faces`, as the interfaces' queries), in
+    the spec's units.
+
+    Raises:
+        ValueError: naming ``mesh.refine[i].near`` when a query chooses no face.
+    """
+    if spec.mesh is None or not spec.mesh.refine:
+        return ()
+    refs = spec.mesh.refine
+    if not any(r.shape is not None for r in refs):
+        return refs
+    path = str(spec.geometry.param("path"))
+    trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
+    faces = _refine_faces(path, Path(path).stat().st_mtime_ns,
+                          tuple(sorted(spec.geometry.file_parameters.items())),
+                          tuple((r.key, r.shape) for r in refs if r.shape is not None),
+                          UNITS[spec.units.system]["length"], trust)
+    return tuple(replace(r, faces=faces[r.key]) if r.shape is not None else r for r in refs)
+
+
+@functools.lru_cache(maxsize=8)
+def _refine_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
+                  queries: tuple[tuple[str, Any], ...], length_unit: str,
+                  trust: bool) -> dict[str, tuple[int, ...]]:
+    from geometry.inspect import inspect_file
+    from geometry.select import select_faces
+
+    report = inspect_file(path, dict(values) if values else None, length_unit, trust)
+    return {key: tuple(int(t) for t in select_faces(report.shapes, query, f"{key}.near"))
+            for key, query in queries}
+
+
 def _resolved(report: Any, values: tuple[tuple[str, float], ...]) -> dict[str, float]:
     """ONELAB name → value of the spec's parameter keys, from a report read with them
     (the child resolved and checked each key against the file's parameters).
@@ -215,7 +250,7 @@ def cuts_and_groups(spec: ComponentSpec) -> tuple[list[float], dict[str, str]]:
     return sorted(cuts), groups
 
 
-def check_at_inside(spec: ComponentSpec, lo: np.ndarray, hi: np.ndarray, gdim: int) -> None:
+def check_at_inside(spec: ComponentSpec, lo: FloatArray, hi: FloatArray, gdim: int) -> None:
     """Each interface's ``at`` and ``node`` has ``gdim`` coordinates inside the mesh's
     bounding box [lo, hi] (relative tolerance 1e-9 of its largest side).
     """

@@ -21,6 +21,17 @@ and the output. Layout (every table but ``[geometry]``, ``[mesh]``, ``[material]
     [mesh]
     size = 3.175e-3                    # target element size (length, > 0)
     order = 2                          # 1 or 2 (default 2)
+    refine = []                        # local sizes, [[mesh.refine]] tables (default
+                                       # none), each a size (0 < size <= mesh.size)
+                                       # and one region: box = {min = [..], max =
+                                       # [..]}, ball = {centre = [..], radius = r},
+                                       # cylinder = {centre = [..], axis = [..],
+                                       # radius = r, length = l (default unbounded)},
+                                       # or near = {group = "hole"} (kind file also
+                                       # near = {cylinder = {...}} or {nearest =
+                                       # [..]}, the interfaces' shape queries) with
+                                       # distance = d: the size grows linearly from
+                                       # size at the boundary to mesh.size at d
 
     [material]
     youngs_modulus = "206.8 GPa"       # E (pressure), within 1 kPa … 1e13 Pa
@@ -158,6 +169,7 @@ from typing import Any
 from fxcb.spec.data import to_dict, with_overrides
 from fxcb.spec.geometry import GEOMETRY_PARAMS, GeometryReader, is_msh
 from fxcb.spec.loads import LoadCase, parse_cases
+from fxcb.spec.refine import parse_refine
 from fxcb.spec.types import (
     INTERFACE_KEYS,
     INTERFACE_NAME,
@@ -327,7 +339,7 @@ class _Parser(GeometryReader):
                              "unit system")
         return UnitsSpec(system=system)
 
-    def name(self, data: Mapping) -> str:
+    def name(self, data: Mapping[str, Any]) -> str:
         if "name" in data:
             name = self.string(data["name"], "name")
         elif self.from_file:
@@ -352,7 +364,8 @@ class _Parser(GeometryReader):
         order = self.integer(tbl.get("order", 2), "mesh.order")
         if order not in (1, 2):
             raise self.error("mesh.order", f"must be 1 or 2, got {order}")
-        return MeshSpec(size=size, order=order)
+        refine = parse_refine(self, tbl.get("refine", []), size, geometry.kind)
+        return MeshSpec(size=size, order=order, refine=refine)
 
     def material(self, value: Any) -> MaterialSpec:
         tbl = self.table(value, "material")
@@ -429,7 +442,7 @@ class _Parser(GeometryReader):
                                      node=node, shape=shape, grids=grids))
         return tuple(out)
 
-    def shape_query(self, body: Mapping, prefix: str) -> Query:
+    def shape_query(self, body: Mapping[str, Any], prefix: str) -> Query:
         """``cylinder = {...}`` or ``nearest = [...]``, lengths in the spec's units
         (unit strings converted), checked by :func:`geometry.select.parse_query`.
         """
@@ -465,7 +478,7 @@ class _Parser(GeometryReader):
             raise self.error(key, f"grid {dup} is listed twice")
         return ids
 
-    def reference(self, tbl: Mapping, interfaces: Sequence[InterfaceSpec],
+    def reference(self, tbl: Mapping[str, Any], interfaces: Sequence[InterfaceSpec],
                   geometry: GeometrySpec) -> ReferenceSpec:
         self.check_keys(tbl, TABLE_KEYS["reference"], "reference")
         conds = self.required(tbl, "conditions", "reference")
@@ -643,7 +656,7 @@ PHYSICAL_RANGE: dict[str, tuple[float, float, str]] = {
 
 # --------------------------------------------------------------------------- public API
 
-def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
+def parse(data: Mapping[str, Any], source: str = "<spec>") -> ComponentSpec:
     """Validate a spec mapping (as read from TOML) into a :class:`ComponentSpec`.
 
     ``source`` names the spec file: it is the default ``name`` (its stem), the base
@@ -654,7 +667,7 @@ def parse(data: Mapping, source: str = "<spec>") -> ComponentSpec:
     return _Parser(os.fspath(source)).component(data)
 
 
-def load(path: str | os.PathLike) -> ComponentSpec:
+def load(path: str | os.PathLike[str]) -> ComponentSpec:
     """Read and validate a TOML spec file. SpecError naming the file when it cannot
     be read or is not valid TOML (with tomllib's line and column).
     """

@@ -6,11 +6,12 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
 from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
+from geometry.refine import Refinement
 from geometry.select import Query
 
 __all__ = [
@@ -28,7 +29,7 @@ TOP_KEYS = ("name", "units", "geometry", "mesh", "material", "interfaces",
              "reference", "reduction", "damping", "output", "load_cases")
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "units": ("system",),
-    "mesh": ("size", "order"),
+    "mesh": ("size", "order", "refine"),
     "material": ("youngs_modulus", "poissons_ratio", "density"),
     "reference": ("conditions",),
     "reduction": ("method", "fixed_interface_modes", "modes", "solver", "residual_vectors",
@@ -60,7 +61,7 @@ class GeometrySpec:
             if key == name:
                 return value
         if default is not GeometrySpec._MISSING:
-            return default
+            return cast(float | str, default)
         raise KeyError(f"geometry.{name}: not given for kind {self.kind!r} "
                        f"(given: {', '.join(k for k, _ in self.params) or 'none'})")
 
@@ -81,9 +82,12 @@ class GeometrySpec:
 
 @dataclass(frozen=True)
 class MeshSpec:
-    """Element size [length] and element order (1 or 2)."""
+    """Element size [length], element order (1 or 2) and the local refinements
+    (``[[mesh.refine]]``, lengths in the spec's units).
+    """
     size: float
     order: int = 2
+    refine: tuple[Refinement, ...] = ()
 
 
 @dataclass(frozen=True)
