@@ -65,6 +65,11 @@ MUMPS_WORKSPACE = 1.23
 FACTOR_MARGIN = 1.25
 BYTES_PER_STEP = 8.0 * 16
 BYTES_PER_SWEEP_POINT = 1e3
+#: The most elements gmsh 4.8 meshes along a cylinder in bounded time: its surface mesher
+#: takes time growing faster than the square of them (measured, rod3d at h = 2r, P1, a
+#: loaded 2-core machine: 4 000 along in 10.8 s, 8 000 in 28 s, 22 860 not finished in
+#: 10 min).
+MAX_ELEMENTS_ALONG = 10_000
 GMSH_RELATIVE_TOLERANCE = 1e-8
 """gmsh's geometric tolerance relative to the body's extent (Geometry.Tolerance 1e-8
 on a unit box): a mesh size or a body dimension below it cannot be meshed faithfully."""
@@ -202,9 +207,11 @@ def estimated_dofs(extents: tuple[float, ...], fill: float, size: float, gdim: i
 
 def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, order: int,
                size_key: str = "mesh.size",
-               coarsest: tuple[str, float] | None = None) -> None:
-    """Refuse a mesh that this machine cannot hold, a size below gmsh's tolerance, or a
-    size coarser than gmsh can mesh the body with.
+               coarsest: tuple[str, float] | None = None,
+               along: tuple[str, float] | None = None) -> None:
+    """Refuse a mesh that this machine cannot hold, a size below gmsh's tolerance, a
+    size coarser than gmsh can mesh the body with, or more elements along a cylinder
+    than gmsh meshes in bounded time (:data:`MAX_ELEMENTS_ALONG`).
 
     Args:
         extents: the body's bounding-box extents [length unit], keyed by the spec key
@@ -216,6 +223,8 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
         size_key: the key naming the element size.
         coarsest: (the key that sets it, the coarsest element size [length unit] gmsh
             meshes the body with), e.g. a rod's diameter; None: no such bound.
+        along: (the key that sets it, the length [length unit] of a cylinder the body
+            is), whose elements along it are bounded; None: no such bound.
 
     Raises:
         ValueError: naming ``size_key`` (and the largest extent's key when that extent
@@ -233,6 +242,15 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
         raise ValueError(f"{smallest_key}: {extents[smallest_key]:g} is below gmsh's "
                          f"geometric tolerance ({GMSH_RELATIVE_TOLERANCE:g} of the body's "
                          f"extent {largest:g}, {largest_key}): a degenerate body")
+    if coarsest is not None and along is not None and \
+            along[1] / coarsest[1] > MAX_ELEMENTS_ALONG:
+        key, most = coarsest
+        at_most = estimated_dofs(tuple(values), fill, most, gdim, order)
+        raise ValueError(f"{key}: the body is too slender for gmsh to mesh in bounded time: "
+                         f"at the coarsest {size_key} it can mesh ({most:g}, set by {key}) "
+                         f"it has {along[1] / most:.3g} elements along {along[0]}, more "
+                         f"than {MAX_ELEMENTS_ALONG} (gmsh's time grows faster than their "
+                         f"square); that mesh has about {at_most:.3g} DOFs")
     if coarsest is not None and size > coarsest[1] * (1.0 + 1e-9):
         key, most = coarsest
         at_most = estimated_dofs(tuple(values), fill, most, gdim, order)
@@ -247,6 +265,12 @@ def check_mesh(extents: dict[str, float], fill: float, size: float, gdim: int, o
     if need > have:
         raise ValueError(f"{size_key}: {size:g} on a body {largest:g} across ({largest_key}) "
                          f"gives about {dofs:.3g} DOFs; " + _over("the model", need, have))
+    if along is not None and along[1] / size > MAX_ELEMENTS_ALONG:
+        raise ValueError(f"{size_key}: {size:g} gives {along[1] / size:.3g} elements along "
+                         f"{along[0]} ({along[1]:g}), more than the {MAX_ELEMENTS_ALONG} "
+                         f"gmsh meshes in bounded time (its time grows faster than their "
+                         f"square); use {size_key} ≥ {along[1] / MAX_ELEMENTS_ALONG:.3g} "
+                         f"(about {dofs:.3g} DOFs as given)")
 
 
 def check_steps(end: float, step: float, key: str = "time") -> None:

@@ -57,6 +57,9 @@ class Kind:
         coarsest: resolved parameters → (the key that bounds it, the coarsest
             ``mesh.size`` [spec length] gmsh meshes the body with), or None when any
             size within the budget meshes.
+        along: resolved parameters → (its key, the length of the cylinder the body is
+            [spec length]), whose elements along it gmsh meshes in bounded time only up
+            to :data:`fxcb.budget.MAX_ELEMENTS_ALONG`; None for other bodies.
     """
 
     name: str
@@ -72,6 +75,7 @@ class Kind:
     doc: str
     depth: Callable[[Mapping[str, float]], float] | None = None
     coarsest: Callable[[Mapping[str, float]], tuple[str, float]] | None = None
+    along: Callable[[Mapping[str, float]], tuple[str, float]] | None = None
 
 
 def _no_rules(_params: Params) -> None:
@@ -201,7 +205,8 @@ KINDS: MappingProxyType[str, Kind] = check_kinds((
     Kind("rod3d", 3, ("length", "radius"), (), DEFAULTS["rod3d"],
          ("rod", "build_rod3d"), _rod_extent, _rod3d_inside, _rod3d_budget, _no_rules,
          "a solid circular cylinder of radius r along x, length L",
-         lambda p: 2.0 * p["radius"], _rod3d_coarsest),
+         lambda p: 2.0 * p["radius"], _rod3d_coarsest,
+         lambda p: ("geometry.length", p["length"])),
     Kind("conrod2d", 2, CONROD_PARAMS, (), DEFAULTS["conrod2d"],
          ("conrod", "build_conrod2d"), _conrod_extent, None, _conrod_budget(False),
          _conrod_rules, "a plane-stress connecting rod: two bosses with holes and a shank",

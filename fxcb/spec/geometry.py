@@ -139,7 +139,8 @@ class GeometryReader(ValueReader):
         gdim = entry.gdim
         try:
             budget.check_mesh(extents, fill, mesh.size, gdim, mesh.order,
-                              coarsest=entry.coarsest(par) if entry.coarsest else None)
+                              coarsest=entry.coarsest(par) if entry.coarsest else None,
+                              along=entry.along(par) if entry.along else None)
         except ValueError as exc:
             text = str(exc).replace("geometry.radius ", "geometry.radius")
             key, _, detail = text.partition(": ")
