@@ -67,8 +67,8 @@ BYTES_PER_STEP = 8.0 * 16
 BYTES_PER_SWEEP_POINT = 1e3
 #: The most elements gmsh 4.8 meshes along a cylinder in bounded time: its surface mesher
 #: takes time growing faster than the square of them (measured, rod3d at h = 2r, P1, a
-#: loaded 2-core machine: 4 000 along in 10.8 s, 8 000 in 28 s, 22 860 not finished in
-#: 10 min).
+#: loaded 2-core machine: 4 000 along in 10.8 s, 8 000 in 28 s, 10 000 in 166 s with
+#: the machine shared by several runs, 22 860 not finished in 10 min).
 MAX_ELEMENTS_ALONG = 10_000
 GMSH_RELATIVE_TOLERANCE = 1e-8
 """gmsh's geometric tolerance relative to the body's extent (Geometry.Tolerance 1e-8

@@ -9,7 +9,8 @@ Two bounds (measured on this stack, gmsh 4.8; :func:`fxcb.budget.check_mesh`):
   finish in 150 s;
 * at most :data:`fxcb.budget.MAX_ELEMENTS_ALONG` (10 000) elements along the
   cylinder: gmsh's time grows faster than their square (at h = 2r: 4 000 along in
-  10.8 s, 8 000 in 28 s, 22 860 — the slender rod — not finished in 10 min).
+  10.8 s, 8 000 in 28 s, 10 000 in 166 s on a shared machine, 22 860 — the slender
+  rod — not finished in 10 min).
 
 So the slender rod cannot be meshed at any size: it is refused naming geometry.radius,
 with the DOF estimate of :func:`fxcb.budget.estimated_dofs` at the coarsest size.
