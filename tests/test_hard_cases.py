@@ -166,7 +166,9 @@ def test_si_and_mm_t_s_give_the_same_frequencies(tmp_path):
     """The same mesh in metres and in millimetres (one .msh scaled by 1000 with gmsh),
     E in Pa / MPa, ρ in kg/m³ / t/mm³: frequencies agree to 1e-8 relative (every
     tolerance and shift in fxcb is relative).  gmsh itself does not mesh a scaled CAD
-    model identically (absolute geometry tolerances), hence the shared mesh."""
+    model identically (absolute geometry tolerances; fxcb's own builders mesh in
+    normalised coordinates for that reason, a user's CAD file does not), hence the
+    shared mesh."""
     import gmsh
 
     import geometry
