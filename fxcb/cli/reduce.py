@@ -107,6 +107,8 @@ def summary(cm: Any, output: str | None, xdmf: str | None) -> dict[str, Any]:
         "stress_shapes": None if cm.stress_shapes is None else {
             "components": list(components(cm.gdim)),
             "unit": UNITS[cm.spec.units.system]["stress"]},
+        # [zones.NAME] → how many nodes it holds (a matrix model has none)
+        "zones": {name: int(nodes.size) for name, nodes in getattr(cm, "zones", ())},
     }
     return out
 
@@ -250,7 +252,8 @@ def _run(args: argparse.Namespace, spec: Any) -> int:
                           figure_writer(mode_shapes(body), 110)))
         written = write_model_and_modes(
             body, out, out.with_name(out.stem + "_modes.xdmf") if want_xdmf else None, extra)
-        xdmf_path = str(written[2]) if want_xdmf else None
+        xdmf_path = (next(str(w) for w in written if w.suffix == ".xdmf") if want_xdmf
+                     else None)
     cm = cm.with_timing("write", time.perf_counter() - t_write)
     if body is None:
         return 0
@@ -353,6 +356,8 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
     extra = completeness_line(cm)
     if extra:
         lines.append(extra)
+    if result["zones"]:
+        lines.append("zones: " + ", ".join(f"{k} {n} nodes" for k, n in result["zones"].items()))
     lines.append("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result["timings_s"].items()))
     lines.append(f"wrote {result['output']}" + (f" and {result['xdmf']}" if result["xdmf"] else ""))
     return "\n".join(lines)

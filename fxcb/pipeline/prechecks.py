@@ -31,6 +31,9 @@ class FileFaces:
     Attributes:
         parameters: The .geo's parameters, ONELAB name → value (validated).
         surfaces: Interface name → the physical groups whose facets form its surface.
+        zones: Zone name → the physical groups whose facets hold its nodes (the
+            ``cylinder``/``nearest`` zones; the faces are chosen as for an interface,
+            but a zone may take faces an interface or another zone took too).
         new_groups: Groups to add to the gmsh model before the mesh is distributed:
             name → (dim, entity tag), one per chosen face that is in no facet group.
     """
@@ -38,6 +41,7 @@ class FileFaces:
     parameters: tuple[tuple[str, float], ...] = ()
     surfaces: tuple[tuple[str, tuple[str, ...]], ...] = ()
     new_groups: tuple[tuple[str, tuple[int, int]], ...] = ()
+    zones: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 def file_faces(spec: ComponentSpec) -> FileFaces:
@@ -54,21 +58,54 @@ def file_faces(spec: ComponentSpec) -> FileFaces:
     units); the tolerances are relative.
 
     Raises:
-        ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*`` or
-            ``output.points[<j>]``.
+        ValueError: naming ``geometry.parameters.<name>``, ``interfaces.<name>.*``,
+            ``output.points[<j>]`` or ``zones.<name>`` (a name that is a group of the
+            file, a ``group`` it does not have; :func:`_check_zones`).
     """
     if spec.geometry.kind != "file":
         return FileFaces()
     queries = tuple((i.name, i.shape) for i in spec.interfaces if i.shape is not None)
     groups = tuple((i.name, i.group) for i in spec.interfaces if i.group is not None)
+    zone_queries = tuple((z.name, z.shape) for z in spec.zones if z.shape is not None)
+    zone_groups = tuple((z.name, z.group) for z in spec.zones)
     path = str(spec.geometry.param("path"))
     values = spec.geometry.file_parameters
-    if not queries and not values and not groups and not spec.output.points:
+    if not queries and not values and not groups and not spec.output.points \
+            and not zone_groups:
         return FileFaces()
     trust = dict(spec.geometry.params).get("trust_geo_code", False) is True
     return _file_faces(path, Path(path).stat().st_mtime_ns, tuple(sorted(values.items())),
                        queries, groups, spec.output.points, UNITS[spec.units.system]["length"],
-                       trust)
+                       trust, zone_queries, zone_groups)
+
+
+def _check_zones(report: Any, zones: tuple[tuple[str, str | None], ...]) -> None:
+    """Before meshing, on the merged file: no zone has the name of a physical group, and
+    each zone's ``group`` is a facet or cell group of the file ("body", the cells'
+    group every mesh of a file gets, included).  The zones stage checks the same on the
+    mesh (:mod:`fxcb.pipeline.zones`); here a large part fails before it is meshed.
+    """
+    from fxcb.tomlread import suggest
+
+    dims = {g.name: g.dim for g in report.groups if g.name}
+    if report.format == "step" and not report.groups:
+        prefix = "surface" if report.dimension == 3 else "curve"
+        dims = {f"{prefix}_{s.tag}": report.dimension - 1 for s in report.shapes}
+    dims.setdefault("body", report.dimension)
+    for zname, group in zones:
+        if zname in dims:
+            raise ValueError(f"zones.{zname}: the name is a physical group of {report.path} "
+                             "too (zones and groups share one name space); rename the zone")
+        if group is None:
+            continue
+        key = f"zones.{zname}.group"
+        if group not in dims:
+            raise ValueError(f"{key}: no physical group {group!r} in {report.path}"
+                             + suggest(group, sorted(dims)))
+        if dims[group] not in (report.dimension - 1, report.dimension):
+            raise ValueError(f"{key}: physical group {group!r} has dimension {dims[group]}; "
+                             f"a zone takes a facet ({report.dimension - 1}) or a cell "
+                             f"({report.dimension}) group")
 
 
 def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
@@ -104,19 +141,22 @@ def _check_groups_and_points(report: Any, groups: tuple[tuple[str, str], ...],
 def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 queries: tuple[tuple[str, Any], ...], groups: tuple[tuple[str, str], ...] = (),
                 points: tuple[tuple[float, ...], ...] = (), length_unit: str = "m",
-                trust: bool = False) -> FileFaces:
+                trust: bool = False,
+                zone_queries: tuple[tuple[str, Any], ...] = (),
+                zone_groups: tuple[tuple[str, str | None], ...] = ()) -> FileFaces:
     from geometry.inspect import inspect_file
     from geometry.parameters import resolve
     from geometry.select import select_faces
 
-    if not queries and not groups and not points:
+    if not queries and not groups and not points and not zone_groups:
         resolved = resolve(path, dict(values), trust=trust) if values else {}
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     # the report's parameters are the values used: the validated ones of the spec's keys
     report = inspect_file(path, dict(values) if values else None, length_unit, trust)
     resolved = _resolved(report, values)
     _check_groups_and_points(report, groups, points)
-    if not queries:
+    _check_zones(report, zone_groups)
+    if not queries and not zone_queries:
         return FileFaces(parameters=tuple(sorted(resolved.items())))
     fdim = report.dimension - 1
     alone: dict[int, str] = {}           # face → a group that holds it alone
@@ -136,21 +176,13 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                 alone[f] = name
             else:
                 shared.setdefault(f, []).append(name)
-    surfaces: list[tuple[str, tuple[str, ...]]] = []
-    new_groups: list[tuple[str, tuple[int, int]]] = []
-    taken: dict[int, str] = {}
-    for iname, query in queries:
-        key = f"interfaces.{iname}"
-        tags = select_faces(report.shapes, query, key)
-        for t in tags:
-            if t in taken:
-                raise ValueError(f"{key}: face {t} is already chosen by interface "
-                                 f"{taken[t]!r}")
-            taken[t] = iname
+    new_groups: dict[str, tuple[int, int]] = {}
+
+    def groups_of(key: str, tags: tuple[int, ...]) -> tuple[str, ...]:
+        """The physical groups whose facets are exactly the faces ``tags``."""
         whole = [g for g, faces in group_faces.items() if faces == set(tags)]
         if whole:
-            surfaces.append((iname, (whole[0],)))
-            continue
+            return (whole[0],)
         names = []
         for t in tags:
             if t in alone:
@@ -161,10 +193,26 @@ def _file_faces(path: str, _mtime: int, values: tuple[tuple[str, float], ...],
                                  f"group (group = {shared[t][0]!r}) or split it in the file")
             else:
                 names.append(f"face_{t}")
-                new_groups.append((f"face_{t}", (fdim, t)))
-        surfaces.append((iname, tuple(names)))
+                new_groups[f"face_{t}"] = (fdim, t)
+        return tuple(names)
+
+    surfaces: list[tuple[str, tuple[str, ...]]] = []
+    taken: dict[int, str] = {}
+    for iname, query in queries:
+        key = f"interfaces.{iname}"
+        tags = select_faces(report.shapes, query, key)
+        for t in tags:
+            if t in taken:
+                raise ValueError(f"{key}: face {t} is already chosen by interface "
+                                 f"{taken[t]!r}")
+            taken[t] = iname
+        surfaces.append((iname, groups_of(key, tags)))
+    # a zone only reads nodes: it may share faces with an interface or another zone
+    zones = tuple((zname, groups_of(f"zones.{zname}",
+                                    select_faces(report.shapes, query, f"zones.{zname}")))
+                  for zname, query in zone_queries)
     return FileFaces(parameters=tuple(sorted(resolved.items())), surfaces=tuple(surfaces),
-                     new_groups=tuple(new_groups))
+                     new_groups=tuple(new_groups.items()), zones=zones)
 
 
 def refinements(spec: ComponentSpec) -> tuple[Any, ...]:
