@@ -806,7 +806,7 @@ def simulate_pendulum(body: FlexibleBody, setup: Pendulum,
     rot = np.array([[math.cos(phi), -math.sin(phi), 0.0], [math.sin(phi), math.cos(phi), 0.0],
                     [0.0, 0.0, 1.0]])
     origin = -rot @ _position(body, setup.pivot)
-    with tempfile.TemporaryDirectory(prefix="fxcb-mechanism-") as tmp:
+    with scratch.directory("fxcb-mechanism-") as tmp:
         h5, _js = export(body, Path(tmp), stem="pendulum")
         cms = fem.ObjectFFRFreducedOrderInterface()
         cms.LoadFromFile(str(h5))
