@@ -57,9 +57,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fxcb.scratch import directory as scratch_directory
-from fxcb.scratch import make as make_scratch
-
 TIMEOUT_ENV = "FXCB_GEO_TIMEOUT_S"
 """Wall-clock limit of one gmsh child [s] (default :data:`DEFAULT_TIMEOUT_S`); also its
 CPU-time limit."""
@@ -192,6 +189,9 @@ def run(op: str, path: Path, trust: bool = False, **request: Any) -> tuple[dict[
     path = Path(path).absolute()
     own = op == "build"
     confine = not own and (not trust or path.suffix.lower() != ".geo")
+    # imported here, in the parent only: the child loads no more than it needs
+    from fxcb.scratch import make as make_scratch
+
     scratch = make_scratch(SCRATCH_PREFIX)
     proc: subprocess.Popen[bytes] | None = None
     try:
@@ -349,6 +349,8 @@ def read_mesh(path: Path, data: bytes) -> None:
         ValueError: naming ``path`` (the user's file), for a mesh gmsh cannot read.
     """
     import gmsh
+
+    from fxcb.scratch import directory as scratch_directory
 
     from .filecheck import check_msh_header
     from .session import run_gmsh, start_model
