@@ -78,7 +78,11 @@ def _stem(args: argparse.Namespace, spec: Any) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``fxcb static``: reduce, solve the load cases, write and report."""
+    """``fxcb static``: reduce, solve the load cases, write and report.
+
+    Not split: its order is the command's guarantee: inputs checked, reduction, solves,
+    every target checked before the first write; one function keeps that order visible.
+    """
     from mpi4py import MPI
 
     from fxcb import spec as specmod
@@ -96,9 +100,10 @@ def run(args: argparse.Namespace) -> int:
     if not pipeline_for(spec).has_elements:
         raise ValueError(f"geometry.kind: fxcb static needs a meshed part (a "
                          f"{spec.geometry.kind!r} model has no stress recovery)")
-    if spec.reference.mean_axis:
+    if not spec.reference.supported:
         raise ValueError("reference.conditions: a static load case needs supports; a "
-                         "mean-axis (free-free) model has none")
+                         + ("mean-axis (free-free) model" if spec.reference.mean_axis else
+                            "model without reference conditions") + " has none")
     cases = _cases(args, spec)
     spec = static_spec(spec, cases)
     stem = _stem(args, spec)
