@@ -127,8 +127,54 @@ def locate_in_mesh(mesh: Any, points: FloatArray) -> list[tuple[int, int]]:
         cells = [c for c in colliding.links(i) if c < n_local]
         found.append((comm.rank, int(cells[0])) if cells else (comm.size, -1))
     owners = [comm.allreduce(f[0], op=_min()) for f in found]
+    lost = [i for i, o in enumerate(owners) if o >= comm.size]
+    if lost:                        # on the boundary up to round-off: the nearest cell
+        for i, (rank, cell) in zip(lost, _nearest_cells(mesh, pts[lost]), strict=True):
+            owners[i] = rank
+            found[i] = (rank, cell)
     return [(o if o < comm.size else -1, f[1] if o == comm.rank else -1)
             for o, f in zip(owners, found, strict=False)]
+
+
+#: A point this close to a cell, relative to the body's bounding-box diagonal, is in it:
+#: a point written on the surface (a fibre at y = h/2) lies outside the meshed surface
+#: by the round-off of the node coordinates (~1e-12 relative after the scale-free
+#: meshing of geometry.common), far below any element size.
+ON_SURFACE_RTOL = 1e-9
+
+
+def _nearest_cells(mesh: Any, pts: FloatArray) -> list[tuple[int, int]]:
+    """(owning process or comm.size, local cell or −1) of each point's nearest owned
+    cell, when within :data:`ON_SURFACE_RTOL` × the body's diagonal.  Collective.
+    """
+    from dolfinx import geometry as dgeo
+    from mpi4py import MPI
+
+    comm = mesh.comm
+    tdim = mesh.topology.dim
+    n_local = mesh.topology.index_map(tdim).size_local
+    x = mesh.geometry.x
+    lo = comm.allreduce(x.min(axis=0) if len(x) else np.full(3, np.inf), op=MPI.MIN)
+    hi = comm.allreduce(x.max(axis=0) if len(x) else np.full(3, -np.inf), op=MPI.MAX)
+    tol = ON_SURFACE_RTOL * float(np.linalg.norm(hi - lo))
+    cells = np.arange(n_local, dtype=np.int32)
+    out = []
+    if n_local:                   # DOLFINx 0.5 leaves these two untyped
+        tree = dgeo.BoundingBoxTree(mesh, tdim, cells)
+        mid = dgeo.create_midpoint_tree(mesh, tdim, cells)  # type: ignore[no-untyped-call]
+    for p in pts:
+        d = np.inf
+        cell = -1
+        if n_local:
+            c = int(dgeo.compute_closest_entity(  # type: ignore[no-untyped-call]
+                tree, mid, mesh, p.reshape(1, 3))[0])
+            if 0 <= c < n_local:
+                d = float(np.sqrt(dgeo.squared_distance(mesh, tdim, [c], p.reshape(1, 3))[0]))
+                cell = c
+        best, rank = comm.allreduce((d, comm.rank), op=MPI.MINLOC)
+        out.append((rank, cell if rank == comm.rank else -1) if best <= tol
+                   else (comm.size, -1))
+    return out
 
 
 def _min() -> Any:

@@ -66,7 +66,6 @@ __all__ = [
 ]
 
 
-
 def build_component(spec: ComponentSpec, comm: Any = None,
                     progress: Callable[[str], None] | None = None,
                     cache: dict[str, Any] | None = None,

@@ -24,6 +24,7 @@ def mesh_key(spec: ComponentSpec) -> str:
     payload["face_groups"] = [list(g) for g in file_faces(spec).new_groups]
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
+
 def coupling_key(spec: ComponentSpec) -> str:
     """Hash of the mesh key plus the interfaces (what T and K̂, M̂ depend on)."""
     import hashlib
@@ -34,6 +35,7 @@ def coupling_key(spec: ComponentSpec) -> str:
     d = to_dict(spec)
     payload = {"mesh": mesh_key(spec), "interfaces": d.get("interfaces")}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
 
 def prestress_key(spec: ComponentSpec) -> str:
     """Hash of what the prestress states depend on: everything of the spec but the

@@ -101,6 +101,7 @@ def assemble_component(spec: ComponentSpec, comm: Any,
         ops = assemble(md.mesh, mat, mesh_spec.order, thickness=thickness)
     return Assembled(md, ops, thickness, dict(clock.t))
 
+
 def check_points_inside(spec: ComponentSpec, mesh: Any, gdim: int) -> None:
     """Refuse, right after meshing and before any solve, an output point that no cell
     of the mesh contains (a bounding box, the spec-level check, cannot see a hole or a
@@ -118,6 +119,7 @@ def check_points_inside(spec: ComponentSpec, mesh: Any, gdim: int) -> None:
         if owner < 0:
             raise ValueError(f"output.points[{j}]: point {tuple(pts[j])} lies outside the "
                              "mesh of the body")
+
 
 def couple_component(assembled: Assembled, spec: ComponentSpec,
                      say: Callable[[str], None] = lambda _m: None) -> Coupled:
@@ -169,6 +171,7 @@ def couple_component(assembled: Assembled, spec: ComponentSpec,
     return Coupled(assembled, coupling, infos_t, k_hat, m_hat, t_mat, partition, reference,
                    dict(clock.t), rigid, k_precond)
 
+
 def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
                    comm: Any) -> FloatArray:
     """Local rows of R̂ (:func:`fxcb.constrain.interfaces.coupled_rigid_motions`) in
@@ -194,6 +197,7 @@ def _rigid_motions(coupling: Coupling, space: Any, k_hat: Any, k_full: Any,
                            "coupled rows")
     return rigid
 
+
 def _union(parts: list[tuple[IndexArray, FloatArray, FloatArray, float]]
            ) -> tuple[IndexArray, FloatArray, FloatArray, float]:
     """One surface of several facet groups: nodes (sorted, unique), their coordinates,
@@ -208,6 +212,7 @@ def _union(parts: list[tuple[IndexArray, FloatArray, FloatArray, float]]
     centroid = sum(p[2] * p[3] for p in parts) / area
     return nodes, xyz[first], np.asarray(centroid), area
 
+
 def nodal_conditions(coupling: Coupling, interfaces: tuple[InterfaceInfo, ...],
                      spec: ComponentSpec) -> ReferenceConditions | None:
     """The spec's nodal reference conditions on the coupled coordinates (None for
@@ -218,6 +223,7 @@ def nodal_conditions(coupling: Coupling, interfaces: tuple[InterfaceInfo, ...],
         return None
     return nodal_reference(coupling, {i.name: i.position for i in interfaces},
                            spec.reference.conditions)
+
 
 def reduce_component(coupled: Coupled, spec: ComponentSpec, comm: Any,
                      say: Callable[[str], None] = lambda _m: None,
@@ -247,6 +253,7 @@ def reduce_component(coupled: Coupled, spec: ComponentSpec, comm: Any,
     if drop_rigid:
         model = without_rigid_modes(model)
     return model, {**clock.t, **inner}
+
 
 def finish_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec, comm: Any,
                      timings: dict[str, float],
@@ -286,6 +293,7 @@ def finish_component(coupled: Coupled, model: ReducedModel, spec: ComponentSpec,
         full_modes=full_local,
     )
 
+
 def prestress_component(cm: ComponentModel,
                         say: Callable[[str], None] = lambda _m: None) -> ComponentModel:
     """Stage prestress: K̄_G of the unit body-force states of
@@ -310,6 +318,7 @@ def prestress_component(cm: ComponentModel,
             rigid=coupled.rigid, k_precond=coupled.k_precond)
     return replace(cm, prestress=states, timings_s={**cm.timings_s, **clock.t})
 
+
 def zone_stage(coupled: Coupled, spec: ComponentSpec, say: Callable[[str], None],
                timings: dict[str, float]) -> ZoneNodes:
     """Stage zones (only when the spec has ``[zones]``): each zone's node set on the
@@ -325,6 +334,7 @@ def zone_stage(coupled: Coupled, spec: ComponentSpec, say: Callable[[str], None]
                               coupled.assembled.operators.space)
     timings.update(clock.t)
     return zones
+
 
 def without_full_stiffness(coupled: Coupled) -> Coupled:
     """A copy of ``coupled`` whose assembled operators no longer hold the full K
