@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Idempotent set-up on Debian 12: install the missing system packages (calculix-ccx: the
-# independent FE code of tests/test_calculix.py and benchmarks/calculix_peer.py), create .venv
+# independent FE code of tests/modelio/test_calculix.py and benchmarks/calculix_peer.py), create .venv
 # from Debian's python3 with the system site-packages, install fxcb into it (editable).
 # A second run installs nothing and takes about a second.
 set -euo pipefail
@@ -60,7 +60,7 @@ if ! "$VENV/bin/python" -c "import importlib.util as u, sys; sys.exit(u.find_spe
   "$VENV/bin/python" -m pip install --quiet "pyNastran==1.4.1"
 fi
 # Optional: Exudyn from PyPI, the live client of `fxcb export --to exudyn`
-# (tests/test_exudyn.py, marker exudyn; under CI=true that test fails if it is missing).
+# (tests/modelio/test_exudyn.py, marker exudyn; under CI=true that test fails if it is missing).
 if ! "$VENV/bin/python" -c "import importlib.util as u, sys; sys.exit(u.find_spec('exudyn') is None)"; then
   echo "setup: installing exudyn (optional) into $VENV"
   "$VENV/bin/python" -m pip install --quiet --no-deps exudyn \

@@ -28,7 +28,7 @@ other, each its own process, timed by wall clock with the peak RSS of that proce
   (SPOOLES + ARPACK), from the deck to its ``.dat``; writing the deck is timed apart.
 
 The frequencies of ``fxcb modes`` and ccx must agree to 1e-4 (relative; ccx
-integrates the C3D10 mass with 4 points, see tests/test_calculix.py); the exit status
+integrates the C3D10 mass with 4 points, see tests/modelio/test_calculix.py); the exit status
 is 1 otherwise.  The ratios (ccx / fxcb) of time and peak memory are printed and, with
 ``--save DIR``, written to DIR/calculix_peer.json and DIR/calculix_peer.md with the
 load average of the machine before and after each case (other jobs share the cores).

@@ -1,5 +1,5 @@
 """Why the 3D rod's centrifugal-stiffening coefficients differ from the 1D beam's
-(tests/test_scene_rod.py, ``test_rotation_prestress_matches_the_1d_beam``).
+(tests/scene/test_scene_rod.py, ``test_rotation_prestress_matches_the_1d_beam``).
 
 The quantity is the Rayleigh coefficient φᵀK̄_Gφ / φᵀM̄φ of the first two in-plane
 bending modes for a unit rotation about z through O or through A, on the extended rod

@@ -2,11 +2,23 @@
 (fxcb/data/paper_beam.json, transcribed from Wang, Niu & Feng 2023, Tables 1–4 and the
 converged static displacements of Section 4) or from closed forms derived in the tests."""
 import json
+import sys
 from importlib import resources
+from pathlib import Path
 
 import pytest
 
-from fxcb.beam1d import assemble, paper_beam
+# tests/ holds the helpers every test folder imports (``from paths import ROOT``,
+# ``from adversarial.helpers import ...``, ``from pngcheck import assert_png``): it is
+# on sys.path whichever folder a test sits in.  The repository root comes after it so
+# that ``import geometry`` is the package, not the namespace tests/geometry/.
+_TESTS = Path(__file__).resolve().parent
+for _p in (str(_TESTS.parent), str(_TESTS)):
+    if _p in sys.path:
+        sys.path.remove(_p)
+    sys.path.insert(0, _p)
+
+from fxcb.beam1d import assemble, paper_beam  # noqa: E402
 
 
 @pytest.fixture(scope="session")

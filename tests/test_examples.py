@@ -1,13 +1,13 @@
 """Every shipped example runs.  Component specs are reduced by every method in
-tests/test_trust.py (``test_every_method_on_every_example``), the scenes beside them
-in tests/test_scene.py (``test_shipped_*``); here: the scenes that no other test runs
+tests/reduce/test_every_method.py (``test_every_method_on_every_example``), the scenes beside them
+in tests/scene/test_scene.py (``test_shipped_*``); here: the scenes that no other test runs
 (found by name, so that a new one cannot be left out), and the Python examples that
 need no optional package.
 
 Reference values: the paper's extended beam (fxcb/data/paper_beam.json: Table 3's
 first frequency 88.64 Hz, the static deflections −0.0214 m at node 5 and 0.0322 m at
 the free end); the meshed pipeline's own frequencies for the matrices example (the
-same matrices, reduced by the same operations: 1e-10, as tests/test_matrices.py).
+same matrices, reduced by the same operations: 1e-10, as tests/assemble/test_matrices.py).
 """
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 RUN_ELSEWHERE = {"base_excitation_scene.toml", "paper_extended_step.toml",
                  "spinup_beam_scene.toml", "extended_rod3d_step_scene.toml"}   # test_scene.py
@@ -98,10 +98,10 @@ def test_paper_beam_example():
 
 @pytest.mark.slow
 def test_matrices_example(tmp_path):
-    """examples/matrices_rod.py on the short coarse rod of tests/test_matrices.py (a
+    """examples/matrices_rod.py on the short coarse rod of tests/assemble/test_matrices.py (a
     third as long, joint A at 2/3 of it, mesh size 2 r): the OP4 and Matrix
     Market round trips reduce to the meshed pipeline's frequencies, 0 or round-off with
-    the PETSc backend (1e-10) and within 2e-9 with scipy's (tests/test_matrices.py: the
+    the PETSc backend (1e-10) and within 2e-9 with scipy's (tests/assemble/test_matrices.py: the
     conditioning floor of the slender rod), and the spec it writes is valid."""
     spec = tomllib.loads((EXAMPLES / "extended_rod3d.toml").read_text())
     length = spec["geometry"]["length"] / 3
@@ -118,7 +118,7 @@ def test_matrices_example(tmp_path):
     assert len(got) == 4, r.stdout
     for backend, value in got:
         assert float(value) <= (1e-10 if backend == "PETSc" else 2e-9), (backend, value)
-    # the spec it writes (reduced by `fxcb reduce` in tests/test_matrices.py) parses
+    # the spec it writes (reduced by `fxcb reduce` in tests/assemble/test_matrices.py) parses
     from fxcb import spec as specmod
 
     written = specmod.load(tmp_path / "m" / "rod_matrices.toml")

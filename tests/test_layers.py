@@ -14,7 +14,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
 
 #: The layers bottom to top, and inside each its modules bottom to top.  A module may
 #: import only modules listed before it.  A new module gets its place here.

@@ -15,6 +15,7 @@ import re
 
 import numpy as np
 import pytest
+from paths import ROOT
 
 from fxcb import spec as specmod
 from fxcb.reduce.methods import METHODS, MethodEntry, check_methods
@@ -97,7 +98,7 @@ def test_an_unknown_quantity_is_a_spec_error():
 def test_each_quantity_plots_the_columns_it_records(name):
     """The plot entry of a quantity claims exactly the columns its builder recorded, and
     no other quantity's entry claims them (a beam scene; stress needs stress shapes:
-    tests/test_scene_stress.py).
+    tests/scene/test_scene_stress.py).
     """
     from fxcb.scene import parse
     from fxcb.scene.plots import history_figures
@@ -281,9 +282,8 @@ def test_no_module_branches_on_the_matrices_kind_outside_its_own():
     every other module asks the pipeline (read from the source with ast).
     """
     import ast
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = ROOT
     allowed = {"fxcb/vocabulary.py", "fxcb/pipeline/body.py", "geometry/kinds.py"}
     bad = []
     for path in sorted([*root.glob("fxcb/**/*.py"), *root.glob("geometry/**/*.py")]):

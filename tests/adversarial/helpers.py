@@ -19,7 +19,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[2]
+from paths import ROOT
+
 EXAMPLES = ROOT / "examples"
 TIMEOUT_S = 120
 
@@ -87,7 +88,7 @@ def env() -> dict[str, str]:
     return e
 
 
-def run_fxcb(args: Sequence[str], cwd: Path, timeout: float = TIMEOUT_S,
+def run_fxcb(args: Sequence[str | Path], cwd: Path, timeout: float = TIMEOUT_S,
              extra_env: dict[str, str] | None = None, **kw: Any) -> subprocess.CompletedProcess:
     e = env()
     e.update(extra_env or {})

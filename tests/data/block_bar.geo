@@ -1,5 +1,5 @@
 // A rectangular bar on a square root block (gmsh .geo, OpenCASCADE kernel), lengths in
-// m: the part of tests/test_families.py.  The bar runs along x from 0 to length, its
+// m: the part of tests/study/test_families.py.  The bar runs along x from 0 to length, its
 // section is width (y) × height (z); the block (block_length × block_side × block_side)
 // sits behind it, x from -block_length to 0.  Sweeping width changes the bar and not
 // the block: the part's shape changes non-uniformly.  Physical groups: "body", "root"

@@ -1,8 +1,9 @@
 """Run under mpirun: reduce the paper's beam with the PETSc backend on the current
 communicator and print, on rank 0, a JSON line with the frequencies of each method
-and the gathered modes' checks (used by tests/test_mpi.py)."""
+and the gathered modes' checks (used by tests/reduce/test_mpi.py)."""
 import json
 import sys
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -19,7 +20,7 @@ beam = assemble(s)
 n = s.dofs
 part, ref = paper.EXTENDED.partition(n), paper.EXTENDED.reference(n)
 k, m = from_scipy(beam.stiffness, comm), from_scipy(beam.mass, comm)
-out = {"ranks": comm.size}
+out: dict[str, Any] = {"ranks": comm.size}
 for method in Method:
     model = reduce(k, m, method, partition=part, reference=ref, n_fixed=12,
                    n_modes=6 if method is Method.NORMAL_MODES else None, backend=PetscBackend())

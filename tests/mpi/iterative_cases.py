@@ -1,6 +1,6 @@
 """The reduced pencil of a small 3D rod and of the connecting rod by the direct (MUMPS)
 and the iterative (CG + GAMG, inexact shift-invert) paths, on the current communicator
-(tests/test_iterative.py runs it in-process and under mpirun -n 2).
+(tests/reduce/test_iterative.py runs it in-process and under mpirun -n 2).
 
 For improved CB method 1 the reduced K̃, M̃ are in physical boundary coordinates plus
 fixed-interface modal ones; in a basis-independent form they are (a) the eigenvalues

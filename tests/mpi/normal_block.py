@@ -1,6 +1,6 @@
 """Normal modes of a small connecting rod (P2) on the current communicator, by the
 block eigensolver and by SLEPc Krylov–Schur, clamped at the big-end bore and
-free-free (tests/test_normal_block.py runs it in-process and under mpirun).
+free-free (tests/reduce/test_normal_block.py runs it in-process and under mpirun).
 
     python normal_block.py  → one JSON line on rank 0:
     {"ranks", "dofs", CASE: {EIGENSOLVER: {"omega2", "checks", "factorisations",

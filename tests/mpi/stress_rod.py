@@ -1,6 +1,6 @@
 """Run under mpirun: recover the stress of the clamped rod3d under a tip force (and a
 random clamped vector) on the current communicator; rank 0 saves the gathered owned
-nodes (coordinates, stresses) to the .npz given as argument (tests/test_stress_mpi.py)."""
+nodes (coordinates, stresses) to the .npz given as argument (tests/pipeline/test_stress_mpi.py)."""
 import sys
 from pathlib import Path
 

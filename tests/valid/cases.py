@@ -38,7 +38,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[2]
+from paths import ROOT
+
 PARTS = ROOT / "examples" / "parts"
 
 DIMENSIONS: dict[str, tuple[Any, ...]] = {

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from adversarial.helpers import dump_toml
+from paths import ROOT
 
 from fxcb.cli import main
 from valid.cases import PARTS, Case, spec_of
@@ -267,11 +268,11 @@ def test_direct_and_iterative_solvers_agree(tmp_path, capsys):
 def test_serial_and_two_ranks_agree(tmp_path, geometry, method):
     """``mpirun -n 2 fxcb reduce`` against the serial run on generated cases: the same
     frequencies to 1e-6 (the distributed eigen solves converge to the same checked
-    residual from different start vectors; tests/test_mpi.py measures ~1e-9)."""
+    residual from different start vectors; tests/reduce/test_mpi.py measures ~1e-9)."""
     import subprocess
     import sys
 
-    from test_mpi import mpirun
+    from mpirun import mpirun
 
     from valid.cases import write_p2_msh
 
@@ -281,7 +282,7 @@ def test_serial_and_two_ranks_agree(tmp_path, geometry, method):
     spec["output"]["xdmf"] = False
     path = tmp_path / "spec.toml"
     path.write_text(dump_toml(spec))
-    root = Path(__file__).resolve().parents[2]
+    root = ROOT
     r = subprocess.run([sys.executable, "-m", "fxcb", "reduce", str(path), "--json",
                         "--out", str(tmp_path / "serial.h5")], capture_output=True, text=True,
                        timeout=300)

@@ -1,0 +1,165 @@
+"""The slider-crank on a model file (fxcb.scene.mechanism and ``fxcb mechanism``).
+
+The part is the stress conrod of examples/conrod3d_stress.toml at mesh.size = 8 mm
+(interfaces ``small`` at x = 0 and ``big`` at x = 150 mm).  References are closed forms
+of the rigid slider-crank, never the code's own output:
+
+* the piston-pin force at top dead centre, F = m_p r ω² (1 + r/l) (the rod's own mass
+  loads the crank pin, not the piston pin), within 1 %: the flexible rod's dynamics and
+  the sampling at the nearest step make the rest (measured +0.13 %);
+* the rigid limit (K̄ × 10⁴): the piston at x_p = r cos θ + √(l² − r² sin² θ) within
+  1e-6 of the stroke (Exudyn holds the joints at position level; measured 6e-10 m);
+* the mid-shank section integrated over the part's own mesh: the shank of the built-in
+  rod is the rectangle w × t = 18 × 20 mm (planar faces, so the cut is exact to
+  round-off).
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from paths import ROOT
+
+pytest.importorskip("dolfinx")
+
+R, L, M_P, RPM = 0.05, 0.15, 0.4, 3000.0
+F_REF = M_P * R * (RPM * 2 * math.pi / 60) ** 2 * (1 + R / L)        # 2631.9 N
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    import tomllib
+
+    from fxcb import modelio
+    from fxcb import spec as S
+    from fxcb.pipeline.component import build_component, to_body
+
+    path = tmp_path_factory.mktemp("mechanism") / "rod.h5"
+    data = tomllib.loads((ROOT / "examples" / "conrod3d_stress.toml").read_text())
+    spec = S.parse(S.with_overrides(data, {"mesh.size": 0.008, "output.xdmf": False,
+                                           "output.file": str(path)}))
+    modelio.write(to_body(build_component(spec)), path)
+    return path
+
+
+def _fxcb(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "fxcb", *map(str, args)], capture_output=True,
+                          text=True, timeout=600, cwd=cwd)
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+@pytest.mark.parametrize("crank, piston, axis", [("big", "small", (0, 0, 1)),
+                                                 ("small", "big", (0, 0, 1)),
+                                                 ("big", "small", (0, 0, -1))])
+def test_slider_crank_api_meets_the_closed_forms(model, crank, piston, axis):
+    """Either end on the crank, either sense of the crank axis: the rod is placed from
+    its interface positions and the axis (the swapped ends turn the body by π about z,
+    the reversed axis by π about the rod's transverse y, so that the joint's frame is
+    turned back), and the TDC force is the same closed form (the piston-pin force
+    does not depend on the rod's mass)."""
+    from test_exudyn import _exudyn
+
+    from fxcb import modelio
+    from fxcb.scene import mechanism as M
+
+    _exudyn()
+    body = modelio.load(model)
+    setup = M.SliderCrank(crank=crank, piston=piston, radius=R, rpm=RPM, piston_mass=M_P,
+                          step=2e-4, revolutions=1.25, ramp=0.04, axis=axis)
+    run = M.simulate(body, setup, progress=None)
+    assert run.length == pytest.approx(L, rel=1e-6)
+    assert M.tdc_force_reference(setup, run.length) == pytest.approx(F_REF, rel=1e-6)
+    idx = M.tdc_indices(run)
+    assert idx.size >= 1
+    assert np.all(np.abs(np.abs(run.force[idx, 0]) / F_REF - 1) < 0.01)
+    assert run.q.shape == (run.t.size, body.stiffness.shape[0])
+
+    rigid = M.simulate(body, M.SliderCrank(**{**setup.__dict__, "stiffness_factor": 1e4}),
+                       progress=None)
+    stroke = 2 * R
+    assert M.piston_error(rigid) < 1e-6 * stroke
+    assert M.piston_error(run) > 100 * M.piston_error(rigid)
+
+    if piston == "small":
+        shank = M.shank_check(body, run)
+        assert shank["area"] == pytest.approx(0.018 * 0.020, rel=1e-12)
+        assert shank["second_moment"] == pytest.approx(0.020 * 0.018**3 / 12, rel=1e-12)
+        # σ = N / A at TDC (M = 0 there); 5 % as the example's check (measured 0.13 %)
+        assert shank["tdc_rel_err"] < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_cli_history_feeds_fxcb_fatigue(model, tmp_path):
+    """``fxcb mechanism`` writes history.csv that ``fxcb fatigue`` reads as is, with
+    progress on stderr; the damage is positive and below the Basquin bound of
+    tests/scene/test_slider_crank.py (≤ 10 cycles of amplitude ≤ the peak stress)."""
+    from test_exudyn import _exudyn
+
+    _exudyn()
+    out = tmp_path / "out"
+    run = _fxcb("mechanism", model, "--crank", "big", "--piston", "small", "--radius", R,
+                "--rpm", RPM, "--piston-mass", M_P, "--step", 4e-4, "--revolutions", 1.25,
+                "--out", out)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "mechanism: 100%" in run.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["history.csv", "mechanism.json"]
+    report = json.loads((out / "mechanism.json").read_text())
+    assert report["tdc_force_reference"] == pytest.approx(F_REF, rel=1e-6)
+    assert report["tdc_force_rel_err"] < 0.01
+    fat = _fxcb("fatigue", model, out / "history.csv", "--sn",
+                ROOT / "examples" / "durability" / "sn_steel.toml", "--out",
+                tmp_path / "dmg", "--json")
+    assert fat.returncode == 0, fat.stderr[-2000:]
+    summary = json.loads(fat.stdout)
+    assert summary["steps"] == report["steps"]
+    peak = summary["hot_spots"][0]["peak_stress"] / 1e6                  # MPa
+    s_ar = peak / (1 - peak / 1000.0)
+    assert 0 < summary["max_damage"] <= 10 / (1e6 * (330.0 / s_ar) ** 15)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, option", [
+    (["--crank", "nope", "--piston", "small"], "--crank"),
+    (["--crank", "big", "--piston", "nope"], "--piston"),
+    (["--crank", "big", "--piston", "small", "--radius", "0.2"], "--radius"),
+    (["--crank", "big", "--piston", "small", "--rpm", "-1"], "--rpm"),
+])
+def test_cli_bad_input_exits_2_naming_the_option(model, tmp_path, args, option):
+    base = {"--radius": R, "--rpm": RPM}
+    extra = [str(x) for k, v in base.items() if k not in args for x in (k, v)]
+    run = _fxcb("mechanism", model, *args, *extra, "--piston-mass", M_P, "--out",
+                tmp_path / "out")
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"fxcb: error: {option}:"), lines
+    assert "Traceback" not in run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.exudyn
+def test_cli_run_without_a_top_dead_centre_is_an_ordinary_case(model, tmp_path):
+    """Half a revolution from rest at full speed (no ramp) passes no top dead centre
+    after the start: the force and stress checks are empty lists and null, not an
+    error; the initial state (t = 0, θ = 0, at rest) is not counted as one (it used
+    to be, and reported a TDC force of 0)."""
+    from test_exudyn import _exudyn
+
+    _exudyn()
+    out = tmp_path / "out"
+    run = _fxcb("mechanism", model, "--crank", "big", "--piston", "small", "--radius", R,
+                "--rpm", RPM, "--piston-mass", M_P, "--ramp", 0, "--revolutions", 0.5,
+                "--step", 5e-4, "--out", out, "--quiet")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stderr == ""
+    report = json.loads((out / "mechanism.json").read_text())
+    assert report["tdc_force"] == [] and report["tdc_force_rel_err"] is None
+    assert report["mid_shank"]["tdc_rel_err"] is None
+    lines = (out / "history.csv").read_text().splitlines()
+    assert len(lines) == 1 + report["steps"]
