@@ -1,6 +1,7 @@
 # fxcb — the commands of the README:
 #   make demo       set up (once) and run the main job on the embedded default
-#   make test       set up (once), run the checks (ruff, mypy), then the full test suite
+#   make test       set up (once), run the checks (ruff, mypy on fxcb/ and geometry/, mypy
+#                   on tests/), then the full test suite
 #   make test-fast  the same checks, then the fast tier (no slow, MPI, Exudyn,
 #                   adversarial-suite or generated-suite tests)
 #   make docs       the documentation site under docs/_build/html (warnings are errors;
@@ -24,6 +25,7 @@ paper: setup
 check: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
+	$(VENV)/bin/mypy --config-file tests/mypy.ini
 
 test: check
 	$(PYTEST)

@@ -107,10 +107,10 @@ def _cases() -> list[Mut]:
         for tag, value in BAD_INTS:
             expect = key
             if key == "reduction.fixed_interface_modes" and tag == "zero":
-                expect = ("reduction.fixed_interface_modes", "reduction.modes")
+                expect = ("reduction.fixed_interface_modes", "reduction.modes")  # type: ignore[assignment]  # a key or the keys named together
             out.append(Mut(f"{key}-{tag}", key, value, expect))
     out += ABSURD
-    for key, expect in STRING_KEYS.items():
+    for key, expect in STRING_KEYS.items():  # type: ignore[assignment]  # a key or the keys named together
         for tag, value in BAD_STRINGS:
             if (key, tag) in _NAME_OK:
                 continue

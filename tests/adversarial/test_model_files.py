@@ -64,7 +64,7 @@ def _truncate(fraction: float) -> Callable[[Path], None]:
 
 
 def _write(content: bytes) -> Callable[[Path], None]:
-    return lambda p: p.write_bytes(content)
+    return lambda p: p.write_bytes(content)  # type: ignore[return-value]  # the byte count is dropped
 
 
 def _nan_in(name: str) -> Callable[[Path], None]:
@@ -82,7 +82,7 @@ MUTATIONS: dict[str, Callable[[Path], None]] = {
     "empty": _write(b""),
     "text": _write(b"not a model\n"),
     "zeros": _write(bytes(4096)),
-    "hdf5-empty": lambda p: (p.unlink(), __import__("h5py").File(p, "w").close()),
+    "hdf5-empty": lambda p: (p.unlink(), __import__("h5py").File(p, "w").close()),  # type: ignore[dict-item,func-returns-value]  # a side effect inside a lambda
     "schema-99": _attr("schema_version", 99),
     "schema-missing": _attr("schema_version", None),
     "schema-string": _attr("schema_version", "one"),

@@ -74,7 +74,7 @@ def _export(cm, tmp_path):
         "op4": write_op4(tmp_path / "rod.op4", {"KAA": k, "MAA": m}),
     }
     interfaces = [GridInterface(s.name, tuple(int(i) + 1 for i in s.nodes), s.coupling,
-                                tuple(float(v) for v in s.position))
+                                tuple(float(v) for v in s.position))  # type: ignore[arg-type]  # three coordinates
                   for s in cm.coupling.interfaces]
     return k, m, ids, xyz, files, interfaces
 
@@ -215,7 +215,7 @@ def test_model_checks(change, match):
     m = sp.identity(9, format="csr")
     ids, xyz = np.array([1, 2, 3]), np.zeros((3, 3))
     with pytest.raises(ValueError, match=match):
-        make_model(*change(k, m, ids, xyz), source="src")
+        make_model(*change(k, m, ids, xyz), source="src")  # type: ignore[misc]  # change() returns the four positionals
 
 
 def test_reader_errors(tmp_path):

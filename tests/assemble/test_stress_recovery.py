@@ -57,7 +57,7 @@ def test_bending_fibre_stress_two_diameters_from_clamp(rod3d):
         assert abs(ratio.mean() - 1) < 0.01, ratio
     # Strain: Hooke's law ε_xx E = σ_xx − ν(σ_yy + σ_zz) holds exactly at the nodes (the
     # strain is C⁻¹σ there), to round-off; and the fibre is nearly uniaxial.
-    eps = res.strain[:, 0, 0]
+    eps = res.strain[:, 0, 0]  # type: ignore[index]  # set in this case; None fails the test
     fibre = near & (x[:, 1] > 0.95 * R)
     e_mod, nu = rod3d.material.youngs_modulus, rod3d.material.poissons_ratio
     s = res.stress[:, :, 0]
@@ -122,7 +122,7 @@ def test_modal_recovery_of_a_complete_basis_equals_direct_stress(rod3d):
     np.testing.assert_allclose(basis @ q, u, rtol=0, atol=1e-9 * np.abs(u).max())
     rec = StressRecovery(space, mat)
     try:
-        shapes = rec.recover(basis)
+        shapes = rec.recover(basis)  # type: ignore[arg-type]  # a 0/1 mask is a float field here
         single = rec.recover(u)
     finally:
         rec.destroy()
@@ -157,7 +157,7 @@ def test_modal_recovery_of_a_complete_basis_equals_direct_stress(rod3d):
     # Strain (tensor components) against the projection of ε(u) itself.
     strain = project(ufl.as_vector([eps[0, 0], eps[1, 1], eps[2, 2], eps[1, 2], eps[0, 2],
                                     eps[0, 1]]))
-    combined_e = np.einsum("ncj,j->nc", shapes.strain, q)
+    combined_e = np.einsum("ncj,j->nc", shapes.strain, q)  # type: ignore[arg-type]  # set in this case; None fails the test
     assert np.abs(combined_e - strain).max() < 1e-8 * np.abs(strain).max()
 
 
@@ -176,7 +176,7 @@ def test_plane_stress_strip_bending():
     assert fibre.sum() >= 2
     np.testing.assert_allclose(ratio, 1.0, atol=0.02)
     # plane stress: ε_xx = σ_xx / E where σ_yy ≈ 0 (uniaxial bending fibre)
-    np.testing.assert_allclose(res.strain[fibre, 0, 0] * strip.material.youngs_modulus,
+    np.testing.assert_allclose(res.strain[fibre, 0, 0] * strip.material.youngs_modulus,  # type: ignore[index]  # set in this case; None fails the test
                                sxx[fibre], rtol=0.03)
 
 

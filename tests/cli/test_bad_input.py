@@ -328,15 +328,15 @@ CASES: list[Case] = [
          edit=_file_geometry("no_such_mesh.msh"), keep=True),
     Case("file-unsupported-suffix", ("geometry.path", "{dir}/mesh.txt"),
          edit=all_of(_file_geometry("mesh.txt"), _group_interfaces),
-         setup=lambda d: (d / "mesh.txt").write_text("not a mesh\n")),
+         setup=lambda d: (d / "mesh.txt").write_text("not a mesh\n")),  # type: ignore[arg-type]  # the byte count is dropped
     # a gmsh-Python script is a program fxcb does not run: refused, saying what to give
     Case("file-gmsh-python-script", ("geometry.path", "{dir}/part.py", "program",
                                      "gmsh.write", ".geo"),
          edit=all_of(_file_geometry("part.py"), _group_interfaces),
-         setup=lambda d: (d / "part.py").write_text("raise SystemExit('ran')\n")),
+         setup=lambda d: (d / "part.py").write_text("raise SystemExit('ran')\n")),  # type: ignore[arg-type]  # the byte count is dropped
     Case("file-geo-syntax-error", ("{dir}/bad.geo",),
          edit=all_of(_file_geometry("bad.geo"), _group_interfaces),
-         setup=lambda d: (d / "bad.geo").write_text("Point(1) = {0, 0, 0\n"), late=True),
+         setup=lambda d: (d / "bad.geo").write_text("Point(1) = {0, 0, 0\n"), late=True),  # type: ignore[arg-type]  # the byte count is dropped
     Case("file-without-path", ("geometry.path",),
          edit=set_("geometry", {"kind": "file", "thickness": 5.759e-3})),
     Case("file-corrupt-mesh", (("geometry.path", "{dir}/corrupt.msh"),),
@@ -410,7 +410,7 @@ def _write_spec(case: Case, d: Path) -> Path:
     text = dump_toml(data)
     assert case.text is None or case.edit is None
     if case.text is not None:
-        text = case.text(text)
+        text = case.text(text)  # type: ignore[assignment]  # bytes are handled below
     if isinstance(text, bytes):
         spec.write_bytes(text)
     else:

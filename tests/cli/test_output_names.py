@@ -36,4 +36,4 @@ def test_study_quick_has_its_own_default_directory():
     args = build_parser().parse_args(["study", "--quick"])
     assert args.out is None
     assert study.QUICK_OUT != study.DEFAULT_OUT
-    assert "--quick" in build_parser()._subparsers._group_actions[0].choices["study"].format_help()
+    assert "--quick" in build_parser()._subparsers._group_actions[0].choices["study"].format_help()  # type: ignore[index]  # set in this case; None fails the test

@@ -61,9 +61,9 @@ def test_badly_scaled_free_pencil_gives_rigid_then_elastic_modes():
     independent = np.sqrt(sla.eigh(k, m, eigvals_only=True)[3:6]) / (2 * np.pi)
     np.testing.assert_allclose(f, independent, rtol=5e-8)
     np.testing.assert_allclose(f, _beam_hz(section, BETA_L), rtol=1e-5)
-    assert sol.mean_axis_error < 1e-12
+    assert sol.mean_axis_error < 1e-12  # type: ignore[operator]  # set in this case; None fails the test
     # the exact rigid motions are K's null space: ρ is round-off (1.3e-10 measured)
-    assert sol.rigid_coupling < 1e-8
+    assert sol.rigid_coupling < 1e-8  # type: ignore[operator]  # set in this case; None fails the test
     gram = sol.pairs.vectors.T @ ms @ sol.pairs.vectors
     np.testing.assert_allclose(gram, np.eye(8), atol=1e-10)
 
@@ -95,7 +95,7 @@ def test_deflated_sparse_solve_of_a_free_beam():
     np.testing.assert_array_equal(model.omega2[:3], 0.0)
     np.testing.assert_allclose(model.frequencies_hz[3:6], _beam_hz(section, BETA_L), rtol=1e-5)
     (check,) = model.checks
-    assert check.rigid_modes == 3 and check.mean_axis_error < 1e-12
+    assert check.rigid_modes == 3 and check.mean_axis_error < 1e-12  # type: ignore[operator]  # set in this case; None fails the test
     # sparse inertia (SuperLU, diagonal pivots) counted: rigid 3 + elastic 3 below σ
     assert check.sturm_count == check.sturm_expected == 6
     k, m = beam.stiffness.toarray(), beam.mass.toarray()
@@ -180,8 +180,8 @@ def test_free_plate_craig_bampton_with_a_lever_arm_of_ten_metres(tmp_path, metho
     cm = build_component(_plate_spec(tmp_path, method, True), prestress=False)
     second = cm.reduced.checks[-1]
     assert second.rigid_modes == 6
-    assert second.rigid_coupling < 1e-5
-    assert second.mean_axis_error < 1e-10
+    assert second.rigid_coupling < 1e-5  # type: ignore[operator]  # set here; round-off of the CB static modes: 5e-7
+    assert second.mean_axis_error < 1e-10  # type: ignore[operator]  # set in this case; None fails the test
     f = cm.frequencies_hz
     if method == "cb":
         assert cm.rigid_modes == 6

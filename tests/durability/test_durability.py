@@ -77,11 +77,11 @@ def test_join_reversals_keeps_the_valley_fatpack_drops():
     # after a fatpack upgrade, the workaround may go).
     import fatpack
 
-    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [-2.0, 3.0]),
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [-2.0, 3.0]),  # type: ignore[arg-type]  # an array-like, converted inside
                                   [0.0, 1.0, -2.0, 3.0])
-    np.testing.assert_array_equal(fatigue.join_reversals([0.0, -1.0, 1.0], [2.0, -3.0]),
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, -1.0, 1.0], [2.0, -3.0]),  # type: ignore[arg-type]  # an array-like, converted inside
                                   [0.0, -1.0, 2.0, -3.0])          # the mirror case
-    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [0.0, -3.0]),
+    np.testing.assert_array_equal(fatigue.join_reversals([0.0, 1.0, -1.0], [0.0, -3.0]),  # type: ignore[arg-type]  # an array-like, converted inside
                                   [0.0, 1.0, -1.0, 0.0, -3.0])     # nothing to drop
     assert list(fatpack.concatenate_reversals(np.array([0.0, 1.0, -1.0]),
                                               np.array([-2.0, 3.0]))) == [0.0, 1.0, -1.0, 3.0]
@@ -334,7 +334,7 @@ def test_field_damage_reads_an_hdf5_dataset_block_by_block(tmp_path):
     with h5py.File(tmp_path / "h.h5", "r") as fh:
         got = fatigue.field_damage(fh["y"], CURVE, "MPa", max_bytes=50_000)
     np.testing.assert_allclose(got.damage, ref, rtol=1e-12)
-    assert sn.SNCurve(np.int64(5), np.float64(200.0), 1e6, "MPa").slope == 5
+    assert sn.SNCurve(np.int64(5), np.float64(200.0), 1e6, "MPa").slope == 5  # type: ignore[arg-type]  # an array-like, converted inside
 
 
 @pytest.mark.slow

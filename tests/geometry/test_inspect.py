@@ -102,7 +102,7 @@ def test_bore_radius_axis_area(bore_step):
     assert len([s for s in report.shapes if s.type == "Plane"]) == 6
     (vol,) = report.cells
     assert vol.measure == pytest.approx(np.prod(BOX) - math.pi * R_BORE**2 * BOX[2], rel=RTOL)
-    assert np.allclose(vol.centre, np.array(BOX) / 2, rtol=RTOL)
+    assert np.allclose(vol.centre, np.array(BOX) / 2, rtol=RTOL)  # type: ignore[arg-type]  # set in this case; None fails the test
 
 
 @pytest.mark.slow
@@ -172,7 +172,7 @@ def test_select_two_equal_bores(tmp_path):
         "interfaces.a", {"cylinder": {**q, "near": [0.06, 0.01, 0]}}), "interfaces.a")
     assert by_centre == by_near
     (face,) = [s for s in report.shapes if s.tag in by_centre]
-    assert face.axis_point[0] == pytest.approx(0.07, rel=RTOL)
+    assert face.axis_point[0] == pytest.approx(0.07, rel=RTOL)  # type: ignore[index]  # set in this case; None fails the test
 
 
 @pytest.mark.parametrize("table, match", [
@@ -297,7 +297,7 @@ def test_2d_geo_circle(tmp_path):
     (hole,) = [s for s in report.shapes if s.radius is not None]
     assert hole.type == "Ellipse"   # OpenCASCADE's Disk: an ellipse of equal radii
     assert hole.radius == pytest.approx(0.015, rel=RTOL)
-    assert hole.axis_point[:2] == pytest.approx((0.07, 0.04), rel=RTOL)
+    assert hole.axis_point[:2] == pytest.approx((0.07, 0.04), rel=RTOL)  # type: ignore[index]  # set in this case; None fails the test
     assert hole.measure == pytest.approx(2 * math.pi * 0.015, rel=RTOL)
     assert report.cells[0].measure == pytest.approx(0.2 * 0.1 - math.pi * 0.015**2, rel=RTOL)
     assert select_faces(report.shapes, CylinderQuery(0.015, (0, 0, 1)), "interfaces.h") == (hole.tag,)

@@ -32,7 +32,7 @@ Physical Volume("body") = {1};
 
 
 def _mesh_volume() -> float:
-    return sum(_integrate_mesh(3, tag)[0] for _, tag in gmsh.model.getEntities(3))
+    return sum(_integrate_mesh(3, tag)[0] for _, tag in gmsh.model.getEntities(3))  # type: ignore[misc]  # set in this case; None fails the test
 
 
 def test_list_parameters(tmp_path):
@@ -88,7 +88,7 @@ def test_example_part_parameters_and_groups():
     assert small.type == big.type == "Cylinder"
     assert small.radius == pytest.approx(keys["small_bore_radius"], rel=1e-9)
     assert big.radius == pytest.approx(keys["big_bore_radius"], rel=1e-9)
-    assert np.allclose(big.axis_point[:2], (keys["centre_distance"], 0.0), atol=1e-9)
+    assert np.allclose(big.axis_point[:2], (keys["centre_distance"], 0.0), atol=1e-9)  # type: ignore[index]  # set in this case; None fails the test
     assert by_tag[big.tag].measure == pytest.approx(
         2 * math.pi * keys["big_bore_radius"] * keys["thickness"], rel=1e-9)
 
@@ -108,7 +108,7 @@ def test_web_thickness_changes_volume_as_closed_form():
             geometry.build("file", {"path": str(PART)}, mesh_size=0.006, order=2)
         mesh.append(_mesh_volume())
         # the B-rep's volume (OpenCASCADE's getMass, read by the gmsh child process)
-        occ.append(sum(c.measure for c in inspect_file(PART, {"web_thickness": web}).cells))
+        occ.append(sum(c.measure for c in inspect_file(PART, {"web_thickness": web}).cells))  # type: ignore[misc]  # set in this case; None fails the test
     assert occ[1] - occ[0] == pytest.approx(expected, rel=1e-9)
     assert mesh[1] - mesh[0] == pytest.approx(expected, rel=1e-4)
 
@@ -149,7 +149,7 @@ def test_example_spec_reduces(tmp_path):
     body = modelio.load(out)
     assert body.provenance["verified"]
     p = {q.key: q.default for q in list_parameters(PART)}
-    volume = sum(c.measure for c in inspect_file(PART).cells)
+    volume = sum(c.measure for c in inspect_file(PART).cells)  # type: ignore[misc]  # set in this case; None fails the test
     rho, e = 7850.0, 2.1e11
     assert body.inertia["mass"] == pytest.approx(volume * rho, rel=1e-6)
     f, t, w, web = p["flange_width"], p["thickness"], p["shank_width"], p["web_thickness"]

@@ -96,7 +96,7 @@ def test_matrices_spec_errors(tmp_path):
     ]
     for change, message in cases:
         with pytest.raises(SpecError) as info:
-            specmod.parse({**base, **change})
+            specmod.parse({**base, **change})  # type: ignore[dict-item]  # a table of the test's own
         assert str(info.value).startswith(message), str(info.value)
 
 

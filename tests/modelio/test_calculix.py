@@ -69,7 +69,7 @@ def _spec(name: str, free: bool):
     path = EXAMPLES / file
     data = tomllib.loads(path.read_text())
     ov = {"reduction.method": "normal-modes", "reduction.modes": MODES, "output.xdmf": False,
-          f"interfaces.{other}.coupling": "averaging", **extra}
+          f"interfaces.{other}.coupling": "averaging", **extra}  # type: ignore[dict-item]  # a table of the test's own
     if free:
         ov[f"interfaces.{clamp}.coupling"] = "averaging"
         ov["reference.conditions"] = "mean-axis"
@@ -338,7 +338,7 @@ def test_static_displacement_and_stress_agree_with_calculix(tmp_path):
     xyz = space.tabulate_dof_coordinates()
     lo, hi = xyz.min(axis=0), xyz.max(axis=0)
     probe = np.argmin(np.linalg.norm(xyz - [(lo[0] + hi[0]) / 2, 0.0, hi[2]], axis=1))
-    s_fx, s_cx = fx_nodal[probe, 0], res.node_stress[probe, 0]
+    s_fx, s_cx = fx_nodal[probe, 0], res.node_stress[probe, 0]  # type: ignore[index]  # set in this case; None fails the test
     dn = abs(s_cx - s_fx) / abs(s_fx)
     print(f"static: u {du:.1e}, element stress {ds:.1e}, nodal sigma_xx at {xyz[probe]} "
           f"{s_fx:.4e} vs {s_cx:.4e} ({dn:.1e})")
@@ -391,11 +391,11 @@ def test_rigid_interface_load_agrees_with_calculix_rigid_body(tmp_path):
 
     surf = {s.name: s for s in coupling.interfaces}
     position = tuple(float(c) for c in surf["tip"].position)
-    mesh = cx.mesh_from_space(asm.operators.space, {"root": surf["root"].nodes,
-                                                    "tip": surf["tip"].nodes})
+    mesh = cx.mesh_from_space(asm.operators.space, {"root": surf["root"].nodes,  # type: ignore[dict-item]  # an array-like, converted inside
+                                                    "tip": surf["tip"].nodes})  # type: ignore[dict-item]  # an array-like, converted inside
     step = cx.Static(("root",), np.zeros(0, np.int64), np.zeros((0, 3)),
                      print_nodes=np.zeros(0, np.int64),
-                     rigid=(cx.Rigid("tip", position, (0.0, 200.0, -1000.0), (5.0, 0.0, 0.0)),))
+                     rigid=(cx.Rigid("tip", position, (0.0, 200.0, -1000.0), (5.0, 0.0, 0.0)),))  # type: ignore[arg-type]  # three coordinates
     res = cx.run(mesh, _elastic(spec), step, timeout=300, workdir=tmp_path)
     got = res.rigid_motion[0]
     du = np.abs(got[:3] - q_tip[:3]).max() / np.abs(q_tip[:3]).max()

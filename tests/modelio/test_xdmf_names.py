@@ -22,4 +22,4 @@ def test_name_with_xml_characters_gives_valid_xdmf(tmp_path):
     xdmf = tmp_path / "out" / "model_modes.xdmf"
     root = ET.parse(xdmf).getroot()
     names = [g.get("Name") for g in root.iter("Grid")]
-    assert any('rod <1> & "two"' in n for n in names)
+    assert any('rod <1> & "two"' in n for n in names)  # type: ignore[operator]  # set in this case; None fails the test

@@ -26,7 +26,7 @@ for method in Method:
                    n_modes=6 if method is Method.NORMAL_MODES else None, backend=PetscBackend())
     modes = comm.gather(model.modes, root=0)
     if comm.rank == 0:
-        phi = np.vstack(modes)
+        phi = np.vstack(modes)  # type: ignore[arg-type]  # rank 0 holds the gathered list
         gram = phi.T @ (beam.mass @ phi)
         out[method.value] = {"omega2": model.omega2.tolist(),
                              "orth": float(np.abs(gram - np.eye(gram.shape[0])).max())}

@@ -97,9 +97,9 @@ def test_which_scenes_need_the_prestress():
                    "output": {"points": ["O"], "quantities": ["displacement"]}})
     assert not needs_prestress(fixed)
     beam = {"beam": "cantilever", "method": "normal-modes"}
-    assert needs_prestress(_rotating(beam))
-    assert needs_prestress(_rotating(beam, True))
-    assert not needs_prestress(_rotating(beam, False))
+    assert needs_prestress(_rotating(beam))  # type: ignore[arg-type]  # a stand-in with the fields read
+    assert needs_prestress(_rotating(beam, True))  # type: ignore[arg-type]  # a stand-in with the fields read
+    assert not needs_prestress(_rotating(beam, False))  # type: ignore[arg-type]  # a stand-in with the fields read
 
 
 @pytest.mark.slow
@@ -108,7 +108,7 @@ def test_rotating_scene_on_a_spec_reduces_with_prestress(tmp_path):
     path.write_text(_toml(_data()))
     assert S.load(path) == S.parse(_data(), source=str(path))      # the writer is faithful
     before = STAGE_RUNS["prestress"]
-    body = resolve_body(_rotating({"spec": str(path)}))
+    body = resolve_body(_rotating({"spec": str(path)}))  # type: ignore[arg-type]  # a stand-in with the fields read
     assert STAGE_RUNS["prestress"] == before + 1
     assert set(body.geometric_stiffness) == set(keys(3))
 

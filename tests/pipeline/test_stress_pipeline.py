@@ -114,7 +114,7 @@ def test_improved_cb_2_completeness_reuses_the_reductions_factorisation(monkeypa
 
     calls = []
     orig = C._condensed_solve
-    monkeypatch.setattr(C, "_condensed_solve", lambda *a: calls.append(1) or orig(*a))
+    monkeypatch.setattr(C, "_condensed_solve", lambda *a: calls.append(1) or orig(*a))  # type: ignore[func-returns-value]  # a side effect inside a lambda
     cm = build_component(_spec())
     assert len(calls) == 2                      # the solve and one refinement step
     f, x, _, _ = _static(cm)
@@ -134,9 +134,9 @@ def test_completeness_solves_before_the_sturm_count_factorises(monkeypatch):
     order: list[str] = []
     cond, inertia = C._condensed_solve, PetscBackend._inertia
     monkeypatch.setattr(C, "_condensed_solve",
-                        lambda *a: order.append("condense") or cond(*a))
+                        lambda *a: order.append("condense") or cond(*a))  # type: ignore[func-returns-value]  # a side effect inside a lambda
     monkeypatch.setattr(PetscBackend, "_inertia",
-                        lambda self, a: order.append("sturm") or inertia(self, a))
+                        lambda self, a: order.append("sturm") or inertia(self, a))  # type: ignore[func-returns-value]  # a side effect inside a lambda
     seen: dict[str, int] = {}
     complete = C.complete_component
 
@@ -435,7 +435,7 @@ def test_stress_shapes_and_completeness_under_mpirun_match_serial(tmp_path):
     scale = np.abs(a.stress_shapes).max(axis=(0, 1))
     np.testing.assert_allclose(b.stress_shapes / scale, a.stress_shapes / scale, rtol=0,
                                atol=1e-6)
-    scale = np.abs(a.strain_shapes).max(axis=(0, 1))
+    scale = np.abs(a.strain_shapes).max(axis=(0, 1))  # type: ignore[arg-type]  # set in this case; None fails the test
     np.testing.assert_allclose(b.strain_shapes / scale, a.strain_shapes / scale, rtol=0,
                                atol=1e-6)
     assert a.surface_groups.keys() == b.surface_groups.keys() and a.surface_groups
@@ -471,7 +471,7 @@ def test_float32_stress_shapes_are_the_float64_ones_rounded(with_rv, tmp_path):
     l32, l64 = modelio.load(p32), modelio.load(p64)
     for a, b in ((l32.stress_shapes, l64.stress_shapes), (l32.strain_shapes, l64.strain_shapes)):
         err = np.abs(a.astype(float) - b)
-        assert np.all(err <= 2.0**-24 * np.abs(b) + 1e-38 * np.abs(b).max())
+        assert np.all(err <= 2.0**-24 * np.abs(b) + 1e-38 * np.abs(b).max())  # type: ignore[arg-type]  # set in this case; None fails the test
     assert p32.stat().st_size < p64.stat().st_size
     q = np.random.default_rng(0).standard_normal(b64.stiffness.shape[0])
     bound = 2.0**-24 * np.abs(l64.stress_shapes * q).sum(axis=2)

@@ -67,11 +67,11 @@ def test_free_free_rigid_modes_and_flexible_frequencies(name, size, rigid):
     g = sp.geometry
     if name.endswith("3d.toml"):
         r = g.param("radius")
-        area, second = np.pi * r**2, np.pi * r**4 / 4
+        area, second = np.pi * r**2, np.pi * r**4 / 4  # type: ignore[operator]  # the kind's parameter is a number
         elastic = f[rigid:rigid + 4:2]          # bending pairs (y, z)
     else:
         h, t = g.param("height"), g.param("thickness")
-        area, second = h * t, t * h**3 / 12
+        area, second = h * t, t * h**3 / 12  # type: ignore[operator]  # the kind's parameter is a number
         elastic = f[rigid:rigid + 2]
     exact = euler_bernoulli_hz([4.73004074, 7.85320462], g.param("length"), E * second,
                                RHO * area)
@@ -114,7 +114,7 @@ def test_slender_rod_l_over_r_500():
     sp = spec("extended_rod3d.toml", geometry__radius=r, mesh__size=2 * r,
               output__points=None, output__loads=None, reduction__modes=8)
     cm = build_component(sp)
-    assert sp.geometry.param("length") / r > 500
+    assert sp.geometry.param("length") / r > 500  # type: ignore[operator]  # the kind's parameter is a number
     from fxcb.pipeline import reference1d
 
     body = to_body(cm)
@@ -253,7 +253,7 @@ def test_stiffness_contrast_1e6():
     mesh = base.mesh_data.mesh
     length = sp.geometry.param("length")
     tdim = mesh.topology.dim
-    outer = dolfinx.mesh.locate_entities(mesh, tdim, lambda x: x[0] >= length / 2 - 1e-12)
+    outer = dolfinx.mesh.locate_entities(mesh, tdim, lambda x: x[0] >= length / 2 - 1e-12)  # type: ignore[operator]  # the kind's parameter is a number
     n_cells = mesh.topology.index_map(tdim).size_local + mesh.topology.index_map(tdim).num_ghosts
     values = np.ones(n_cells, dtype=np.int32)
     values[outer] = 2
@@ -272,7 +272,7 @@ def test_stiffness_contrast_1e6():
     model = normal_modes(k, m, 3, clamp, backend=PetscBackend())
     assert all(not c.failures for c in model.checks)
     h, t = sp.geometry.param("height"), sp.geometry.param("thickness")
-    ref = _piecewise_cantilever(length, h * t, t * h**3 / 12, 48, contrast=1e6)
+    ref = _piecewise_cantilever(length, h * t, t * h**3 / 12, 48, contrast=1e6)  # type: ignore[operator]  # the kind's parameter is a number
     np.testing.assert_allclose(model.frequencies_hz[:3], ref[:3], rtol=1e-2)
 
 

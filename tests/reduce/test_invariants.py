@@ -77,9 +77,9 @@ def test_a_method_given_by_name_becomes_the_enum():
 
     from fxcb.spec import ReductionSpec
 
-    assert replace(ReductionSpec(), method="cb").method is Method.CB
+    assert replace(ReductionSpec(), method="cb").method is Method.CB  # type: ignore[arg-type]  # a method word: the spec converts it
     with pytest.raises(ValueError, match=r"^reduction\.method: 'cbx' is not one of"):
-        ReductionSpec(method="cbx")
+        ReductionSpec(method="cbx")  # type: ignore[arg-type]  # a method word: the spec converts it
 
 
 def test_reference_conditions_hold_in_every_constrained_basis(beam):
@@ -217,7 +217,7 @@ def test_models_are_frozen(beam):
     k, m, _, ref = _setup(beam)
     model = normal_modes(k, m, 3, ref)
     with pytest.raises(AttributeError):
-        model.omega2 = None  # type: ignore[misc]
+        model.omega2 = None  # type: ignore[assignment,misc]
     assert sp.issparse(ref.matrix())
 
 

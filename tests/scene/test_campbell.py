@@ -103,11 +103,11 @@ def test_model_file_documents_itself(bar_model):
     np.testing.assert_array_equal(body.damping["modal_ratios"], [0.01, 0.02, 0.03, 0.04])
     c = damping_matrix(body)
     omega = 2 * math.pi * body.frequencies_hz      # orthonormal model: V = I
-    np.testing.assert_allclose(np.diag(c), 2 * body.damping["modal_ratios"] * omega, rtol=1e-9)
+    np.testing.assert_allclose(np.diag(c), 2 * body.damping["modal_ratios"] * omega, rtol=1e-9)  # type: ignore[arg-type]  # set in this case; None fails the test
     _, js = export(body, bar_model.parent)
     meta = json.loads(js.read_text())
     assert meta["damping"]["kind"] == "modal"
-    np.testing.assert_allclose(meta["damping"]["dampingMatrixReduced"], c)
+    np.testing.assert_allclose(meta["damping"]["dampingMatrixReduced"], c)  # type: ignore[arg-type]  # set in this case; None fails the test
 
 
 def test_damping_spec_keys_and_rayleigh(tmp_path):

@@ -17,6 +17,6 @@ def test_rotating_interface_forces_refused_when_the_scene_is_read():
 
     data = copy.deepcopy(BASE)
     data["motion"] = dict(ROT)
-    data.setdefault("output", {})["quantities"] = ["interface_forces"]
+    data.setdefault("output", {})["quantities"] = ["interface_forces"]  # type: ignore[index]  # the test's own table
     with pytest.raises(SpecError, match="output.quantities"):
         scenespec.parse(data)

@@ -198,7 +198,7 @@ def test_gravity_along_the_axis_moves_nothing_and_loads_the_axial_joint():
                       "quantities": ["displacement", "interface_forces"], "every": 10},
               time={"end": 0.05, "step": 1e-5})
     plain = run(scene(**sc))
-    grav = run(scene(**sc, loads=PAPER_STEP["loads"] + [{"kind": "gravity",
+    grav = run(scene(**sc, loads=PAPER_STEP["loads"] + [{"kind": "gravity",  # type: ignore[operator]  # the test's own table
                                                          "acceleration": [-9.81, 0.0]}]))
     assert "gravity" in grav.included() and "gravity" not in plain.included()
     for c in ("node5.uy", "node13.uy", "node5.ux"):
@@ -296,8 +296,8 @@ def test_1d_invariants_reproduce_the_mass_matrix():
     inv = invariants(beam.section, phi)
     m_bar = phi.T @ (beam.mass @ phi)
     s = inv["modal_products"]
-    assert np.max(np.abs(s[0, 0] + s[1, 1] - m_bar)) < 1e-12 * np.max(np.abs(m_bar))
-    a_rig = np.vstack([inv["modal_translation"], inv["modal_rotation"][2:]])
+    assert np.max(np.abs(s[0, 0] + s[1, 1] - m_bar)) < 1e-12 * np.max(np.abs(m_bar))  # type: ignore[index]  # this entry of the dict is an array
+    a_rig = np.vstack([inv["modal_translation"], inv["modal_rotation"][2:]])  # type: ignore[index,list-item]  # this entry of the dict is an array
     ref = beam.rigid_modes().T @ (beam.mass @ phi)
     assert np.max(np.abs(a_rig - ref)) < 1e-12 * np.max(np.abs(ref))
 

@@ -119,8 +119,8 @@ def test_rotation_prestress_matches_the_1d_beam(extended, centre_at):
     beam = beam_body("extended", "normal-modes", modes=6)
     c3 = extended.interface_positions[extended.interface_names.index(centre_at)]
     c1 = beam.interface_positions[beam.interface_names.index(centre_at)]
-    kg3 = combine(extended.geometric_stiffness, 3, omega=[0, 0, 1.0], centre=c3)
-    kg1 = combine(beam.geometric_stiffness, 2, omega=[0, 0, 1.0], centre=c1)
+    kg3 = combine(extended.geometric_stiffness, 3, omega=[0, 0, 1.0], centre=c3)  # type: ignore[arg-type]  # an array-like, converted inside
+    kg1 = combine(beam.geometric_stiffness, 2, omega=[0, 0, 1.0], centre=c1)  # type: ignore[arg-type]  # an array-like, converted inside
     cs = _in_plane(extended, 2)
     ratio3 = [(c @ kg3 @ c) / (c @ extended.mass @ c) for c in cs]
     ratio1 = [kg1[j, j] / beam.mass[j, j] for j in range(2)]

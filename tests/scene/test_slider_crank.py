@@ -94,7 +94,7 @@ def _example():
 
     spec = importlib.util.spec_from_file_location(
         "slider_crank_exudyn", ROOT / "examples" / "slider_crank_exudyn.py")
-    mod = importlib.util.module_from_spec(spec)
+    mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]  # the file exists
     spec.loader.exec_module(mod)
     return mod
 

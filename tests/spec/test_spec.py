@@ -94,7 +94,7 @@ def test_default_spec_is_the_extended_rod3d():
     assert s.interface("A").coupling == "rigid" and s.interface("A").node is None
     assert s.reference.conditions == ("O.ux", "O.uy", "O.uz", "O.rx", "A.uy", "A.uz")
     assert s.reference.nodal()[4] == ("A", "uy")
-    assert s.reduction == spec.ReductionSpec("improved-cb-2", 20, 12, "mumps-cholesky")
+    assert s.reduction == spec.ReductionSpec("improved-cb-2", 20, 12, "mumps-cholesky")  # type: ignore[arg-type]  # a method word: the spec converts it
     assert s.output.points == ((0.1524, 0.0, 0.0), (0.4572, 0.0, 0.0))
     assert s.output.file == "results/extended_rod3d.h5" and s.output.xdmf
     assert s.units.system == "SI" and s.dim == 3

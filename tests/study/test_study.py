@@ -92,7 +92,7 @@ def test_pareto_set_logic():
     assert study.cheapest(rows, 0.1) == rows[1]
     assert study.cheapest(rows, 0.05) == rows[5]
     assert study.cheapest(rows, 1e-3) is None
-    assert study.relative_error([1.0, 2.0], [1.0, 2.0, 3.0]) == math.inf
+    assert study.relative_error([1.0, 2.0], [1.0, 2.0, 3.0]) == math.inf  # type: ignore[arg-type]  # an array-like, converted inside
 
 
 @pytest.mark.slow

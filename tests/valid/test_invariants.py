@@ -180,7 +180,7 @@ def test_a_rigid_motion_has_no_strain_energy_and_no_stress(tmp_path, capsys, geo
     x0 = pos[body.interface_names[0]]
     k = body.stiffness
     scale_e = float(np.max(np.abs(np.diag(k))))
-    scale_s = float(np.max(np.abs(body.stress_shapes)))
+    scale_s = float(np.max(np.abs(body.stress_shapes)))  # type: ignore[arg-type]  # set in this case; None fails the test
     d = body.gdim
     motions = []
     for axis in range(d):                                   # translations
