@@ -14,7 +14,7 @@ from paths import ROOT
 from fxcb import spec as S
 from fxcb.tomlread import SpecError
 
-EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml")
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("**/*.toml")
                   if "[geometry]" in p.read_text())
 
 
