@@ -5,7 +5,9 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+_TESTS = Path(__file__).resolve().parents[1]
+# tests/ for the shared helpers (paths), tests/pipeline/ for the suite whose strip this is
+sys.path[:0] = [str(_TESTS), str(_TESTS / "pipeline")]
 
 from test_zones import _rod2d, _with_zones  # noqa: E402
 
