@@ -10,13 +10,12 @@ import pytest
 
 # tests/ holds the helpers every test folder imports (``from paths import ROOT``,
 # ``from adversarial.helpers import ...``, ``from pngcheck import assert_png``): it is
-# on sys.path whichever folder a test sits in.  The repository root comes after it so
-# that ``import geometry`` is the package, not the namespace tests/geometry/.
-_TESTS = Path(__file__).resolve().parent
-for _p in (str(_TESTS.parent), str(_TESTS)):
-    if _p in sys.path:
-        sys.path.remove(_p)
-    sys.path.insert(0, _p)
+# on sys.path whichever folder a test sits in.  No folder of tests/ may be named like a
+# package (tests/test_tests_layout.py): on sys.path it would shadow it.
+_TESTS = str(Path(__file__).resolve().parent)
+if _TESTS in sys.path:
+    sys.path.remove(_TESTS)
+sys.path.insert(0, _TESTS)
 
 from fxcb.beam1d import assemble, paper_beam  # noqa: E402
 
