@@ -49,3 +49,28 @@ def test_test_file_names_are_unique_outside_packages():
     plain = [p for p in TESTS.rglob("test_*.py") if not (p.parent / "__init__.py").exists()]
     repeated = sorted(n for n, k in Counter(p.name for p in plain).items() if k > 1)
     assert not repeated, f"test files of the same name in two folders: {repeated}"
+
+
+def _test_module_imports(source: str) -> list[str]:
+    """The ``test_*`` modules ``source`` imports by bare name."""
+    import ast
+
+    names = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names.append(node.module or "")
+    return [n for n in names if n.split(".")[0].startswith("test_")]
+
+
+def test_no_test_imports_another_test_file_by_its_bare_name():
+    """A test file is importable by its bare name only from its own folder (pytest puts
+    that folder on sys.path when it collects it), so ``from test_exudyn import ...`` in
+    another folder works or fails with the order of collection: shared code lives in a
+    helper module at the top of tests/.  The scripts of tests/mpi/ set their own path.
+    """
+    assert _test_module_imports("from test_exudyn import _exudyn\n") == ["test_exudyn"]
+    bad = [f"{p.relative_to(TESTS)}: {names}" for p in sorted(TESTS.rglob("*.py"))
+           if p.parent.name != "mpi" and (names := _test_module_imports(p.read_text()))]
+    assert not bad, "\n".join(bad)

@@ -9,10 +9,10 @@ node 5 with fxcb's own, K̄⁻¹Φᵀf, to 1 % (the issue's criterion).
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import pytest
+from exudyn_live import _exudyn
 from paths import EXAMPLES
 
 from fxcb.modelio import FlexibleBody
@@ -130,16 +130,6 @@ def test_export_files_and_manifest(exported):
         x_i = meta["interfaces"][name]["position"][0]
         assert len(nodes) >= 6
         assert np.allclose(body.node_coordinates[nodes, 0], x_i, atol=1e-9)
-
-
-def _exudyn():
-    try:
-        import exudyn
-    except ImportError as exc:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"exudyn is required under CI=true (.ci/setup.sh installs it): {exc}")
-        pytest.skip(f"exudyn not installed: {exc}")
-    return exudyn
 
 
 @pytest.mark.exudyn

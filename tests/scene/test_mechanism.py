@@ -62,7 +62,7 @@ def test_slider_crank_api_meets_the_closed_forms(model, crank, piston, axis):
     the reversed axis by π about the rod's transverse y, so that the joint's frame is
     turned back), and the TDC force is the same closed form (the piston-pin force
     does not depend on the rod's mass)."""
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     from fxcb import modelio
     from fxcb.scene import mechanism as M
@@ -123,7 +123,7 @@ def test_cli_history_feeds_fxcb_fatigue(model, tmp_path):
     """``fxcb mechanism`` writes history.csv that ``fxcb fatigue`` reads as is, with
     progress on stderr; the damage is positive and below the Basquin bound of
     tests/scene/test_slider_crank.py (≤ 10 cycles of amplitude ≤ the peak stress)."""
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     _exudyn()
     out = tmp_path / "out"
@@ -173,7 +173,7 @@ def test_cli_run_without_a_top_dead_centre_is_an_ordinary_case(model, tmp_path):
     after the start: the force and stress checks are empty lists and null, not an
     error; the initial state (t = 0, θ = 0, at rest) is not counted as one (it used
     to be, and reported a TDC force of 0)."""
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     _exudyn()
     out = tmp_path / "out"
@@ -205,8 +205,8 @@ def test_cli_run_without_a_top_dead_centre_is_an_ordinary_case(model, tmp_path):
 @pytest.mark.slow
 @pytest.mark.exudyn
 def test_pendulum_api_meets_the_closed_forms(model):
+    from exudyn_live import _exudyn
     from scipy.special import ellipk
-    from test_exudyn import _exudyn
 
     from fxcb import modelio
     from fxcb.scene import mechanism as M
@@ -305,7 +305,7 @@ def test_pendulum_cli_pivot_at_the_centre_of_mass_exits_2(model, tmp_path):
 def test_pendulum_cli_writes_the_history_and_the_checks(model, tmp_path):
     """30°, 100 steps per small-angle period: the period within 1e-3 (see above); at
     rest (angle 0) it hangs still: no bottom pass, the checks null, not an error."""
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     _exudyn()
     out = tmp_path / "out"

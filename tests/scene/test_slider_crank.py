@@ -35,7 +35,7 @@ R, L, M_P, RPM = 0.05, 0.15, 0.4, 3000.0          # examples/slider_crank_exudyn
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     _exudyn()
     out = tmp_path_factory.mktemp("slider_crank")
@@ -124,7 +124,7 @@ def test_the_full_run_works_from_any_directory_and_writes_only_its_out(tmp_path)
     it used to reduce into the working directory's results/ and read the repository's,
     exiting 2 unless run from the repository root.  A coarse copy of the spec (8 mm)
     and a short run keep it quick; the closed-form checks are those of the quick run."""
-    from test_exudyn import _exudyn
+    from exudyn_live import _exudyn
 
     _exudyn()
     spec = (ROOT / "examples" / "conrod3d_stress.toml").read_text()
