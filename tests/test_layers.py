@@ -20,6 +20,7 @@ from paths import ROOT
 #: import only modules listed before it.  A new module gets its place here.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("shared", ("fxcb", "fxcb.arrays", "fxcb.errors", "fxcb.vocabulary", "fxcb.tomlread", "fxcb.budget",
+                "fxcb.scratch",
                 "fxcb.timing", "fxcb.la_petsc", "fxcb.data")),
     # numpy/fatpack only, no other fxcb module but the shared ones
     ("durability", ("fxcb.durability.stress", "fxcb.durability.sn",
@@ -56,6 +57,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("pipeline", ("fxcb.pipeline.types", "fxcb.pipeline.prechecks",
                   "fxcb.pipeline.zones", "fxcb.pipeline.reference1d", "fxcb.pipeline.completeness",
                   "fxcb.pipeline.stress_shapes", "fxcb.pipeline.matrix_component",
+                  "fxcb.pipeline.keys", "fxcb.pipeline.stages",
                   "fxcb.pipeline.gather", "fxcb.pipeline.component", "fxcb.pipeline.body",
                   "fxcb.pipeline.static",
                   "fxcb.pipeline.advice",

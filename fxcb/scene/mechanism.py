@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,6 +42,7 @@ from typing import Any, TextIO, cast
 
 import numpy as np
 
+from fxcb import scratch
 from fxcb.arrays import FloatArray, IndexArray
 from fxcb.modelio.body import FlexibleBody
 
@@ -243,7 +243,7 @@ def simulate(body: FlexibleBody, setup: SliderCrank,
     # global = R body: e₁ → −x̂, e₂ → −ŷ, e₃ → ẑ
     rot = np.diag([-1.0, -1.0, 1.0]) @ frame
     small0 = np.array([r + length, 0.0, 0.0])
-    with tempfile.TemporaryDirectory(prefix="fxcb-mechanism-") as tmp:
+    with scratch.directory("fxcb-mechanism-") as tmp:
         h5, _js = export(body, Path(tmp), stem="rod")
         cms = fem.ObjectFFRFreducedOrderInterface()
         cms.LoadFromFile(str(h5))
@@ -812,7 +812,7 @@ def simulate_pendulum(body: FlexibleBody, setup: Pendulum,
     rot = np.array([[math.cos(phi), -math.sin(phi), 0.0], [math.sin(phi), math.cos(phi), 0.0],
                     [0.0, 0.0, 1.0]])
     origin = -rot @ _position(body, setup.pivot)
-    with tempfile.TemporaryDirectory(prefix="fxcb-mechanism-") as tmp:
+    with scratch.directory("fxcb-mechanism-") as tmp:
         h5, _js = export(body, Path(tmp), stem="pendulum")
         cms = fem.ObjectFFRFreducedOrderInterface()
         cms.LoadFromFile(str(h5))
