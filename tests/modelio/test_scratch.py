@@ -13,10 +13,9 @@ import time
 from pathlib import Path
 
 import pytest
+from paths import ROOT
 
 from fxcb import scratch
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _dead_pid() -> int:
