@@ -5,9 +5,9 @@ than :data:`LIMIT` lines must say why in its docstring, in a paragraph that star
 from __future__ import annotations
 
 import ast
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
+
 LIMIT = 80
 
 
@@ -17,7 +17,7 @@ def test_long_functions_give_their_reason():
         for path in sorted((ROOT / pkg).rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text())):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                    length = node.end_lineno - node.lineno + 1
+                    length = node.end_lineno - node.lineno + 1  # type: ignore[operator]  # a parsed node has its end line
                     if length > LIMIT and "Not split:" not in (ast.get_docstring(node) or ""):
                         bad.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} "
                                    f"({length} lines)")
