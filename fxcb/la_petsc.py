@@ -33,7 +33,7 @@ KRYLOV: Counter[str] = Counter()
 # Conjugate gradients stop at ‖r‖₂ ≤ ITERATIVE_RTOL ‖b‖₂ (relative, so scale-free).  The
 # error in energy norm is then ≤ √cond · 1e-10 relative and a Galerkin (Rayleigh–Ritz)
 # product of the static modes is off by its square: K̂ and the frequencies equal the
-# direct path's to ~1e-9 on the conrod at 10⁵ DOFs (tests/test_iterative.py); the
+# direct path's to ~1e-9 on the conrod at 10⁵ DOFs (tests/reduce/test_iterative.py); the
 # verification checks every eigenpair independently.
 ITERATIVE_RTOL = 1e-10
 # A solve that has not converged in this many iterations is a failure (exit 3), not a

@@ -124,7 +124,7 @@ def join_reversals(first: FloatArray, second: FloatArray) -> FloatArray:
     ``[0, 1, -1, 3]``, not ``[0, 1, -2, 3]``), and it drops the valley ``first[-1]``
     where the join rises instead (mirror cases alike).  A residue joined to itself
     (``residue = "repeat"``) meets exactly this, and the lost range changes the cycles
-    (``tests/test_durability.py``).  Here the join is re-filtered with
+    (``tests/durability/test_durability.py``).  Here the join is re-filtered with
     :func:`reversals`, which only compares neighbours: O(n), and exact by construction.
 
     Args:
