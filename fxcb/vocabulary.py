@@ -120,16 +120,9 @@ DIRECT_SOLVERS: tuple[str, ...] = tuple(s for s in SOLVERS if s != ITERATIVE)
 #: Krylov vector), kept as a fallback.
 EIGENSOLVERS: tuple[str, ...] = ("block", "krylov-schur")
 
-#: Geometry kinds → spatial dimension (None: read from the file).  "matrices" is a
-#: user's own K and M with grid points (3D; no mesh, no gmsh builder).
-GEOMETRY_DIM: MappingProxyType[str, int | None] = MappingProxyType({
-    "rod2d": 2, "rod3d": 3, "conrod2d": 2, "conrod3d": 3, "file": None, "matrices": 3,
-})
-GEOMETRY_KINDS: tuple[str, ...] = tuple(GEOMETRY_DIM)
+#: The geometry kind of a user's own K and M with grid points (no mesh, no gmsh
+#: builder); every kind, with its dimension and parts, is in :data:`geometry.kinds.KINDS`.
 MATRICES_KIND = "matrices"
-#: The kinds that gmsh builds and meshes.
-MESHED_KINDS: tuple[str, ...] = tuple(k for k in GEOMETRY_KINDS if k != MATRICES_KIND)
-ROD_KINDS: tuple[str, ...] = ("rod2d", "rod3d")
 
 #: Unit systems → the name of each unit.
 UNITS: MappingProxyType[str, MappingProxyType[str, str]] = MappingProxyType({

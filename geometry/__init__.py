@@ -18,8 +18,8 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from fxcb.tomlread import error, suggest
-from fxcb.vocabulary import MESHED_KINDS
 
+from .kinds import MESHED_KINDS
 from .params import DEFAULTS
 
 if TYPE_CHECKING:  # the lazy names of _LAZY, for type checkers

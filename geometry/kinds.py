@@ -8,7 +8,7 @@ the extents and fill of the mesh budget, its own parameter rules) and its docs e
 The spec reader, the pre-checks and :func:`geometry.build` take all of it from
 :data:`KINDS`; :func:`check_kinds` refuses, at import, a kind that lacks a part or a
 registry that does not match the vocabulary's list of kinds
-(:data:`fxcb.vocabulary.GEOMETRY_DIM`).  A new kind is its builder module plus one
+(:data:`KINDS`, the one list of the kinds).  A new kind is its builder module plus one
 entry here and its test.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from fxcb.vocabulary import GEOMETRY_DIM
+from fxcb.vocabulary import MATRICES_KIND
 
 from .params import DEFAULTS, scaled_defaults
 
@@ -76,6 +76,7 @@ class Kind:
     depth: Callable[[Mapping[str, float]], float] | None = None
     coarsest: Callable[[Mapping[str, float]], tuple[str, float]] | None = None
     along: Callable[[Mapping[str, float]], tuple[str, float]] | None = None
+    beam_1d: bool = False
 
 
 def _no_rules(_params: Params) -> None:
@@ -169,7 +170,7 @@ CONROD_PARAMS = ("centre_distance", "small_hole_radius", "small_boss_radius",
 
 def check_kinds(entries: tuple[Kind, ...]) -> MappingProxyType[str, Kind]:
     """The registry of ``entries`` by name, after checking that each has every part and
-    that the kinds and dimensions are those of :data:`fxcb.vocabulary.GEOMETRY_DIM`.
+    that the matrix kind (:data:`fxcb.vocabulary.MATRICES_KIND`) is among them.
 
     Raises:
         RuntimeError: naming the kind that lacks a part, is doubled, or is missing.
@@ -188,25 +189,23 @@ def check_kinds(entries: tuple[Kind, ...]) -> MappingProxyType[str, Kind]:
         if not set(k.defaults) <= set(k.params):
             raise RuntimeError(f"geometry kind {k.name!r}: defaults for unknown parameters")
         out[k.name] = k
-    vocab = dict(GEOMETRY_DIM)
-    got = {name: k.gdim for name, k in out.items()}
-    if got != vocab:
-        raise RuntimeError(f"geometry kinds {sorted(got)} (dimensions {got}) do not match "
-                           f"fxcb.vocabulary.GEOMETRY_DIM {vocab}")
+    if MATRICES_KIND not in out:
+        raise RuntimeError(f"geometry kind {MATRICES_KIND!r} (fxcb.vocabulary.MATRICES_KIND) "
+                           "is not registered")
     return MappingProxyType(out)
 
 
-#: The geometry kinds by name, in the order of :data:`fxcb.vocabulary.GEOMETRY_DIM`.
+#: The geometry kinds by name: the one list of them (``geometry.kind``).
 KINDS: MappingProxyType[str, Kind] = check_kinds((
     Kind("rod2d", 2, ("length", "height", "thickness"), (), DEFAULTS["rod2d"],
          ("rod", "build_rod2d"), _rod_extent, _rod2d_inside, _rod2d_budget, _no_rules,
          "a plane-stress strip [0, L] × [−h/2, h/2] of thickness t",
-         lambda p: p["height"]),
+         lambda p: p["height"], beam_1d=True),
     Kind("rod3d", 3, ("length", "radius"), (), DEFAULTS["rod3d"],
          ("rod", "build_rod3d"), _rod_extent, _rod3d_inside, _rod3d_budget, _no_rules,
          "a solid circular cylinder of radius r along x, length L",
          lambda p: 2.0 * p["radius"], _rod3d_coarsest,
-         lambda p: ("geometry.length", p["length"])),
+         lambda p: ("geometry.length", p["length"]), beam_1d=True),
     Kind("conrod2d", 2, CONROD_PARAMS, (), DEFAULTS["conrod2d"],
          ("conrod", "build_conrod2d"), _conrod_extent, None, _conrod_budget(False),
          _conrod_rules, "a plane-stress connecting rod: two bosses with holes and a shank",
@@ -223,6 +222,14 @@ KINDS: MappingProxyType[str, Kind] = check_kinds((
          None, None, None, _no_rules,
          "a user's own K and M (OP4, Matrix Market or DMIG) with grid points"),
 ))
+
+
+#: The words of ``geometry.kind``, in registry order.
+GEOMETRY_KINDS: tuple[str, ...] = tuple(KINDS)
+#: The kinds that gmsh builds and meshes (or reads: ``file``): those with a builder.
+MESHED_KINDS: tuple[str, ...] = tuple(k for k, e in KINDS.items() if e.builder is not None)
+#: The kinds compared with the embedded 1D beam (``Kind.beam_1d``: the rods).
+BEAM_KINDS: tuple[str, ...] = tuple(k for k, e in KINDS.items() if e.beam_1d)
 
 
 def x_extent(kind: str, given: Mapping[str, float | str], system: str

@@ -216,14 +216,17 @@ def test_an_unknown_export_target_is_refused(capsys, tmp_path):
 
 
 def test_every_geometry_kind_has_every_part():
+    # the kinds are listed once, in the registry: nothing else names them
+    import fxcb.vocabulary as vocabulary
     from fxcb.spec.geometry import GEOMETRY_PARAMS
-    from fxcb.vocabulary import GEOMETRY_DIM, MESHED_KINDS
-    from geometry.kinds import KINDS
-
-    assert tuple(KINDS) == tuple(GEOMETRY_DIM)
+    from fxcb.vocabulary import MATRICES_KIND
+    from geometry.kinds import BEAM_KINDS, KINDS, MESHED_KINDS
+    assert not {"GEOMETRY_DIM", "GEOMETRY_KINDS", "MESHED_KINDS", "ROD_KINDS"} & set(dir(vocabulary))
+    assert MATRICES_KIND in KINDS and KINDS[MATRICES_KIND].builder is None
     assert tuple(k for k, e in KINDS.items() if e.builder is not None) == MESHED_KINDS
+    assert set(BEAM_KINDS) == {"rod2d", "rod3d"}    # the 1D beam of the paper applies to rods
     for name, kind in KINDS.items():
-        assert kind.name == name and kind.gdim == GEOMETRY_DIM[name] and kind.doc.strip()
+        assert kind.name == name and kind.gdim in (None, 2, 3) and kind.doc.strip()
         assert GEOMETRY_PARAMS[name] == kind.params
         assert callable(kind.check)
         if kind.defaults:            # a generated body: everything checked before meshing
@@ -239,7 +242,8 @@ def test_a_missing_doubled_or_half_registered_kind_is_refused():
     from geometry.kinds import KINDS, check_kinds
 
     entries = tuple(KINDS.values())
-    with pytest.raises(RuntimeError, match="do not match"):
+    assert entries[-1].name == "matrices"           # the kind the pipeline layer needs
+    with pytest.raises(RuntimeError, match="'matrices' .* is not registered"):
         check_kinds(entries[:-1])
     with pytest.raises(RuntimeError, match="twice"):
         check_kinds(entries + entries[:1])
@@ -264,8 +268,7 @@ def test_build_refuses_a_kind_without_a_builder():
 
 def test_every_geometry_kind_has_one_pipeline():
     from fxcb.pipeline.body import PIPELINES, check_pipelines
-    from fxcb.vocabulary import GEOMETRY_KINDS
-    from geometry.kinds import KINDS
+    from geometry.kinds import GEOMETRY_KINDS, KINDS
 
     assert tuple(PIPELINES) == GEOMETRY_KINDS
     for kind, pipe in PIPELINES.items():

@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from fxcb.durability.stress import components
-from fxcb.vocabulary import ROD_KINDS, UNITS
+from fxcb.vocabulary import UNITS
+from geometry.kinds import BEAM_KINDS
 
 DEFAULT_SPEC_HELP = "examples/extended_rod3d.toml"
 
@@ -347,7 +348,7 @@ def render(cm: Any, result: dict[str, Any], beam: Any) -> str:
         rs = f"{r:.2f}" if r is not None else ""
         rel = f"{(f - r) / r:+.3%}" if r else ""
         lines.append(f"| {j + 1} | {f:.2f} | {mark} | {rs} | {rel} |")
-    if not beam.applies and cm.spec.geometry.kind in ROD_KINDS:
+    if not beam.applies and cm.spec.geometry.kind in BEAM_KINDS:
         lines += ["", f"1D beam comparison: not applicable ({beam.reason})"]
     ver = result["verification"]
     lines += ["", "verification: " + "; ".join(

@@ -6,7 +6,7 @@ is built and verified (:func:`fxcb.pipeline.component.build_component` for a mes
 how it is gathered into its stored form (:mod:`fxcb.pipeline.gather`), and what the
 model offers (cells, hence XDMF mode shapes, stress and prestress; several processes).
 :data:`PIPELINES` maps every geometry kind to its pipeline, checked at import to
-cover exactly :data:`fxcb.vocabulary.GEOMETRY_KINDS`; callers ask
+cover exactly :data:`geometry.kinds.GEOMETRY_KINDS`; callers ask
 :func:`pipeline_for` (or :func:`reduced_body`) and never branch on the kind.
 """
 from __future__ import annotations
@@ -17,7 +17,8 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Protocol
 
 from fxcb.spec import ComponentSpec
-from fxcb.vocabulary import GEOMETRY_KINDS, MATRICES_KIND, MESHED_KINDS
+from fxcb.vocabulary import MATRICES_KIND
+from geometry.kinds import GEOMETRY_KINDS, MESHED_KINDS
 
 if TYPE_CHECKING:
     from fxcb.modelio import FlexibleBody

@@ -18,7 +18,7 @@ from fxcb.beam1d import BeamSection, assemble, dof
 from fxcb.constrain import fixed_dofs
 from fxcb.reduce import normal_modes
 from fxcb.spec import ComponentSpec, InterfaceSpec
-from fxcb.vocabulary import ROD_KINDS
+from geometry.kinds import BEAM_KINDS
 
 _COMPONENT = {"ux": "u", "uy": "v", "rz": "theta"}
 MAX_ELEMENTS = 240
@@ -57,7 +57,7 @@ def why_not(spec: ComponentSpec) -> str:
     with nodal reference conditions whose joints are all cross-sections (``at``
     points, or the end groups ``end_x0`` / ``end_xL``).
     """
-    if spec.geometry.kind not in ROD_KINDS:
+    if spec.geometry.kind not in BEAM_KINDS:
         return f"geometry.kind {spec.geometry.kind!r} is not a rod"
     if spec.reference.mean_axis:
         return "mean-axis (free-free) reference conditions"

@@ -226,7 +226,6 @@ from fxcb.vocabulary import (
     DOFS_2D,
     DOFS_3D,
     EIGENSOLVERS,
-    GEOMETRY_KINDS,
     MATRICES_KIND,
     MEAN_AXIS,
     NODE_DOFS,
@@ -236,6 +235,7 @@ from fxcb.vocabulary import (
     point_index,
     point_name,
 )
+from geometry.kinds import GEOMETRY_KINDS
 from geometry.select import Query, parse_query
 
 __all__ = [

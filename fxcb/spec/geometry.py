@@ -12,8 +12,7 @@ from typing import Any
 from fxcb.spec.types import GeometrySpec, MeshSpec
 from fxcb.spec.values import ValueReader
 from fxcb.tomlread import show, suggest
-from fxcb.vocabulary import GEOMETRY_KINDS
-from geometry.kinds import KINDS
+from geometry.kinds import GEOMETRY_KINDS, KINDS
 
 __all__ = ["GEOMETRY_PARAMS", "GeometryReader", "is_msh"]
 

@@ -10,7 +10,8 @@ from typing import Any, cast
 
 from fxcb.spec.loads import LoadCase
 from fxcb.tomlread import suggest
-from fxcb.vocabulary import DEFAULT_METHOD, GEOMETRY_DIM, MEAN_AXIS, Method
+from fxcb.vocabulary import DEFAULT_METHOD, MEAN_AXIS, Method
+from geometry.kinds import KINDS
 from geometry.refine import Refinement
 from geometry.select import NearestQuery, Query
 
@@ -82,7 +83,7 @@ class GeometrySpec:
     @property
     def dim(self) -> int | None:
         """2 or 3; None for ``file`` (not known before the mesh is read)."""
-        return GEOMETRY_DIM[self.kind]
+        return KINDS[self.kind].gdim
 
 
 @dataclass(frozen=True)

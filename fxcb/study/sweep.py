@@ -77,7 +77,7 @@ def run_point(index: int, spec: Any, key: str, value: int | float, comm: Any,
     from fxcb.pipeline.completeness import interface_compliance
     from fxcb.pipeline.component import build_component
     from fxcb.pipeline.gather import to_body
-    from fxcb.vocabulary import ROD_KINDS
+    from geometry.kinds import BEAM_KINDS
 
     t = time.perf_counter()
     cm = build_component(spec, comm, cache=cache, prestress=save_models is not None)
@@ -112,7 +112,7 @@ def run_point(index: int, spec: Any, key: str, value: int | float, comm: Any,
         n_beam = min(N_REPORTED, beam.model_hz.size)
         row = replace(row, beam_hz=tuple((float(beam.model_hz[i]), float(beam.reference_hz[i]))
                                          for i in range(n_beam)))
-    note = reason if reason and spec.geometry.kind in ROD_KINDS else None
+    note = reason if reason and spec.geometry.kind in BEAM_KINDS else None
     return PointResult(index, row, body.node_coordinates, modes_at_nodes[..., n_rigid:],
                        f_body[n_rigid:], body.cells, n_rigid, note)
 

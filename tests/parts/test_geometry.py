@@ -429,7 +429,7 @@ def _generated_kinds() -> list[str]:
 def test_every_generated_kind_is_listed():
     """The loop below covers every kind gmsh generates from parameters (all but the
     user's files and matrices); a new kind joins it by its registry entry."""
-    from fxcb.vocabulary import MESHED_KINDS
+    from geometry.kinds import MESHED_KINDS
 
     assert set(_generated_kinds()) == set(MESHED_KINDS) - {"file"}
 
