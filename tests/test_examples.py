@@ -124,3 +124,27 @@ def test_matrices_example(tmp_path):
 
     written = specmod.load(tmp_path / "m" / "rod_matrices.toml")
     assert written.geometry.kind == "matrices" and written.reduction.modes == 12
+
+
+@pytest.mark.slow
+def test_the_readme_prints_what_make_demo_prints(tmp_path):
+    """The README's worked example is the main job's output: its header line and its
+    frequency table, row for row, are what `fxcb reduce` prints on the embedded
+    default (a mesh or solver change that moves them shows here, not in a user's
+    first run)."""
+    import contextlib
+    import io
+
+    from fxcb.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["reduce", "--out", str(tmp_path / "demo.h5")]) == 0
+    printed = buf.getvalue().splitlines()
+    readme = (ROOT / "README.md").read_text()
+    block = readme[readme.index("extended_rod3d: improved-cb-2"):].split("```")[0].splitlines()
+
+    def table(lines: list[str]) -> list[str]:
+        return [ln for ln in lines if ln.startswith("| ") or ln.startswith("extended_rod3d:")]
+
+    assert table(block) == table(printed)

@@ -38,7 +38,7 @@ SCIPY_RTOL = 2e-9       # scipy backend: independent solvers, conditioning floor
 
 
 def _meshed(short: bool):
-    """The default spec (extended rod, improved CB 2, 20 139 DOFs) or, ``short``, the
+    """The default spec (extended rod, improved CB 2, 19 341 DOFs) or, ``short``, the
     same rod a third as long (joint A at 2/3 of it) on a mesh of size 2 r."""
     import tomllib
 
@@ -165,7 +165,7 @@ def test_default_position_is_grid_mean(coarse):
 
 @pytest.mark.slow
 def test_default_rod_frequencies_match_meshed_path(tmp_path):
-    """The default rod (20 139 DOFs): OP4 and Matrix Market paths agree to 1e-10."""
+    """The default rod (19 341 DOFs): OP4 and Matrix Market paths agree to 1e-10."""
     s, cm = _meshed(False)
     _, _, _, _, files, interfaces = _export(cm, tmp_path)
     _check_frequencies(s, cm, files, interfaces)
