@@ -87,14 +87,15 @@ def test_free_free_rigid_modes_and_flexible_frequencies(name, size, rigid):
 def test_repeated_bending_pairs_have_a_reproducible_subspace():
     """A circular rod bends alike in y and z: each pair of nearly equal frequencies has
     no preferred basis, so two runs may return different vectors.  The pair's
-    subspace is what must agree (principal angles < 1e-6; the pair splits by ~1e-4
-    and is separated from its neighbours by > 100 %, so the subspace is well defined)."""
+    subspace is what must agree (principal angles < 1e-6; the pair splits by the
+    mesh's asymmetry, 1.6e-3 on this 4 mm mesh, and is separated from its neighbours by
+    > 100 %, so the subspace is well defined)."""
     sp = spec("extended_rod3d.toml", mesh__size=4.0e-3, output__points=None, output__loads=None)
     a, b = to_body(build_component(sp)), to_body(build_component(sp))
     pa, pb = a.node_basis, b.node_basis
     for pair in ((0, 1), (2, 3)):
         fa = a.frequencies_hz[list(pair)]
-        assert abs(fa[1] - fa[0]) < 1e-3 * fa[0]
+        assert abs(fa[1] - fa[0]) < 1e-2 * fa[0]       # a pair, not two modes
         va = pa[:, :, list(pair)].reshape(-1, 2)
         vb = pb[:, :, list(pair)].reshape(-1, 2)
         assert np.max(sla.subspace_angles(va, vb)) < 1e-6
@@ -106,10 +107,12 @@ def test_repeated_bending_pairs_have_a_reproducible_subspace():
 
 @pytest.mark.slow
 def test_slender_rod_l_over_r_500():
-    """L/r = 508 (r = 0.9 mm) on elements of size 2r (long, thin tetrahedra): every
-    check passes (residuals, orthonormality, Sturm) and the in-plane frequencies match
-    the 1D beam within 3 % (shear effects scale with (r/L)² and vanish; what remains
-    is the coarse section: measured +1.6 … +2.0 %)."""
+    """L/r = 508 (r = 0.9 mm) on elements of size 2r (long, thin tetrahedra, about one
+    element across the section): every check passes (residuals, orthonormality, Sturm)
+    and the in-plane frequencies match the 1D beam within 6 % (shear effects scale with
+    (r/L)² and vanish; what remains is the stiffness of a one-element section: measured
+    +3.6 … +4.9 % on the scale-free mesh; the earlier, unit-dependent mesh had extra
+    surface nodes where gmsh's projection failed and gave +1.6 … +2.0 %)."""
     r = 0.9e-3
     sp = spec("extended_rod3d.toml", geometry__radius=r, mesh__size=2 * r,
               output__points=None, output__loads=None, reduction__modes=8)
@@ -120,7 +123,7 @@ def test_slender_rod_l_over_r_500():
     body = to_body(cm)
     idx = reference1d.in_plane_modes(cm.frequencies_hz, body.node_basis)
     ref = reference1d.beam_reference(sp, 3)
-    np.testing.assert_allclose(cm.frequencies_hz[idx[:3]], ref.frequencies_hz, rtol=3e-2)
+    np.testing.assert_allclose(cm.frequencies_hz[idx[:3]], ref.frequencies_hz, rtol=6e-2)
     for c in cm.reduced.checks:
         assert not c.failures and c.sturm_count == c.sturm_expected
 

@@ -50,12 +50,16 @@ def simply_supported():
 @pytest.mark.parametrize("point,key", [("point0", "extended_node5_v_ansys_and_improved_cb"),
                                        ("point1", "extended_free_end_v_ansys_and_improved_cb")])
 def test_extended_rod_step_converges_to_the_paper_values(extended, point, key, paper_ref):
-    """600 N step at node 5, ζ = 3 %, 1 s: within 0.5 % of the paper's value, and at the
-    rod's own static solution K̄⁻¹Φᵀf (residual dynamics < exp(−ζω₁t) ≈ 1e-7)."""
+    """600 N step at node 5, ζ = 3 %, 1 s: within 1 % of the paper's value, and at the
+    rod's own static solution K̄⁻¹Φᵀf (residual dynamics < exp(−ζω₁t) ≈ 1e-7).  The 1 %
+    is the default mesh's (h = r): its first bending frequency is 0.32 % above the
+    beam's (the README's table), a stiffness 0.64 % high, so the static deflection is
+    ~0.6 % low (measured −0.59 % at the free end); the residual dynamics are checked
+    against the rod's own statics below, to 1e-5."""
     res = run(step_scene("point0", point, 3, end=1.0, step=2e-5, every=50), extended)
     v = res.column(f"{point}.uy")
     target = paper_ref["statics"][key]
-    assert abs(v[-1] - target) / abs(target) < 5e-3
+    assert abs(v[-1] - target) / abs(target) < 1e-2
     from fxcb.scene import system
 
     sy = system.build(extended)
