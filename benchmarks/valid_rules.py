@@ -31,10 +31,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from valid.cases import (  # noqa: E402
     expected_refusal,
-    names_a_key,
-    premesh_verdict,
+    judge_before_meshing,
     product,
-    spec_of,
     write_matrices,
     write_p2_msh,
 )
@@ -54,17 +52,16 @@ def main(argv: list[str] | None = None) -> int:
         write_p2_msh(work)
         mats = write_matrices(work / "matrices")
         for n, case in enumerate(product()):
-            spec = spec_of(case, work / "model", mats if case.geometry == "matrices" else None)
-            got = premesh_verdict(spec, str(work / "spec.toml"))
-            want = expected_refusal(case)
-            if want is None and got is None:
+            what, got = judge_before_meshing(case, work, mats)
+            if what == "accepted":
                 counts["accepted, as the rules say"] += 1
-            elif want is not None and got is not None and names_a_key(got, want):
+            elif what == "refused" and got is not None:
                 counts["refused naming the rule's key"] += 1
                 lines[re.sub(r" \[.*\]$", "", got)] += 1
             else:
                 counts["disagreement"] += 1
-                wrong.append({"case": case.name, "expected": list(want or ()), "got": got})
+                wrong.append({"case": case.name, "expected": list(expected_refusal(case) or ()),
+                              "got": got})
             if (n + 1) % 5000 == 0:
                 print(f"[{time.perf_counter() - t0:6.0f} s] {n + 1} cases, "
                       f"{counts['disagreement']} disagreements", flush=True)

@@ -236,7 +236,7 @@ from fxcb.vocabulary import (
     point_name,
 )
 from geometry.kinds import GEOMETRY_KINDS
-from geometry.select import Query, parse_query
+from geometry.select import Query
 
 __all__ = [
     "SpecError",
@@ -527,32 +527,6 @@ class _Parser(GeometryReader):
             out.append(InterfaceSpec(name=name, group=group, at=at, coupling=coupling,
                                      node=node, shape=shape, grids=grids))
         return tuple(out)
-
-    def shape_query(self, body: Mapping[str, Any], prefix: str) -> Query:
-        """``cylinder = {...}`` or ``nearest = [...]``, lengths in the spec's units
-        (unit strings converted), checked by :func:`geometry.select.parse_query`.
-        """
-        table: dict[str, Any] = {}
-        if "nearest" in body:
-            table["nearest"] = list(self.point(body["nearest"], f"{prefix}.nearest"))
-        else:
-            cyl = self.table(body["cylinder"], f"{prefix}.cylinder")
-            self.check_keys(cyl, ("radius", "axis", "centre", "near", "tolerance"),
-                            f"{prefix}.cylinder")
-            conv: dict[str, Any] = dict(cyl)
-            if "radius" in cyl:
-                conv["radius"] = self.quantity(cyl["radius"], f"{prefix}.cylinder.radius",
-                                               "length", positive=True)
-            for k in ("centre", "near"):
-                if k in cyl:
-                    conv[k] = list(self.point(cyl[k], f"{prefix}.cylinder.{k}"))
-            table["cylinder"] = conv
-        try:
-            return parse_query(prefix, table)
-        except ValueError as exc:        # "<key>: detail" or "<key> must ..."
-            m = re.fullmatch(r"(\S+?):? (.*)", str(exc), flags=re.S)
-            key, detail = (m.group(1), m.group(2)) if m else (prefix, str(exc))
-            raise self.error(key, detail) from None
 
     def grid_ids(self, value: Any, key: str) -> tuple[int, ...]:
         """A non-empty array of distinct integer grid ids."""

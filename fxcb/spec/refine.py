@@ -25,7 +25,6 @@ from typing import Any
 from fxcb.spec.values import ValueReader, is_array
 from fxcb.tomlread import show
 from geometry.refine import KEYS, REGIONS, Refinement
-from geometry.select import Query, parse_query
 
 __all__ = ["parse_refine", "refine_record"]
 
@@ -128,36 +127,7 @@ def _near(reader: ValueReader, body: Mapping[str, Any], tbl: Mapping[str, Any], 
         raise reader.error(f"{sub}.{given[0]}", "a shape query needs the CAD faces of a "
                                                 "file part; give group = \"...\"")
     return Refinement(size=size, region="near", distance=distance, key=key,
-                      shape=_shape(reader, body, sub))
-
-
-def _shape(reader: ValueReader, body: Mapping[str, Any], sub: str) -> Query:
-    """``cylinder = {...}`` or ``nearest = [...]`` of a near region, as the interfaces
-    read theirs (lengths converted, then :func:`geometry.select.parse_query`).
-    """
-    import re
-
-    table: dict[str, Any] = {}
-    if "nearest" in body:
-        table["nearest"] = list(reader.point(body["nearest"], f"{sub}.nearest"))
-    else:
-        cyl = reader.table(body["cylinder"], f"{sub}.cylinder")
-        reader.check_keys(cyl, ("radius", "axis", "centre", "near", "tolerance"),
-                          f"{sub}.cylinder")
-        conv: dict[str, Any] = dict(cyl)
-        if "radius" in cyl:
-            conv["radius"] = reader.quantity(cyl["radius"], f"{sub}.cylinder.radius",
-                                             "length", positive=True)
-        for k in ("centre", "near"):
-            if k in cyl:
-                conv[k] = list(reader.point(cyl[k], f"{sub}.cylinder.{k}"))
-        table["cylinder"] = conv
-    try:
-        return parse_query(sub, table)
-    except ValueError as exc:
-        m = re.fullmatch(r"(\S+?):? (.*)", str(exc), flags=re.S)
-        k, detail = (m.group(1), m.group(2)) if m else (sub, str(exc))
-        raise reader.error(k, detail) from None
+                      shape=reader.shape_query(body, sub))
 
 
 def refine_record(ref: Refinement) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from typing import Any
 from fxcb.tomlread import SPEC_DIMENSIONS, SpecError, error, show, suggest, unit_value
 from fxcb.tomlread import UNITS as TOML_UNITS
 from fxcb.vocabulary import UNITS as SYSTEM_UNIT_NAMES
+from geometry.select import Query, parse_query
 
 __all__ = ["NAME_MAX", "PATH_MAX", "SYSTEM_EXP", "UNITS", "ValueReader", "is_array",
            "join_key", "path_problem"]
@@ -176,6 +177,32 @@ class ValueReader:
                                       f"as {UNIT_EXAMPLE[dimension]!r}, got string "
                                       f"{text!r}") from None
             raise self.error(key, str(exc)) from None
+
+    def shape_query(self, body: Mapping[str, Any], prefix: str) -> Query:
+        """``cylinder = {...}`` or ``nearest = [...]``, lengths in the spec's units
+        (unit strings converted), checked by :func:`geometry.select.parse_query`.
+        """
+        table: dict[str, Any] = {}
+        if "nearest" in body:
+            table["nearest"] = list(self.point(body["nearest"], f"{prefix}.nearest"))
+        else:
+            cyl = self.table(body["cylinder"], f"{prefix}.cylinder")
+            self.check_keys(cyl, ("radius", "axis", "centre", "near", "tolerance"),
+                            f"{prefix}.cylinder")
+            conv: dict[str, Any] = dict(cyl)
+            if "radius" in cyl:
+                conv["radius"] = self.quantity(cyl["radius"], f"{prefix}.cylinder.radius",
+                                               "length", positive=True)
+            for k in ("centre", "near"):
+                if k in cyl:
+                    conv[k] = list(self.point(cyl[k], f"{prefix}.cylinder.{k}"))
+            table["cylinder"] = conv
+        try:
+            return parse_query(prefix, table)
+        except ValueError as exc:        # "<key>: detail" or "<key> must ..."
+            m = re.fullmatch(r"(\S+?):? (.*)", str(exc), flags=re.S)
+            key, detail = (m.group(1), m.group(2)) if m else (prefix, str(exc))
+            raise self.error(key, detail) from None
 
     def point(self, value: Any, key: str) -> tuple[float, ...]:
         """2 or 3 coordinates [length]; every point of a spec has the same number

@@ -202,6 +202,19 @@ def names_a_key(line: str, keys: tuple[str, ...]) -> bool:
     return any(re.search(rf"(^|\s){re.escape(k)}(\[\d+\])?:", line) for k in keys)
 
 
+def judge_before_meshing(case: Case, work: Path, matrices: dict | None) -> tuple[str, str | None]:
+    """``case`` through :func:`premesh_verdict` against :func:`expected_refusal`:
+    ("accepted" | "refused" | "disagreement", the error line or None)."""
+    spec = spec_of(case, work / "model", matrices if case.geometry == "matrices" else None)
+    got = premesh_verdict(spec, str(work / "spec.toml"))
+    want = expected_refusal(case)
+    if want is None and got is None:
+        return "accepted", None
+    if want is not None and got is not None and names_a_key(got, want):
+        return "refused", got
+    return "disagreement", got
+
+
 # --------------------------------------------------------------------------- specs
 
 _STEEL = {"youngs_modulus": 2.1e11, "poissons_ratio": 0.3, "density": 7850.0}

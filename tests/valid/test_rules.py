@@ -12,11 +12,8 @@ import pytest
 pytest.importorskip("dolfinx")
 
 from valid.cases import (  # noqa: E402
-    expected_refusal,
-    names_a_key,
-    premesh_verdict,
+    judge_before_meshing,
     product,
-    spec_of,
     write_matrices,
     write_p2_msh,
 )
@@ -26,16 +23,12 @@ from valid.cases import (  # noqa: E402
 def test_every_case_of_the_product_is_judged_before_meshing_as_the_rules_say(tmp_path):
     write_p2_msh(tmp_path)
     mats = write_matrices(tmp_path / "matrices")
-    wrong, accepted, refused = [], 0, 0
+    verdicts = {"accepted": 0, "refused": 0, "disagreement": 0}
+    wrong = []
     for case in product():
-        spec = spec_of(case, tmp_path / "model", mats if case.geometry == "matrices" else None)
-        got = premesh_verdict(spec, str(tmp_path / "spec.toml"))
-        want = expected_refusal(case)
-        if want is None and got is None:
-            accepted += 1
-        elif want is not None and got is not None and names_a_key(got, want):
-            refused += 1
-        else:
-            wrong.append((case.name, want, got))
+        what, line = judge_before_meshing(case, tmp_path, mats)
+        verdicts[what] += 1
+        if what == "disagreement":
+            wrong.append((case.name, line))
     assert not wrong, f"{len(wrong)} cases judged against the rules, e.g. {wrong[:3]}"
-    assert accepted + refused == 64800 and accepted > 20000
+    assert verdicts["accepted"] + verdicts["refused"] == 64800 and verdicts["accepted"] > 20000
